@@ -1,0 +1,127 @@
+# OpenMotion - one Makefile. `make` builds build/openmotion; `make test` runs everything
+# CI runs. Variants: OM_REAL=float|double, SAN=1 (ASan+UBSan); each builds in build/<variant>/.
+# Feature fragments (cross builds, port layer, fuzzing...) live in tools/mk/*.mk.
+
+OM_REAL ?= float
+SAN ?=
+V := $(OM_REAL)$(if $(SAN),-san,)
+B := build/$(V)
+
+CC := gcc
+CXX := g++
+WARN_C := -std=c99 -Wall -Wextra -Wpedantic -Wconversion -Wdouble-promotion -Wshadow \
+          -Wstrict-prototypes -Wmissing-prototypes -Wundef -Wvla -Werror
+WARN_CXX := -std=c++17 -Wall -Wextra -Wpedantic -Wconversion -Wdouble-promotion -Wshadow \
+            -Wundef -Wvla -Werror
+DEFS := $(if $(filter double,$(OM_REAL)),-DOM_REAL_DOUBLE=1,)
+OPT := -O2 -g
+SAN_ON := -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all
+SANFLAGS := $(if $(SAN),$(SAN_ON))
+INC := -Ilib/include -Iport -Ihost -Itest
+EIGEN := -isystem /usr/include/eigen3
+USB_CFLAGS := $(shell pkg-config --cflags libusb-1.0 2>/dev/null)
+USB_LIBS := $(shell pkg-config --libs libusb-1.0 2>/dev/null)
+CFLAGS_ALL := $(WARN_C) $(OPT) $(DEFS) $(SANFLAGS) $(INC) -MMD -MP
+CXXFLAGS_ALL := $(WARN_CXX) $(OPT) $(DEFS) $(SANFLAGS) $(INC) $(EIGEN) $(USB_CFLAGS) -MMD -MP
+LDLIBS := $(USB_LIBS) -lm -lpthread
+
+LIB_SRC := $(wildcard lib/src/*.c)
+PORT_SRC := $(wildcard port/*.c)
+PORTHOST_SRC := $(wildcard port/host/*.c)
+HOST_CXX := $(filter-out host/cli/main.cpp,$(wildcard host/*/*.cpp))
+HOST_C := $(wildcard host/*/*.c)
+UNIT_SRC := $(wildcard test/unit/*.c)
+CXXTEST_SRC := $(wildcard test/scenario/*.cpp test/ref/*.cpp)
+SCRIPT_TESTS := $(wildcard test/e2e/*.sh)
+
+LIB_OBJ := $(LIB_SRC:%.c=$(B)/obj/%.o)
+PORT_OBJ := $(PORT_SRC:%.c=$(B)/obj/%.o)
+PORTHOST_OBJ := $(PORTHOST_SRC:%.c=$(B)/obj/%.o)
+HOST_OBJ := $(HOST_CXX:%.cpp=$(B)/obj/%.o) $(HOST_C:%.c=$(B)/obj/%.o)
+UNIT_BIN := $(UNIT_SRC:test/unit/%.c=$(B)/test/%)
+CXXTEST_BIN := $(patsubst test/%.cpp,$(B)/test/%,$(CXXTEST_SRC))
+
+LIBOM := $(B)/libopenmotion.a
+LIBPORT := $(B)/libomport.a
+
+.PHONY: all test check check-build demo bench mc clean help
+all: build/openmotion
+
+help:
+	@echo "make            build build/openmotion"
+	@echo "make test       everything CI runs (float, double, ASan+UBSan, cross, symbol checks)"
+	@echo "make demo       simulate, fuse and score a log; also a real BROAD trial if ../shared exists"
+	@echo "make bench      paper Table 2: ns/update of every filter vs a textbook Mahony update"
+	@echo "make mc         paper section 5.2 Monte-Carlo scores (s1, s2) and Figure 3 PNG"
+	@echo "make cross      Cortex-M / RISC-V builds;  make size  footprint table + build/size.tsv"
+
+$(B)/obj/%.o: %.c
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS_ALL) -c $< -o $@
+
+$(B)/obj/%.o: %.cpp
+	@mkdir -p $(dir $@)
+	$(CXX) $(CXXFLAGS_ALL) -c $< -o $@
+
+$(LIBOM): $(LIB_OBJ)
+	@mkdir -p $(dir $@)
+	rm -f $@ && ar rcs $@ $^
+
+$(LIBPORT): $(PORT_OBJ) $(PORTHOST_OBJ)
+	@mkdir -p $(dir $@)
+	rm -f $@ && ar rcs $@ $^
+
+$(B)/openmotion: $(B)/obj/host/cli/main.o $(HOST_OBJ) $(LIBPORT) $(LIBOM)
+	$(CXX) $(SANFLAGS) -o $@ $(B)/obj/host/cli/main.o $(HOST_OBJ) $(LIBPORT) $(LIBOM) $(LDLIBS)
+
+build/openmotion: $(B)/openmotion
+	@if [ "$(V)" = float ]; then cp $< $@; fi
+
+# C unit tests: one program per test/unit/test_*.c, library and portable port code only
+$(B)/test/%: test/unit/%.c $(LIBPORT) $(LIBOM)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS_ALL) -o $@ $< $(LIBPORT) $(LIBOM) $(LDLIBS)
+
+# C++ tests (scenario, Eigen reference cross-checks): linked with all host objects
+$(B)/test/scenario/%: $(B)/obj/test/scenario/%.o $(HOST_OBJ) $(LIBPORT) $(LIBOM)
+	@mkdir -p $(dir $@)
+	$(CXX) $(SANFLAGS) -o $@ $< $(HOST_OBJ) $(LIBPORT) $(LIBOM) $(LDLIBS)
+$(B)/test/ref/%: $(B)/obj/test/ref/%.o $(HOST_OBJ) $(LIBPORT) $(LIBOM)
+	@mkdir -p $(dir $@)
+	$(CXX) $(SANFLAGS) -o $@ $< $(HOST_OBJ) $(LIBPORT) $(LIBOM) $(LDLIBS)
+
+check-build: $(B)/openmotion $(UNIT_BIN) $(CXXTEST_BIN)
+
+# One variant's suite. Double and sanitizer variants run the same tests with OM_TEST_QUICK=1
+# (tests shorten long soaks there, never skip their assertions).
+check: check-build
+	@OM_BIN=$(CURDIR)/$(B)/openmotion OM_REAL=$(OM_REAL) OM_VARIANT=$(V) \
+	 OM_SHARED=$${OM_SHARED:-$(CURDIR)/../shared} \
+	 $(if $(filter float,$(V)),,OM_TEST_QUICK=1) \
+	 tools/run_tests.sh $(V) $(UNIT_BIN) $(CXXTEST_BIN) $(SCRIPT_TESTS) | tee $(B)/check.log; \
+	 exit $${PIPESTATUS[0]}
+
+TEST_EXTRA ?=
+test:
+	@rm -f build/test-summary.txt
+	$(MAKE) -j2 check-build OM_REAL=float
+	$(MAKE) check OM_REAL=float
+	$(MAKE) -j2 check-build OM_REAL=double
+	$(MAKE) check OM_REAL=double
+	$(MAKE) -j2 check-build SAN=1
+	$(MAKE) check SAN=1
+	$(MAKE) $(TEST_EXTRA)
+	@tools/sum_tests.sh build/float/check.log build/double/check.log build/float-san/check.log $(TEST_LOGS)
+
+demo: build/openmotion
+	@tools/demo.sh
+
+bench: build/openmotion
+	@tools/bench.sh $(BENCH_EXTRA)
+
+clean:
+	rm -rf build
+
+SHELL := /bin/bash
+-include tools/mk/*.mk
+-include $(shell find $(B) -name '*.d' 2>/dev/null)

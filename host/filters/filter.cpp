@@ -1,0 +1,115 @@
+// filter.cpp - filter registry and --param handling.
+#include "filters/filter.hpp"
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
+#include <sstream>
+
+namespace om {
+
+static std::vector<FilterInfo> &registry()
+{
+    static std::vector<FilterInfo> r;
+    return r;
+}
+
+int register_filter(FilterInfo info)
+{
+    registry().push_back(std::move(info));
+    std::sort(registry().begin(), registry().end(),
+              [](const FilterInfo &a, const FilterInfo &b) { return a.name < b.name; });
+    return 0;
+}
+
+const std::vector<FilterInfo> &all_filters() { return registry(); }
+
+const FilterInfo *find_filter(const std::string &name)
+{
+    for (const auto &f : registry())
+        if (f.name == name) return &f;
+    return nullptr;
+}
+
+std::string filter_names()
+{
+    std::string s;
+    for (const auto &f : registry()) {
+        if (!s.empty()) s += ", ";
+        s += f.name;
+    }
+    return s;
+}
+
+ParamDef param_real(const char *name, om_real *p, const char *help) { return ParamDef{name, ParamDef::Real, p, help}; }
+ParamDef param_int(const char *name, int *p, const char *help) { return ParamDef{name, ParamDef::Int, p, help}; }
+ParamDef param_bool(const char *name, int *p, const char *help) { return ParamDef{name, ParamDef::Bool, p, help}; }
+
+bool apply_params(const FilterOptions &opts, const std::vector<ParamDef> &defs, std::string &err)
+{
+    for (const auto &kv : opts.params) {
+        const ParamDef *d = nullptr;
+        for (const auto &x : defs)
+            if (kv.first == x.name) d = &x;
+        if (!d) {
+            err = "unknown parameter '" + kv.first + "'; this filter has: ";
+            for (size_t i = 0; i < defs.size(); i++) err += (i ? ", " : "") + std::string(defs[i].name);
+            return false;
+        }
+        const char *c = kv.second.c_str();
+        char *end = nullptr;
+        errno = 0;
+        double v = std::strtod(c, &end);
+        if (end == c || *end != '\0' || !std::isfinite(v)) {
+            err = "parameter '" + kv.first + "': not a number: '" + kv.second + "'";
+            return false;
+        }
+        switch (d->kind) {
+        case ParamDef::Real: *static_cast<om_real *>(d->ptr) = static_cast<om_real>(v); break;
+        case ParamDef::Int:
+            if (v != std::floor(v) || std::fabs(v) > 1e9) {
+                err = "parameter '" + kv.first + "': not an integer: '" + kv.second + "'";
+                return false;
+            }
+            *static_cast<int *>(d->ptr) = static_cast<int>(v);
+            break;
+        case ParamDef::Bool:
+            if (v != 0.0 && v != 1.0) {
+                err = "parameter '" + kv.first + "': expected 0 or 1, got '" + kv.second + "'";
+                return false;
+            }
+            *static_cast<int *>(d->ptr) = static_cast<int>(v);
+            break;
+        }
+    }
+    return true;
+}
+
+std::string describe_params(const std::vector<ParamDef> &defs)
+{
+    std::ostringstream o;
+    for (const auto &d : defs) {
+        o << "    " << d.name << " = ";
+        switch (d.kind) {
+        case ParamDef::Real: o << static_cast<double>(*static_cast<om_real *>(d.ptr)); break;
+        case ParamDef::Int:
+        case ParamDef::Bool: o << *static_cast<int *>(d.ptr); break;
+        }
+        o << "  " << d.help << "\n";
+    }
+    return o.str();
+}
+
+void run_filter(Filter &f, const std::vector<om_imu_sample> &samples, std::vector<om_quat> &out, long *rejected)
+{
+    out.resize(samples.size());
+    long rej = 0;
+    for (size_t i = 0; i < samples.size(); i++) {
+        if (f.update(samples[i]) != OM_OK) rej++;
+        out[i] = f.quat();
+    }
+    if (rejected) *rejected = rej;
+}
+
+}  // namespace om

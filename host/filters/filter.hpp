@@ -1,0 +1,74 @@
+// filter.hpp - the host's uniform face over the library's filters, so the CLI, benchmarks,
+// Monte-Carlo runs and tests treat every estimator alike. Each filter adds one file
+// host/filters/filter_<name>.cpp that registers itself with OM_REGISTER_FILTER.
+#pragma once
+#include <functional>
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
+extern "C" {
+#include "openmotion/om.h"
+}
+
+namespace om {
+
+struct FilterOptions {
+    om_frame frame = OM_FRAME_NED;  // earth frame of quat() and of q0
+    bool use_mag = true;            // false: 6D (magnetometer readings are ignored)
+    std::vector<std::pair<std::string, std::string>> params;  // --param NAME=VALUE, applied in order
+    bool has_q0 = false;            // caller-given initial attitude (in `frame`)
+    om_quat q0 = {1, 0, 0, 0};
+};
+
+class Filter {
+public:
+    virtual ~Filter() = default;
+    // One sample; returns the library's status (rejections are not fatal).
+    virtual om_status update(const om_imu_sample &s) = 0;
+    // Current attitude, sensor-to-earth, in FilterOptions::frame. Identity before init.
+    virtual om_quat quat() const = 0;
+    virtual om_vec3 bias() const { return om_v3(0, 0, 0); }
+    // One line of counters (rejections, resets...) for stderr summaries; may be empty.
+    virtual std::string stats() const { return std::string(); }
+};
+
+using FilterFactory = std::function<std::unique_ptr<Filter>(const FilterOptions &, std::string &err)>;
+
+struct FilterInfo {
+    std::string name;
+    std::string help;        // one line
+    std::string param_help;  // lines "NAME  default  meaning"
+    FilterFactory make;
+};
+
+int register_filter(FilterInfo info);
+const std::vector<FilterInfo> &all_filters();
+const FilterInfo *find_filter(const std::string &name);
+std::string filter_names();  // "cgo, mekf, ..." for help texts
+
+// --param handling: each filter lists its tunables; values are parsed and range-checked
+struct ParamDef {
+    const char *name;
+    enum Kind { Real, Int, Bool } kind;
+    void *ptr;          // om_real*, int*, or int* (0/1) by kind
+    const char *help;
+};
+ParamDef param_real(const char *name, om_real *p, const char *help);
+ParamDef param_int(const char *name, int *p, const char *help);
+ParamDef param_bool(const char *name, int *p, const char *help);
+// Applies opts.params to the defs; unknown names or unparsable values fail with a message.
+bool apply_params(const FilterOptions &opts, const std::vector<ParamDef> &defs, std::string &err);
+std::string describe_params(const std::vector<ParamDef> &defs);
+
+// Runs a filter over a log's samples, one output quaternion per sample (identity-free:
+// before the filter has initialised, its quat() is used as is).
+void run_filter(Filter &f, const std::vector<om_imu_sample> &samples, std::vector<om_quat> &out,
+                long *rejected = nullptr);
+
+}  // namespace om
+
+#define OM_FILTER_CAT2(a, b) a##b
+#define OM_FILTER_CAT(a, b) OM_FILTER_CAT2(a, b)
+#define OM_REGISTER_FILTER(...) \
+    [[maybe_unused]] static const int OM_FILTER_CAT(om_filter_reg_, __LINE__) = ::om::register_filter(::om::FilterInfo{__VA_ARGS__})

@@ -1,0 +1,311 @@
+/* om_math.c - attitude math; see om_math.h for conventions. */
+#include "openmotion/om_math.h"
+
+om_status om_v3_normalize(om_vec3 a, om_real min_norm, om_vec3 *out)
+{
+    om_real n;
+    if (out == NULL || !om_v3_isfinite(a)) {
+        return OM_E_DEGENERATE;
+    }
+    n = om_v3_norm(a);
+    /* n > 0 is required even for min_norm = 0; a non-finite norm (overflow) is refused */
+    if (!om_isfinite(n) || !(n > min_norm) || !(n > OM_R(0.0))) {
+        return OM_E_DEGENERATE;
+    }
+    *out = om_v3_scale(a, OM_R(1.0) / n);
+    return OM_OK;
+}
+
+om_quat om_quat_normalize(om_quat q)
+{
+    om_real n2 = om_quat_dot(q, q);
+    om_real n;
+    if (!om_isfinite(n2) || !(n2 > OM_REAL_EPS * OM_REAL_EPS)) {
+        return om_quat_identity();
+    }
+    n = OM_R(1.0) / om_sqrt(n2);
+    return om_q(q.w * n, q.x * n, q.y * n, q.z * n);
+}
+
+om_quat om_quat_canonical(om_quat q)
+{
+    return q.w < OM_R(0.0) ? om_q(-q.w, -q.x, -q.y, -q.z) : q;
+}
+
+om_real om_quat_angle(om_quat a, om_quat b)
+{
+    om_quat d = om_quat_mul(a, om_quat_conj(b));
+    om_real v = om_sqrt(d.x * d.x + d.y * d.y + d.z * d.z);
+    /* atan2 form keeps full precision for small angles, where acos(|w|) does not */
+    return OM_R(2.0) * om_atan2(v, om_fabs(d.w));
+}
+
+om_quat om_quat_from_rotvec(om_vec3 rv)
+{
+    om_real th2 = om_v3_dot(rv, rv);
+    om_real th = om_sqrt(th2);
+    om_real c, s;
+    if (th < OM_R(1e-4)) {
+        /* sin(th/2)/th and cos(th/2) by their series: exact to float/double here */
+        s = OM_R(0.5) - th2 / OM_R(48.0);
+        c = OM_R(1.0) - th2 / OM_R(8.0);
+    } else {
+        s = om_sin(OM_R(0.5) * th) / th;
+        c = om_cos(OM_R(0.5) * th);
+    }
+    return om_q(c, rv.x * s, rv.y * s, rv.z * s);
+}
+
+om_vec3 om_quat_to_rotvec(om_quat q)
+{
+    om_quat c = om_quat_canonical(om_quat_normalize(q));
+    om_real v = om_sqrt(c.x * c.x + c.y * c.y + c.z * c.z);
+    om_real k;
+    if (v < OM_R(1e-6)) {
+        k = OM_R(2.0) / (c.w > OM_R(0.0) ? c.w : OM_R(1.0)); /* 2 atan2(v,w)/v -> 2/w */
+    } else {
+        k = OM_R(2.0) * om_atan2(v, c.w) / v;
+    }
+    return om_v3(c.x * k, c.y * k, c.z * k);
+}
+
+om_quat om_quat_integrate(om_quat q, om_vec3 omega_rad_s, om_real dt_s)
+{
+    /* qdot = 1/2 q (x) (0, omega): body rate multiplies on the right */
+    om_quat dq = om_quat_from_rotvec(om_v3_scale(omega_rad_s, dt_s));
+    return om_quat_normalize(om_quat_mul(q, dq));
+}
+
+om_quat om_quat_slerp(om_quat a, om_quat b, om_real t)
+{
+    om_quat d;
+    om_vec3 rv;
+    if (om_quat_dot(a, b) < OM_R(0.0)) {
+        b = om_q(-b.w, -b.x, -b.y, -b.z);
+    }
+    d = om_quat_mul(om_quat_conj(a), b);
+    rv = om_quat_to_rotvec(d);
+    return om_quat_normalize(om_quat_mul(a, om_quat_from_rotvec(om_v3_scale(rv, t))));
+}
+
+om_mat3 om_mat3_identity(void)
+{
+    om_mat3 r = {{{OM_R(1.0), OM_R(0.0), OM_R(0.0)},
+                  {OM_R(0.0), OM_R(1.0), OM_R(0.0)},
+                  {OM_R(0.0), OM_R(0.0), OM_R(1.0)}}};
+    return r;
+}
+
+om_mat3 om_mat3_mul(const om_mat3 *a, const om_mat3 *b)
+{
+    om_mat3 r;
+    int i, j;
+    for (i = 0; i < 3; i++) {
+        for (j = 0; j < 3; j++) {
+            r.m[i][j] = a->m[i][0] * b->m[0][j] + a->m[i][1] * b->m[1][j] + a->m[i][2] * b->m[2][j];
+        }
+    }
+    return r;
+}
+
+om_mat3 om_mat3_transpose(const om_mat3 *a)
+{
+    om_mat3 r;
+    int i, j;
+    for (i = 0; i < 3; i++) {
+        for (j = 0; j < 3; j++) {
+            r.m[i][j] = a->m[j][i];
+        }
+    }
+    return r;
+}
+
+om_vec3 om_mat3_mul_vec(const om_mat3 *a, om_vec3 v)
+{
+    return om_v3(a->m[0][0] * v.x + a->m[0][1] * v.y + a->m[0][2] * v.z,
+                 a->m[1][0] * v.x + a->m[1][1] * v.y + a->m[1][2] * v.z,
+                 a->m[2][0] * v.x + a->m[2][1] * v.y + a->m[2][2] * v.z);
+}
+
+om_mat3 om_mat3_skew(om_vec3 v)
+{
+    om_mat3 r = {{{OM_R(0.0), -v.z, v.y}, {v.z, OM_R(0.0), -v.x}, {-v.y, v.x, OM_R(0.0)}}};
+    return r;
+}
+
+om_real om_mat3_det(const om_mat3 *a)
+{
+    const om_real(*m)[3] = a->m;
+    return m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) -
+           m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0]) +
+           m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);
+}
+
+om_mat3 om_quat_to_mat(om_quat q)
+{
+    om_mat3 r;
+    om_real w, x, y, z;
+    q = om_quat_normalize(q);
+    w = q.w; x = q.x; y = q.y; z = q.z;
+    r.m[0][0] = OM_R(1.0) - OM_R(2.0) * (y * y + z * z);
+    r.m[0][1] = OM_R(2.0) * (x * y - w * z);
+    r.m[0][2] = OM_R(2.0) * (x * z + w * y);
+    r.m[1][0] = OM_R(2.0) * (x * y + w * z);
+    r.m[1][1] = OM_R(1.0) - OM_R(2.0) * (x * x + z * z);
+    r.m[1][2] = OM_R(2.0) * (y * z - w * x);
+    r.m[2][0] = OM_R(2.0) * (x * z - w * y);
+    r.m[2][1] = OM_R(2.0) * (y * z + w * x);
+    r.m[2][2] = OM_R(1.0) - OM_R(2.0) * (x * x + y * y);
+    return r;
+}
+
+om_quat om_quat_from_mat(const om_mat3 *r)
+{
+    /* Shepperd: pivot on the largest of w^2, x^2, y^2, z^2 so no division is by a small number */
+    const om_real(*m)[3] = r->m;
+    om_real tr = m[0][0] + m[1][1] + m[2][2];
+    om_real s;
+    om_quat q;
+    if (tr >= m[0][0] && tr >= m[1][1] && tr >= m[2][2]) {
+        s = om_sqrt(om_fabs(OM_R(1.0) + tr)) * OM_R(2.0);
+        if (!(s > OM_REAL_EPS)) {
+            return om_quat_identity();
+        }
+        q = om_q(OM_R(0.25) * s, (m[2][1] - m[1][2]) / s, (m[0][2] - m[2][0]) / s, (m[1][0] - m[0][1]) / s);
+    } else if (m[0][0] >= m[1][1] && m[0][0] >= m[2][2]) {
+        s = om_sqrt(om_fabs(OM_R(1.0) + m[0][0] - m[1][1] - m[2][2])) * OM_R(2.0);
+        if (!(s > OM_REAL_EPS)) {
+            return om_quat_identity();
+        }
+        q = om_q((m[2][1] - m[1][2]) / s, OM_R(0.25) * s, (m[0][1] + m[1][0]) / s, (m[0][2] + m[2][0]) / s);
+    } else if (m[1][1] >= m[2][2]) {
+        s = om_sqrt(om_fabs(OM_R(1.0) + m[1][1] - m[0][0] - m[2][2])) * OM_R(2.0);
+        if (!(s > OM_REAL_EPS)) {
+            return om_quat_identity();
+        }
+        q = om_q((m[0][2] - m[2][0]) / s, (m[0][1] + m[1][0]) / s, OM_R(0.25) * s, (m[1][2] + m[2][1]) / s);
+    } else {
+        s = om_sqrt(om_fabs(OM_R(1.0) + m[2][2] - m[0][0] - m[1][1])) * OM_R(2.0);
+        if (!(s > OM_REAL_EPS)) {
+            return om_quat_identity();
+        }
+        q = om_q((m[1][0] - m[0][1]) / s, (m[0][2] + m[2][0]) / s, (m[1][2] + m[2][1]) / s, OM_R(0.25) * s);
+    }
+    return om_quat_canonical(om_quat_normalize(q));
+}
+
+void om_quat_to_euler(om_quat q, om_real *roll, om_real *pitch, om_real *yaw)
+{
+    om_mat3 r = om_quat_to_mat(q);
+    om_real sp = om_clamp(-r.m[2][0], OM_R(-1.0), OM_R(1.0));
+    om_real ro, pi, ya;
+    /* below ~0.03 deg from the pole the roll/yaw split is numerically meaningless */
+    if (om_fabs(sp) > OM_R(1.0) - OM_R(1e-7) * (OM_REAL_IS_DOUBLE ? OM_R(1.0) : OM_R(10.0))) {
+        pi = sp > OM_R(0.0) ? OM_PI / OM_R(2.0) : -OM_PI / OM_R(2.0);
+        ro = OM_R(0.0);
+        ya = om_atan2(-r.m[0][1], r.m[1][1]);
+    } else {
+        pi = om_asin(sp);
+        ro = om_atan2(r.m[2][1], r.m[2][2]);
+        ya = om_atan2(r.m[1][0], r.m[0][0]);
+    }
+    if (roll != NULL) { *roll = ro; }
+    if (pitch != NULL) { *pitch = pi; }
+    if (yaw != NULL) { *yaw = ya; }
+}
+
+om_quat om_quat_from_euler(om_real roll, om_real pitch, om_real yaw)
+{
+    om_real cr = om_cos(OM_R(0.5) * roll), sr = om_sin(OM_R(0.5) * roll);
+    om_real cp = om_cos(OM_R(0.5) * pitch), sp = om_sin(OM_R(0.5) * pitch);
+    om_real cy = om_cos(OM_R(0.5) * yaw), sy = om_sin(OM_R(0.5) * yaw);
+    /* qz(yaw) (x) qy(pitch) (x) qx(roll) */
+    return om_q(cy * cp * cr + sy * sp * sr,
+                cy * cp * sr - sy * sp * cr,
+                cy * sp * cr + sy * cp * sr,
+                sy * cp * cr - cy * sp * sr);
+}
+
+om_vec3 om_quat_to_mrp(om_quat q)
+{
+    om_quat c = om_quat_canonical(om_quat_normalize(q));
+    om_real k = OM_R(1.0) / (OM_R(1.0) + c.w); /* w >= 0 so 1 + w >= 1 */
+    return om_v3(c.x * k, c.y * k, c.z * k);
+}
+
+om_quat om_quat_from_mrp(om_vec3 p)
+{
+    om_real p2 = om_v3_dot(p, p);
+    om_real k;
+    if (!om_isfinite(p2)) {
+        return om_quat_identity();
+    }
+    k = OM_R(1.0) / (OM_R(1.0) + p2);
+    return om_q((OM_R(1.0) - p2) * k, OM_R(2.0) * p.x * k, OM_R(2.0) * p.y * k, OM_R(2.0) * p.z * k);
+}
+
+/* NED <-> ENU: a 180 deg turn about (1,1,0)/sqrt2 swaps x,y and flips z; it is its own inverse. */
+static om_quat frame_turn(om_quat q, om_frame frame)
+{
+    const om_real h = OM_R(0.70710678118654752);
+    if (frame != OM_FRAME_ENU) {
+        return q;
+    }
+    return om_quat_canonical(om_quat_mul(om_q(OM_R(0.0), h, h, OM_R(0.0)), q));
+}
+
+om_quat om_quat_from_ned(om_quat q_ned, om_frame frame) { return frame_turn(q_ned, frame); }
+om_quat om_quat_to_ned(om_quat q_frame, om_frame frame) { return frame_turn(q_frame, frame); }
+
+om_status om_quat_from_acc_mag(om_vec3 acc_m_s2, const om_vec3 *mag, om_quat *q_ned)
+{
+    om_vec3 down, east, north;
+    om_mat3 r;
+    if (q_ned == NULL) {
+        return OM_E_ARG;
+    }
+    if (om_v3_normalize(om_v3_scale(acc_m_s2, OM_R(-1.0)), OM_R(0.0), &down) != OM_OK) {
+        return OM_E_DEGENERATE;
+    }
+    if (mag == NULL || om_v3_normalize(om_v3_cross(down, *mag), OM_R(1e-3) * om_v3_norm(*mag), &east) != OM_OK) {
+        /* no usable heading reference: tilt only, yaw = 0 (ZYX roll/pitch from down) */
+        om_real roll = om_atan2(down.y, down.z);
+        om_real pitch = om_atan2(-down.x, om_sqrt(down.y * down.y + down.z * down.z));
+        *q_ned = om_quat_from_euler(roll, pitch, OM_R(0.0));
+        return mag == NULL ? OM_OK : OM_PARTIAL;
+    }
+    north = om_v3_cross(east, down);
+    /* rows of R (sensor-to-NED) are the earth axes expressed in the sensor frame */
+    r.m[0][0] = north.x; r.m[0][1] = north.y; r.m[0][2] = north.z;
+    r.m[1][0] = east.x;  r.m[1][1] = east.y;  r.m[1][2] = east.z;
+    r.m[2][0] = down.x;  r.m[2][1] = down.y;  r.m[2][2] = down.z;
+    *q_ned = om_quat_from_mat(&r);
+    return OM_OK;
+}
+
+void om_quat_to_paper(om_quat q, om_real qbar[4])
+{
+    qbar[0] = q.x; qbar[1] = q.y; qbar[2] = q.z; qbar[3] = q.w;
+}
+
+om_quat om_quat_from_paper(const om_real qbar[4])
+{
+    return om_q(qbar[3], qbar[0], qbar[1], qbar[2]);
+}
+
+om_mat3 om_paper_attitude_matrix(const om_real qbar[4])
+{
+    /* eq. 3 as printed: [v x] = [[0, vz, -vy], [-vz, 0, vx], [vy, -vx, 0]] */
+    om_real x = qbar[0], y = qbar[1], z = qbar[2], w = qbar[3];
+    om_real s = w * w - (x * x + y * y + z * z);
+    om_real v[3] = {x, y, z};
+    om_mat3 sk = {{{OM_R(0.0), z, -y}, {-z, OM_R(0.0), x}, {y, -x, OM_R(0.0)}}};
+    om_mat3 a;
+    int i, j;
+    for (i = 0; i < 3; i++) {
+        for (j = 0; j < 3; j++) {
+            a.m[i][j] = (i == j ? s : OM_R(0.0)) + OM_R(2.0) * v[i] * v[j] - OM_R(2.0) * w * sk.m[i][j];
+        }
+    }
+    return a;
+}

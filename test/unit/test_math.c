@@ -1,0 +1,196 @@
+/* test_math.c - om_math: conversions, round trips, edge cases. */
+#include "om_test.h"
+#include "openmotion/om_math.h"
+
+/* float build: ~1e-6 relative per op; a chain of a dozen ops stays below 1e-5 */
+#define TOL (OM_REAL_IS_DOUBLE ? 1e-12 : 2e-6)
+#define ANG_TOL (OM_REAL_IS_DOUBLE ? 1e-9 : 1e-3) /* rad: acos-free angle, float ~ sqrt(eps) */
+
+static double ang(om_quat a, om_quat b) { return (double)om_quat_angle(a, b); }
+
+static void test_quat_identity_rotates_nothing(void)
+{
+    om_vec3 v = om_quat_rotate(om_quat_identity(), om_v3(OM_R(1.0), OM_R(2.0), OM_R(3.0)));
+    OM_CHECK_NEAR(v.x, 1.0, TOL);
+    OM_CHECK_NEAR(v.y, 2.0, TOL);
+    OM_CHECK_NEAR(v.z, 3.0, TOL);
+}
+
+static void test_quat_rotate_z90_maps_x_to_y(void)
+{
+    om_quat q = om_quat_from_rotvec(om_v3(OM_R(0.0), OM_R(0.0), OM_PI / OM_R(2.0)));
+    om_vec3 v = om_quat_rotate(q, om_v3(OM_R(1.0), OM_R(0.0), OM_R(0.0)));
+    OM_CHECK_NEAR(v.x, 0.0, 1e-6);
+    OM_CHECK_NEAR(v.y, 1.0, 1e-6);
+    OM_CHECK_NEAR(v.z, 0.0, 1e-6);
+}
+
+static void test_quat_normalize_zero_gives_identity(void)
+{
+    om_quat q = om_quat_normalize(om_q(OM_R(0.0), OM_R(0.0), OM_R(0.0), OM_R(0.0)));
+    OM_CHECK(q.w == OM_R(1.0) && q.x == OM_R(0.0));
+    q = om_quat_normalize(om_q((om_real)NAN, OM_R(0.0), OM_R(1.0), OM_R(0.0)));
+    OM_CHECK(q.w == OM_R(1.0));
+}
+
+static void test_v3_normalize_rejects_zero_and_nan(void)
+{
+    om_vec3 out = om_v3(OM_R(7.0), OM_R(7.0), OM_R(7.0));
+    OM_CHECK(om_v3_normalize(om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0)), OM_R(0.0), &out) == OM_E_DEGENERATE);
+    OM_CHECK(om_v3_normalize(om_v3((om_real)INFINITY, OM_R(0.0), OM_R(0.0)), OM_R(0.0), &out) == OM_E_DEGENERATE);
+    OM_CHECK(out.x == OM_R(7.0));
+    OM_CHECK(om_v3_normalize(om_v3(OM_R(3.0), OM_R(0.0), OM_R(4.0)), OM_R(0.0), &out) == OM_OK);
+    OM_CHECK_NEAR(out.z, 0.8, TOL);
+}
+
+static void test_quat_mat_round_trip_random(void)
+{
+    unsigned s = 12345u;
+    int i;
+    for (i = 0; i < 2000; i++) {
+        om_quat q, q2;
+        om_mat3 r;
+        s = s * 1103515245u + 12345u; q.w = (om_real)((int)(s >> 8) % 2001 - 1000);
+        s = s * 1103515245u + 12345u; q.x = (om_real)((int)(s >> 8) % 2001 - 1000);
+        s = s * 1103515245u + 12345u; q.y = (om_real)((int)(s >> 8) % 2001 - 1000);
+        s = s * 1103515245u + 12345u; q.z = (om_real)((int)(s >> 8) % 2001 - 1000);
+        q = om_quat_normalize(q);
+        r = om_quat_to_mat(q);
+        OM_CHECK_NEAR(om_mat3_det(&r), 1.0, 1e-5);
+        q2 = om_quat_from_mat(&r);
+        OM_CHECK_LE(ang(q, q2), ANG_TOL);
+    }
+}
+
+static void test_quat_from_matrix_near_180deg(void)
+{
+    int axis;
+    for (axis = 0; axis < 3; axis++) {
+        om_vec3 rv = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
+        om_quat q, q2;
+        om_mat3 r;
+        if (axis == 0) rv.x = OM_PI; else if (axis == 1) rv.y = OM_PI; else rv.z = OM_PI;
+        q = om_quat_from_rotvec(rv);
+        r = om_quat_to_mat(q);
+        q2 = om_quat_from_mat(&r);
+        OM_CHECK_LE(ang(q, q2), ANG_TOL);
+    }
+}
+
+static void test_euler_round_trip_and_gimbal_lock(void)
+{
+    om_real r, p, y;
+    om_quat q = om_quat_from_euler(OM_R(0.3), OM_R(-0.7), OM_R(2.5));
+    om_quat_to_euler(q, &r, &p, &y);
+    OM_CHECK_NEAR(r, 0.3, 1e-5);
+    OM_CHECK_NEAR(p, -0.7, 1e-5);
+    OM_CHECK_NEAR(y, 2.5, 1e-5);
+    /* at pitch = +-90 deg only yaw - roll (or yaw + roll) is defined: compare rotations */
+    q = om_quat_from_euler(OM_R(0.4), OM_PI / OM_R(2.0), OM_R(1.0));
+    om_quat_to_euler(q, &r, &p, &y);
+    OM_CHECK(om_isfinite(r) && om_isfinite(p) && om_isfinite(y));
+    OM_CHECK_LE(ang(q, om_quat_from_euler(r, p, y)), 2e-3);
+    q = om_quat_from_euler(OM_R(-0.4), -OM_PI / OM_R(2.0), OM_R(-1.0));
+    om_quat_to_euler(q, &r, &p, &y);
+    OM_CHECK_LE(ang(q, om_quat_from_euler(r, p, y)), 2e-3);
+}
+
+static void test_mrp_round_trip(void)
+{
+    om_quat q = om_quat_from_rotvec(om_v3(OM_R(0.5), OM_R(-1.0), OM_R(2.0)));
+    om_vec3 p = om_quat_to_mrp(q);
+    OM_CHECK_LE((double)om_v3_norm(p), 1.0 + 1e-6);
+    OM_CHECK_LE(ang(q, om_quat_from_mrp(p)), ANG_TOL);
+}
+
+static void test_rotvec_round_trip_small_and_large(void)
+{
+    om_vec3 in[3];
+    int i;
+    in[0] = om_v3(OM_R(1e-7), OM_R(-2e-7), OM_R(3e-8));
+    in[1] = om_v3(OM_R(0.1), OM_R(0.2), OM_R(-0.3));
+    in[2] = om_v3(OM_R(0.0), OM_R(3.0), OM_R(0.0));
+    for (i = 0; i < 3; i++) {
+        om_vec3 o = om_quat_to_rotvec(om_quat_from_rotvec(in[i]));
+        OM_CHECK_NEAR(o.x, in[i].x, 1e-5 * (1.0 + fabs((double)in[i].x)));
+        OM_CHECK_NEAR(o.y, in[i].y, 1e-5 * (1.0 + fabs((double)in[i].y)));
+        OM_CHECK_NEAR(o.z, in[i].z, 1e-5 * (1.0 + fabs((double)in[i].z)));
+    }
+}
+
+static void test_integrate_constant_rate(void)
+{
+    om_quat q = om_quat_identity();
+    int i;
+    for (i = 0; i < 1000; i++) {
+        q = om_quat_integrate(q, om_v3(OM_R(0.0), OM_R(0.0), OM_R(1.0)), OM_R(0.001));
+    }
+    OM_CHECK_LE(ang(q, om_quat_from_rotvec(om_v3(OM_R(0.0), OM_R(0.0), OM_R(1.0)))), 1e-4);
+}
+
+static void test_paper_attitude_matrix_equals_R(void)
+{
+    om_quat q = om_quat_normalize(om_q(OM_R(0.3), OM_R(-0.5), OM_R(0.7), OM_R(0.2)));
+    om_real qb[4];
+    om_mat3 a, r;
+    int i, j;
+    om_quat_to_paper(q, qb);
+    OM_CHECK(qb[3] == q.w && qb[0] == q.x);
+    a = om_paper_attitude_matrix(qb);
+    r = om_quat_to_mat(q);
+    for (i = 0; i < 3; i++)
+        for (j = 0; j < 3; j++) OM_CHECK_NEAR(a.m[i][j], r.m[i][j], 1e-5);
+    OM_CHECK_LE(ang(q, om_quat_from_paper(qb)), 1e-12);
+}
+
+static void test_frame_ned_enu_round_trip(void)
+{
+    om_quat q = om_quat_from_euler(OM_R(0.1), OM_R(0.2), OM_R(0.3));
+    om_quat e = om_quat_from_ned(q, OM_FRAME_ENU);
+    om_vec3 n_ned = om_quat_rotate(q, om_v3(OM_R(1.0), OM_R(0.0), OM_R(0.0)));
+    om_vec3 n_enu = om_quat_rotate(e, om_v3(OM_R(1.0), OM_R(0.0), OM_R(0.0)));
+    /* ENU = (E, N, U) = (NED.y, NED.x, -NED.z) */
+    OM_CHECK_NEAR(n_enu.x, n_ned.y, 1e-6);
+    OM_CHECK_NEAR(n_enu.y, n_ned.x, 1e-6);
+    OM_CHECK_NEAR(n_enu.z, -n_ned.z, 1e-6);
+    OM_CHECK_LE(ang(q, om_quat_to_ned(e, OM_FRAME_ENU)), ANG_TOL);
+}
+
+static void test_acc_mag_attitude_known_values(void)
+{
+    /* level, x north: acc reads -g on z (NED, z down), mag = (20, 0, 45) */
+    om_vec3 m = om_v3(OM_R(20.0), OM_R(0.0), OM_R(45.0));
+    om_quat q, truth = om_quat_from_euler(OM_R(0.2), OM_R(-0.3), OM_R(1.2));
+    om_vec3 a = om_quat_rotate_inv(truth, om_v3(OM_R(0.0), OM_R(0.0), OM_R(-9.81)));
+    om_vec3 ms = om_quat_rotate_inv(truth, m);
+    OM_CHECK(om_quat_from_acc_mag(a, &ms, &q) == OM_OK);
+    OM_CHECK_LE(ang(q, truth), 1e-4);
+    OM_CHECK(om_quat_from_acc_mag(a, NULL, &q) == OM_OK);
+    {
+        om_real r, p;
+        om_quat_to_euler(q, &r, &p, NULL);
+        OM_CHECK_NEAR(r, 0.2, 1e-5);
+        OM_CHECK_NEAR(p, -0.3, 1e-5);
+    }
+    OM_CHECK(om_quat_from_acc_mag(om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0)), &ms, &q) == OM_E_DEGENERATE);
+    /* magnetometer parallel to gravity: tilt only, flagged */
+    OM_CHECK(om_quat_from_acc_mag(a, &a, &q) == OM_PARTIAL);
+}
+
+int main(void)
+{
+    OM_RUN(test_quat_identity_rotates_nothing);
+    OM_RUN(test_quat_rotate_z90_maps_x_to_y);
+    OM_RUN(test_quat_normalize_zero_gives_identity);
+    OM_RUN(test_v3_normalize_rejects_zero_and_nan);
+    OM_RUN(test_quat_mat_round_trip_random);
+    OM_RUN(test_quat_from_matrix_near_180deg);
+    OM_RUN(test_euler_round_trip_and_gimbal_lock);
+    OM_RUN(test_mrp_round_trip);
+    OM_RUN(test_rotvec_round_trip_small_and_large);
+    OM_RUN(test_integrate_constant_rate);
+    OM_RUN(test_paper_attitude_matrix_equals_R);
+    OM_RUN(test_frame_ned_enu_round_trip);
+    OM_RUN(test_acc_mag_attitude_known_values);
+    OM_TEST_END("test_math");
+}

@@ -1,0 +1,14 @@
+#!/usr/bin/env bash
+# bench.sh - `make bench`: the paper's Table 2 measured here, every filter in one run.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+OM=build/openmotion
+log=../shared/data/broad/01_undisturbed_slow_rotation_A.csv
+if [ ! -f "$log" ]; then
+  mkdir -p build/bench
+  log=build/bench/sim.csv
+  $OM sim --preset consumer --trajectory fast --seconds 120 --rate 285.714 --seed 7 --out "$log"
+fi
+echo "== filter updates (9D), $log"
+$OM bench --filter all --in "$log" --passes 9
+for extra in "$@"; do $extra; done
