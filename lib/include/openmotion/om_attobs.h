@@ -1,0 +1,196 @@
+/**
+ * @file om_attobs.h
+ * @brief Shared vector-measurement model of the attitude filters (MEKF, USQUE, particle
+ *        filter): gravity and earth-field references in NED, the physical gates, the
+ *        heading-only magnetometer observation, measurement noise, chi-square NIS test.
+ *
+ * Everything here is a pure function of its arguments except the small learned-field
+ * struct (om_attobs_field), which the filter owns and updates with om_attobs_field_learn().
+ *
+ * Conventions (om_types.h): q is sensor-to-NED, R = om_quat_to_mat(q), v_ned = R v_sensor.
+ *
+ * Gravity. At rest the accelerometer reads the specific force R^T (0, 0, -g): the "up"
+ * direction. Measurement: u = a/|a| (unit, sensor frame), prediction v = R^T (0,0,-1)
+ * (om_attobs_up()). For the body-frame small-angle error of the MEKF/USQUE
+ * (q_true = q_est (x) dq(dtheta), Markley 2003 eq. 8/Crassidis & Markley 2003 eq. 14)
+ *     u = v + [v x] dtheta + noise,   H_att = [v x]          (om_mat3_skew(v))
+ * The component of u along v carries no attitude information; om_attobs_acc_basis() gives
+ * two unit vectors e1, e2 orthogonal to v so that a filter can use the two informative
+ * scalar components z_i = e_i . (u - v), H_i = (e_i x v)^T (sequential scalar updates with
+ * isotropic noise are then exactly the 3-vector update).
+ *
+ * Earth field. NED reference (B cos(dip), 0, B sin(dip)), dip > 0 when the field points
+ * down. Magnitude B and dip are learned online (om_attobs_field) from accepted readings.
+ *
+ * Heading-only magnetometer. The reading is levelled with the current attitude,
+ * m_ned = R m, and only its horizontal direction is used, as a yaw (heading) measurement
+ * about the earth vertical (om_attobs_mag_heading()):
+ *     y = -atan2(m_ned.E, m_ned.N)   (the earth-frame yaw correction, rad),
+ *     h(dtheta) = d . dtheta with d = R^T (0,0,1) (earth down expressed in the sensor frame).
+ * A filter that wants no tilt corruption from a disturbed field must also keep the gain
+ * on the vertical: om_attobs_project_vertical() removes the horizontal (tilt) part of a
+ * body-frame attitude correction. With that, a magnetometer can only ever move heading
+ * (and, through the cross-covariance, the gyro bias).
+ *
+ * Gates (all return OM_ATTOBS_* flags; 0 = reading usable):
+ * - invalid: non-finite or zero-norm vector;
+ * - linear acceleration: ||a| - g| > acc_gate_m_s2;
+ * - magnetic disturbance: ||m| - B|/B > mag_norm_gate or |dip - dip_learned| > mag_dip_gate_rad
+ *   (only once a field has been learned);
+ * - innovation test: NIS = y^T S^-1 y > threshold (om_attobs_nis_scalar / _nis2, OM_CHI2_*).
+ *
+ * Measurement noise from the sensor specification: a white noise std sigma on each axis of
+ * a vector of norm n gives a unit-vector direction noise std sigma/n per axis. The
+ * accelerometer variance is also inflated by the measured linear acceleration,
+ * var = (sigma_acc^2 + acc_adapt * (|a| - g)^2) / |a|^2 (adaptive R).
+ */
+#ifndef OM_ATTOBS_H
+#define OM_ATTOBS_H
+
+#include "om_types.h"
+#include "om_math.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* ---- flags of one observation (OR-ed; 0 = usable) -------------------------- */
+#define OM_ATTOBS_INVALID   0x01u  /**< non-finite or zero-norm reading */
+#define OM_ATTOBS_ACC_GATE  0x02u  /**< ||a| - g| too large: linear acceleration */
+#define OM_ATTOBS_MAG_NORM  0x04u  /**< |m| far from the learned field magnitude */
+#define OM_ATTOBS_MAG_DIP   0x08u  /**< dip angle far from the learned dip */
+#define OM_ATTOBS_NIS       0x10u  /**< innovation failed the chi-square test */
+#define OM_ATTOBS_DEGEN     0x20u  /**< horizontal field too weak for a heading (field ~ vertical) */
+
+/* ---- chi-square thresholds, P(chi2_k > x) = 1 - p ----------------------------- */
+#define OM_CHI2_1DOF_99  OM_R(6.635)
+#define OM_CHI2_1DOF_999 OM_R(10.828)
+#define OM_CHI2_2DOF_99  OM_R(9.210)
+#define OM_CHI2_2DOF_999 OM_R(13.816)
+#define OM_CHI2_3DOF_99  OM_R(11.345)
+#define OM_CHI2_3DOF_999 OM_R(16.266)
+
+/** Measurement-model configuration (copied into each filter's config). */
+typedef struct om_attobs_config {
+    om_real gravity_m_s2;      /**< local gravity, m/s^2 (default 9.80665) */
+    om_real sigma_acc_m_s2;    /**< accelerometer noise std per axis and sample, m/s^2 (> 0) */
+    om_real acc_adapt;         /**< adaptive-R factor on (|a|-g)^2, dimensionless (>= 0) */
+    om_real acc_gate_m_s2;     /**< linear-acceleration gate on ||a| - g|, m/s^2 (> 0) */
+    om_real sigma_mag_ut;      /**< magnetometer noise std per axis and sample, uT (> 0) */
+    om_real mag_norm_gate;     /**< relative gate on ||m| - B| / B (> 0) */
+    om_real mag_dip_gate_rad;  /**< gate on |dip - learned dip|, rad (> 0) */
+    om_real field_tau_s;       /**< time constant of the field learning, s (> 0) */
+    om_real heading_min_ut;    /**< smallest usable horizontal field, uT (> 0) */
+} om_attobs_config;
+
+/** Defaults: a consumer MEMS IMU (about 0.02 m/s^2 and 0.3 uT per sample) with gates
+ *  sized for ~10% magnitude / 4 deg dip disturbances. */
+#define OM_ATTOBS_CONFIG_DEFAULT                                                      \
+    {                                                                                 \
+        OM_GRAVITY_M_S2, OM_R(0.5), OM_R(1.0), OM_R(2.0), OM_R(1.0), OM_R(0.10),    \
+            OM_R(0.07), OM_R(20.0), OM_R(2.0)                                          \
+    }
+
+/** Validate a measurement configuration: OM_OK or OM_E_ARG (NULL, non-finite, out of range). */
+om_status om_attobs_config_check(const om_attobs_config *cfg) OM_WARN_UNUSED;
+
+/** Learned earth field (filter-owned). Zero-initialise or call om_attobs_field_reset(). */
+typedef struct om_attobs_field {
+    om_real norm_ut;    /**< learned magnitude B, uT */
+    om_real dip_rad;    /**< learned dip, rad (> 0: field points down) */
+    om_real age_s;      /**< seconds of accepted readings learned (0 = nothing learned) */
+    om_real dist_s;     /**< seconds of the current uninterrupted disturbance */
+} om_attobs_field;
+
+void om_attobs_field_reset(om_attobs_field *fld);
+/** 1 once a field has been learned (gates active). */
+int om_attobs_field_valid(const om_attobs_field *fld);
+
+/** A checked unit-vector reading. */
+typedef struct om_attobs_vec {
+    om_vec3 u;      /**< unit vector, sensor frame */
+    om_real norm;   /**< |reading| in its unit */
+    om_real var;    /**< variance of each component of u (isotropic), dimensionless */
+} om_attobs_vec;
+
+/* ---- references and predictions ------------------------------------------- */
+/** Up direction (unit) in the sensor frame, R^T (0,0,-1): the accelerometer prediction. */
+om_vec3 om_attobs_up(om_quat q_ned);
+/** Unit earth-field reference in NED, (cos dip, 0, sin dip), from the learned dip
+ *  (dip = 0 while nothing is learned). */
+om_vec3 om_attobs_mag_ref(const om_attobs_field *fld);
+/** Dip angle of a field reading given the up direction in the same frame, rad:
+ *  asin(-m.up/|m|) (positive: field points down). m must be non-zero. */
+om_real om_attobs_dip(om_vec3 m, om_vec3 up);
+
+/* ---- readings and gates ----------------------------------------------------- */
+/** Check an accelerometer reading (valid = finite with norm > 1e-6). Fills *out when the
+ *  vector is valid (even if gated).
+ *  @return 0 (usable) or OM_ATTOBS_INVALID / OM_ATTOBS_ACC_GATE. */
+uint32_t om_attobs_acc(const om_attobs_config *cfg, om_vec3 acc_m_s2, om_attobs_vec *out);
+
+/** Check a magnetometer reading against the learned field. up = estimated up direction in
+ *  the sensor frame (om_attobs_up of the current attitude). Fills *out and *dip_rad when the
+ *  vector is valid. Before any field is learned only validity is checked.
+ *  @return 0 or OM_ATTOBS_INVALID / OM_ATTOBS_MAG_NORM / OM_ATTOBS_MAG_DIP. */
+uint32_t om_attobs_mag(const om_attobs_config *cfg, const om_attobs_field *fld, om_vec3 mag_ut,
+                       om_vec3 up, om_attobs_vec *out, om_real *dip_rad);
+
+/** Learn the field from a reading checked by om_attobs_mag. flags = its result. A usable
+ *  reading moves B and dip towards the measured values with time constant field_tau_s
+ *  (the first sets them; learning is fast while age_s < field_tau_s); a gated one only
+ *  accumulates dist_s. dt_s = time since the previous magnetometer reading.
+ *  relearn_s > 0: a disturbance that lasts longer than relearn_s is accepted as the new
+ *  field (re-learned from scratch); 0 = never. */
+void om_attobs_field_learn(om_attobs_field *fld, const om_attobs_config *cfg, uint32_t flags,
+                           om_real norm_ut, om_real dip_rad, om_real dt_s, om_real relearn_s);
+
+/* ---- heading-only magnetometer observation ------------------------------ */
+typedef struct om_attobs_heading {
+    om_real y_rad;    /**< innovation: earth-frame yaw correction -atan2(m_E, m_N), (-pi, pi] */
+    om_vec3 h;        /**< H for a body-frame small-angle error: R^T (0,0,1) (unit) */
+    om_real var_rad2; /**< measurement variance of y, rad^2 */
+} om_attobs_heading;
+
+/** Heading observation of a (checked) magnetometer reading at attitude q_ned.
+ *  var = sigma_mag^2/|m_h|^2 + tan(dip)^2 tilt_var_rad2 (tilt uncertainty leaks into the
+ *  levelled heading through the vertical field; pass 0 to ignore).
+ *  @return OM_OK, OM_E_ARG (NULL), OM_E_DEGENERATE (|m_h| < heading_min_ut or non-finite;
+ *          *out untouched). */
+om_status om_attobs_mag_heading(const om_attobs_config *cfg, om_quat q_ned, om_vec3 mag_ut,
+                                om_real tilt_var_rad2, om_attobs_heading *out) OM_WARN_UNUSED;
+
+/** Keep only the part of a body-frame attitude correction dtheta that rotates about the
+ *  earth vertical: d (d . dtheta), d = R^T (0,0,1). Used on magnetometer gains so a
+ *  disturbed field cannot change tilt. */
+om_vec3 om_attobs_project_vertical(om_quat q_ned, om_vec3 dtheta);
+
+/** Two unit vectors e1, e2 completing the unit vector v to an orthonormal basis (for the
+ *  two informative scalar components of a unit-vector measurement). */
+void om_attobs_acc_basis(om_vec3 v, om_vec3 *e1, om_vec3 *e2);
+
+/* ---- innovation test ------------------------------------------------------- */
+/** Scalar NIS y^2 / s; +inf-safe: returns a huge value when s <= 0 or non-finite. */
+om_real om_attobs_nis_scalar(om_real y, om_real s);
+/** 2-dof NIS y^T S^-1 y for S = [[s00, s01], [s01, s11]]; huge when S is not PD. */
+om_real om_attobs_nis2(om_real y0, om_real y1, om_real s00, om_real s01, om_real s11);
+/** 3-dof NIS for S packed upper triangle {s00, s01, s02, s11, s12, s22}; huge when not PD. */
+om_real om_attobs_nis3(om_vec3 y, const om_real s[6]);
+/** OM_ATTOBS_NIS when nis > threshold (or not finite), else 0. */
+uint32_t om_attobs_nis_gate(om_real nis, om_real threshold);
+
+/* ---- rejection counters ---------------------------------------------------- */
+/** Per-filter rejection counters; om_attobs_count() adds one observation's flags. */
+typedef struct om_attobs_counters {
+    uint32_t acc_invalid, acc_gated, acc_nis;
+    uint32_t mag_invalid, mag_norm, mag_dip, mag_nis, mag_degenerate;
+} om_attobs_counters;
+
+/** Count one accelerometer (is_mag = 0) or magnetometer (is_mag = 1) observation's flags
+ *  (saturating counters). */
+void om_attobs_count(om_attobs_counters *c, int is_mag, uint32_t flags);
+
+#ifdef __cplusplus
+}
+#endif
+#endif /* OM_ATTOBS_H */

@@ -1,0 +1,298 @@
+/* om_attobs.c - shared vector-measurement model; see om_attobs.h for the equations. */
+#include "openmotion/om_attobs.h"
+
+#define HUGE_NIS OM_R(1e30)
+
+static int pos_finite(om_real x) { return om_isfinite(x) && x > OM_R(0.0); }
+
+om_status om_attobs_config_check(const om_attobs_config *c)
+{
+    if (c == NULL) {
+        return OM_E_ARG;
+    }
+    if (!pos_finite(c->gravity_m_s2) || !pos_finite(c->sigma_acc_m_s2) || !pos_finite(c->acc_gate_m_s2) ||
+        !pos_finite(c->sigma_mag_ut) || !pos_finite(c->mag_norm_gate) || !pos_finite(c->mag_dip_gate_rad) ||
+        !pos_finite(c->field_tau_s) || !pos_finite(c->heading_min_ut)) {
+        return OM_E_ARG;
+    }
+    if (!om_isfinite(c->acc_adapt) || c->acc_adapt < OM_R(0.0)) {
+        return OM_E_ARG;
+    }
+    return OM_OK;
+}
+
+void om_attobs_field_reset(om_attobs_field *fld)
+{
+    if (fld != NULL) {
+        fld->norm_ut = OM_R(0.0);
+        fld->dip_rad = OM_R(0.0);
+        fld->age_s = OM_R(0.0);
+        fld->dist_s = OM_R(0.0);
+    }
+}
+
+int om_attobs_field_valid(const om_attobs_field *fld)
+{
+    return fld != NULL && fld->age_s > OM_R(0.0) && fld->norm_ut > OM_R(0.0);
+}
+
+om_vec3 om_attobs_up(om_quat q)
+{
+    /* third row of R, negated: R^T (0,0,-1) */
+    return om_v3(OM_R(-2.0) * (q.x * q.z - q.w * q.y), OM_R(-2.0) * (q.y * q.z + q.w * q.x),
+                 OM_R(-1.0) + OM_R(2.0) * (q.x * q.x + q.y * q.y));
+}
+
+om_vec3 om_attobs_mag_ref(const om_attobs_field *fld)
+{
+    om_real dip = om_attobs_field_valid(fld) ? fld->dip_rad : OM_R(0.0);
+    return om_v3(om_cos(dip), OM_R(0.0), om_sin(dip));
+}
+
+om_real om_attobs_dip(om_vec3 m, om_vec3 up)
+{
+    om_real n = om_v3_norm(m);
+    om_real s;
+    if (!(n > OM_R(0.0)) || !om_isfinite(n)) {
+        return OM_R(0.0);
+    }
+    s = om_clamp(-om_v3_dot(m, up) / n, OM_R(-1.0), OM_R(1.0));
+    return om_asin(s);
+}
+
+static uint32_t check_vec(om_vec3 v, om_attobs_vec *out)
+{
+    om_real n;
+    if (!om_v3_isfinite(v)) {
+        return OM_ATTOBS_INVALID;
+    }
+    n = om_v3_norm(v);
+    /* a norm that overflows or underflows to 0 carries no direction */
+    if (!om_isfinite(n) || !(n > OM_R(1e-6))) {
+        return OM_ATTOBS_INVALID;
+    }
+    out->u = om_v3_scale(v, OM_R(1.0) / n);
+    out->norm = n;
+    return 0u;
+}
+
+uint32_t om_attobs_acc(const om_attobs_config *cfg, om_vec3 acc, om_attobs_vec *out)
+{
+    om_attobs_vec tmp;
+    om_real e;
+    if (cfg == NULL || check_vec(acc, &tmp) != 0u) {
+        return OM_ATTOBS_INVALID;
+    }
+    e = tmp.norm - cfg->gravity_m_s2;
+    /* adaptive R: the measured linear acceleration is a lower bound of the unmodelled one */
+    tmp.var = (cfg->sigma_acc_m_s2 * cfg->sigma_acc_m_s2 + cfg->acc_adapt * e * e) / (tmp.norm * tmp.norm);
+    if (out != NULL) {
+        *out = tmp;
+    }
+    return om_fabs(e) > cfg->acc_gate_m_s2 ? OM_ATTOBS_ACC_GATE : 0u;
+}
+
+uint32_t om_attobs_mag(const om_attobs_config *cfg, const om_attobs_field *fld, om_vec3 mag, om_vec3 up,
+                       om_attobs_vec *out, om_real *dip_rad)
+{
+    om_attobs_vec tmp;
+    om_real dip;
+    uint32_t fl = 0u;
+    if (cfg == NULL || check_vec(mag, &tmp) != 0u) {
+        return OM_ATTOBS_INVALID;
+    }
+    tmp.var = cfg->sigma_mag_ut * cfg->sigma_mag_ut / (tmp.norm * tmp.norm);
+    dip = om_attobs_dip(mag, up);
+    if (om_attobs_field_valid(fld)) {
+        if (om_fabs(tmp.norm - fld->norm_ut) > cfg->mag_norm_gate * fld->norm_ut) {
+            fl |= OM_ATTOBS_MAG_NORM;
+        }
+        if (om_fabs(dip - fld->dip_rad) > cfg->mag_dip_gate_rad) {
+            fl |= OM_ATTOBS_MAG_DIP;
+        }
+    }
+    if (out != NULL) {
+        *out = tmp;
+    }
+    if (dip_rad != NULL) {
+        *dip_rad = dip;
+    }
+    return fl;
+}
+
+void om_attobs_field_learn(om_attobs_field *fld, const om_attobs_config *cfg, uint32_t flags, om_real norm_ut,
+                           om_real dip_rad, om_real dt_s, om_real relearn_s)
+{
+    om_real a, tau;
+    if (fld == NULL || cfg == NULL || (flags & OM_ATTOBS_INVALID) != 0u || !om_isfinite(norm_ut) ||
+        !om_isfinite(dip_rad) || !(norm_ut > OM_R(0.0))) {
+        return;
+    }
+    if (!om_isfinite(dt_s) || dt_s < OM_R(0.0)) {
+        dt_s = OM_R(0.0);
+    }
+    if ((flags & (OM_ATTOBS_MAG_NORM | OM_ATTOBS_MAG_DIP)) != 0u) {
+        fld->dist_s += dt_s;
+        if (relearn_s > OM_R(0.0) && fld->dist_s > relearn_s) {
+            /* a "disturbance" this long is the new field: start learning again */
+            fld->norm_ut = norm_ut;
+            fld->dip_rad = dip_rad;
+            fld->age_s = OM_R(1e-6);
+            fld->dist_s = OM_R(0.0);
+        }
+        return;
+    }
+    fld->dist_s = OM_R(0.0);
+    if (!om_attobs_field_valid(fld)) {
+        fld->norm_ut = norm_ut;
+        fld->dip_rad = dip_rad;
+        fld->age_s = OM_R(1e-6);
+        return;
+    }
+    /* running mean while young (time constant = age), exponential forgetting afterwards */
+    fld->age_s += dt_s;
+    tau = fld->age_s < cfg->field_tau_s ? fld->age_s : cfg->field_tau_s;
+    a = dt_s / (tau + dt_s);
+    fld->norm_ut += a * (norm_ut - fld->norm_ut);
+    fld->dip_rad += a * (dip_rad - fld->dip_rad);
+    if (fld->age_s > OM_R(1e6)) {
+        fld->age_s = OM_R(1e6); /* keep float resolution for the increments */
+    }
+}
+
+om_status om_attobs_mag_heading(const om_attobs_config *cfg, om_quat q, om_vec3 mag, om_real tilt_var_rad2,
+                                om_attobs_heading *out)
+{
+    om_vec3 m;
+    om_real mh2, tn;
+    if (cfg == NULL || out == NULL) {
+        return OM_E_ARG;
+    }
+    m = om_quat_rotate(q, mag); /* levelled reading, NED */
+    mh2 = m.x * m.x + m.y * m.y;
+    if (!om_isfinite(mh2) || !(mh2 >= cfg->heading_min_ut * cfg->heading_min_ut)) {
+        return OM_E_DEGENERATE;
+    }
+    /* tan^2(dip) = m_D^2 / m_h^2 */
+    tn = m.z * m.z / mh2;
+    if (!om_isfinite(tilt_var_rad2) || tilt_var_rad2 < OM_R(0.0)) {
+        tilt_var_rad2 = OM_R(0.0);
+    }
+    out->y_rad = -om_atan2(m.y, m.x);
+    out->h = om_v3_scale(om_attobs_up(q), OM_R(-1.0)); /* d = R^T (0,0,1) = -up */
+    out->var_rad2 = cfg->sigma_mag_ut * cfg->sigma_mag_ut / mh2 + tn * tilt_var_rad2;
+    return OM_OK;
+}
+
+om_vec3 om_attobs_project_vertical(om_quat q, om_vec3 dtheta)
+{
+    om_vec3 d = om_v3_scale(om_attobs_up(q), OM_R(-1.0));
+    return om_v3_scale(d, om_v3_dot(d, dtheta));
+}
+
+void om_attobs_acc_basis(om_vec3 v, om_vec3 *e1, om_vec3 *e2)
+{
+    om_vec3 a, t;
+    om_real n;
+    /* cross with the axis least aligned with v: |t| >= sqrt(2/3) for unit v */
+    if (om_fabs(v.x) <= om_fabs(v.y) && om_fabs(v.x) <= om_fabs(v.z)) {
+        a = om_v3(OM_R(1.0), OM_R(0.0), OM_R(0.0));
+    } else if (om_fabs(v.y) <= om_fabs(v.z)) {
+        a = om_v3(OM_R(0.0), OM_R(1.0), OM_R(0.0));
+    } else {
+        a = om_v3(OM_R(0.0), OM_R(0.0), OM_R(1.0));
+    }
+    t = om_v3_cross(v, a);
+    n = om_v3_norm(t);
+    if (!(n > OM_R(0.0)) || !om_isfinite(n)) {
+        t = om_v3(OM_R(0.0), OM_R(0.0), OM_R(1.0));
+        n = OM_R(1.0);
+    }
+    t = om_v3_scale(t, OM_R(1.0) / n);
+    if (e1 != NULL) {
+        *e1 = t;
+    }
+    if (e2 != NULL) {
+        *e2 = om_v3_cross(v, t);
+    }
+}
+
+om_real om_attobs_nis_scalar(om_real y, om_real s)
+{
+    om_real r;
+    if (!(s > OM_R(0.0)) || !om_isfinite(s) || !om_isfinite(y)) {
+        return HUGE_NIS;
+    }
+    r = y * y / s;
+    return om_isfinite(r) ? r : HUGE_NIS;
+}
+
+om_real om_attobs_nis2(om_real y0, om_real y1, om_real s00, om_real s01, om_real s11)
+{
+    om_real det = s00 * s11 - s01 * s01;
+    om_real r;
+    if (!(s00 > OM_R(0.0)) || !(det > OM_R(0.0)) || !om_isfinite(det)) {
+        return HUGE_NIS;
+    }
+    r = (s11 * y0 * y0 - OM_R(2.0) * s01 * y0 * y1 + s00 * y1 * y1) / det;
+    return om_isfinite(r) ? r : HUGE_NIS;
+}
+
+om_real om_attobs_nis3(om_vec3 y, const om_real s[6])
+{
+    /* LDL^T of the packed symmetric S; not PD => huge */
+    om_real d0, l10, l20, d1, l21, d2, z0, z1, z2, r;
+    if (s == NULL) {
+        return HUGE_NIS;
+    }
+    d0 = s[0];
+    if (!(d0 > OM_R(0.0))) {
+        return HUGE_NIS;
+    }
+    l10 = s[1] / d0;
+    l20 = s[2] / d0;
+    d1 = s[3] - l10 * s[1];
+    if (!(d1 > OM_R(0.0))) {
+        return HUGE_NIS;
+    }
+    l21 = (s[4] - l20 * s[1]) / d1;
+    d2 = s[5] - l20 * s[2] - l21 * l21 * d1;
+    if (!(d2 > OM_R(0.0))) {
+        return HUGE_NIS;
+    }
+    z0 = y.x;
+    z1 = y.y - l10 * z0;
+    z2 = y.z - l20 * z0 - l21 * z1;
+    r = z0 * z0 / d0 + z1 * z1 / d1 + z2 * z2 / d2;
+    return om_isfinite(r) ? r : HUGE_NIS;
+}
+
+uint32_t om_attobs_nis_gate(om_real nis, om_real threshold)
+{
+    return (om_isfinite(nis) && nis <= threshold) ? 0u : OM_ATTOBS_NIS;
+}
+
+static void inc(uint32_t *c)
+{
+    if (*c != 0xFFFFFFFFu) {
+        (*c)++;
+    }
+}
+
+void om_attobs_count(om_attobs_counters *c, int is_mag, uint32_t fl)
+{
+    if (c == NULL || fl == 0u) {
+        return;
+    }
+    if (!is_mag) {
+        if (fl & OM_ATTOBS_INVALID) { inc(&c->acc_invalid); }
+        if (fl & OM_ATTOBS_ACC_GATE) { inc(&c->acc_gated); }
+        if (fl & OM_ATTOBS_NIS) { inc(&c->acc_nis); }
+    } else {
+        if (fl & OM_ATTOBS_INVALID) { inc(&c->mag_invalid); }
+        if (fl & OM_ATTOBS_MAG_NORM) { inc(&c->mag_norm); }
+        if (fl & OM_ATTOBS_MAG_DIP) { inc(&c->mag_dip); }
+        if (fl & OM_ATTOBS_NIS) { inc(&c->mag_nis); }
+        if (fl & OM_ATTOBS_DEGEN) { inc(&c->mag_degenerate); }
+    }
+}
