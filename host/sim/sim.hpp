@@ -19,6 +19,8 @@ struct SensorErr {
     double cross_std = 0;         // S off-diagonal cross-axis terms N(0, cross_std)
     double misalign_std_rad = 0;  // M's alpha angles N(0, misalign_std)
     double hard_iron_ut = 0;      // mag only: |b| of a random hard-iron offset
+    double noise_std = 0;         // white noise as a per-sample std, unit; used instead of
+                                  // noise_density when > 0 (the paper's Table 1 form)
 };
 
 struct Spec {
@@ -32,6 +34,11 @@ struct Spec {
 // (strong noise), plus "ideal" (no noise) for tests. Numbers documented in sim.cpp and README.
 bool preset(const std::string &name, Spec &out);
 std::vector<std::string> preset_names();
+// Trajectory names accepted by Config::trajectory, and a one-line description of each.
+std::vector<std::string> trajectory_names();
+std::string trajectory_help(const std::string &name);
+// White-noise std per sample of one sensor at rate_hz (noise_std, or density * sqrt(rate)).
+double noise_std_per_sample(const SensorErr &e, double rate_hz);
 
 struct Config {
     std::string preset = "consumer";
@@ -55,6 +62,10 @@ struct Output {
     std::vector<uint8_t> mag_disturbed;  // 1 where a magnetic disturbance is applied
     // the true calibration parameters used, corrected = K (raw - b), per sensor
     double acc_K[3][3], acc_b[3], gyro_K[3][3], gyro_b0[3], mag_K[3][3], mag_b[3];
+    // (additions) true raw-domain biases at each sample (random walk; mag includes hard iron),
+    // and the earth field used (NED, uT)
+    std::vector<om_vec3> acc_bias, mag_bias;
+    double field_ned[3];
 };
 
 bool simulate(const Config &cfg, Output &out, std::string &err);
