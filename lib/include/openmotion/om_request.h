@@ -1,0 +1,136 @@
+/**
+ * @file om_request.h
+ * @brief REQUEST: recursive QUEST (Bar-Itzhack 1996), and one-shot QUEST (Shuster 1981).
+ *
+ * Wahba's problem for the vector pairs b_i (sensor) ~ R r_i (earth): maximise
+ * g(q) = q^T K q with Davenport's K (paper eqs. 13-15). REQUEST keeps K (through its
+ * 3x3 attitude profile matrix B) between observations: propagation with the gyro's
+ * rotation (K <- Phi K Phi^T, paper's REQUEST step), then fading-memory blending with new
+ * observations, K <- (rho m K + dK) / (rho m + dm), and the optimal quaternion as the
+ * eigenvector of K's largest eigenvalue found as QUEST does (Newton-Raphson on the
+ * characteristic polynomial, capped, with a Jacobi eigen-solver as fallback, and Shuster's
+ * sequential rotations near 180 deg).
+ *
+ * Observations: gravity from the accelerometer, and the magnetometer's component
+ * orthogonal to gravity paired with magnetic north, so the magnetometer sets heading
+ * only. REQUEST has no bias state (the paper says so); this implementation offers an
+ * optional gyro-bias estimate learned at rest (config.estimate_bias).
+ */
+#ifndef OM_REQUEST_H
+#define OM_REQUEST_H
+
+#include "om_types.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/** Flags of the last update (om_request_get_flags). */
+#define OM_REQUEST_REJECT_ACC 0x01u   /**< accelerometer reading not finite / zero */
+#define OM_REQUEST_GATE_ACC 0x02u     /**< | |a| - g | too large: linear acceleration */
+#define OM_REQUEST_REJECT_MAG 0x04u   /**< magnetometer reading not finite / zero / parallel to g */
+#define OM_REQUEST_GATE_MAG 0x08u     /**< |m| or dip far from the learned field: disturbance */
+#define OM_REQUEST_REJECT_GYRO 0x10u  /**< gyro not finite: sample rejected */
+#define OM_REQUEST_BAD_DT 0x20u       /**< dt <= 0 or > max_dt_s: no propagation */
+#define OM_REQUEST_AT_REST 0x40u      /**< rest detected (bias learning active) */
+#define OM_REQUEST_FALLBACK 0x80u     /**< eigen-solver fell back to Jacobi */
+
+typedef struct om_request_config {
+    om_frame frame;            /**< earth frame of get_quat/set_quat (default NED) */
+    int use_mag;               /**< 1: 9D, 0: 6D (heading held by the gyro) (default 1) */
+    om_real memory_s;          /**< fading-memory time constant tau, s: rho = exp(-dt/tau) (default 1.5) */
+    om_real weight_acc;        /**< weight of a gravity observation (default 1) */
+    om_real weight_mag;        /**< weight of a heading observation (default 0.25) */
+    om_real weight_hold;       /**< 6D: weight of the heading-hold pseudo-observation (default 0.25) */
+    om_real acc_lp_tau_s;      /**< low-pass of the specific force in the earth frame, s: linear
+                                    accelerations average out there, gravity does not (0 = raw) (default 1) */
+    om_real acc_gate_m_s2;     /**< gravity used while | |a| - g | <= gate, m/s^2 (default 1.5) */
+    om_real mag_gate_rel;      /**< field used while | |m|/B - 1 | <= gate (default 0.15) */
+    om_real mag_dip_gate_rad;  /**< ... and |dip - learned dip| <= gate, rad (default 0.14, 8 deg) */
+    om_real field_tau_s;       /**< time constant learning |B| and dip, s (default 20) */
+    int estimate_bias;         /**< 1: learn the gyro bias at rest (default 1) */
+    om_real rest_gyro_rad_s;   /**< rest: |gyro - bias| below this (default 0.035, 2 deg/s) */
+    om_real rest_acc_m_s2;     /**< rest: | |a| - g | below this (default 0.25) */
+    om_real rest_time_s;       /**< rest must last this long before bias learning (default 0.5) */
+    om_real bias_tau_s;        /**< time constant of the bias average at rest, s (default 2) */
+    om_real max_bias_rad_s;    /**< bias estimate clamp, rad/s (default 0.1) */
+    om_real max_dt_s;          /**< larger time steps are refused, s (default 0.25) */
+    int newton_max_iter;       /**< QUEST Newton-Raphson iteration cap (default 8) */
+} om_request_config;
+
+#define OM_REQUEST_CONFIG_DEFAULT                                                          \
+    {                                                                                      \
+        OM_FRAME_NED, 1, OM_R(1.5), OM_R(1.0), OM_R(0.25), OM_R(0.25), OM_R(1.0), OM_R(1.5), \
+            OM_R(0.15), OM_R(0.14), OM_R(20.0), 1, OM_R(0.035), OM_R(0.25), OM_R(0.5),     \
+            OM_R(2.0), OM_R(0.1), OM_R(0.25), 8                                            \
+    }
+
+/** Counters since init (monotonic, saturating). */
+typedef struct om_request_stats {
+    uint32_t updates;
+    uint32_t rejected_samples;  /**< gyro not finite or bad dt */
+    uint32_t acc_rejected;      /**< not finite / zero */
+    uint32_t acc_gated;
+    uint32_t mag_rejected;
+    uint32_t mag_gated;
+    uint32_t fallbacks;         /**< Jacobi fallback used */
+    uint32_t rotations;         /**< Shuster sequential rotation used */
+} om_request_stats;
+
+/** REQUEST state: caller-owned, members private. */
+typedef struct om_request {
+    om_request_config cfg;
+    om_real b[3][3];      /* normalised attitude profile matrix B (K = K(B)), NED */
+    om_real m;            /* accumulated weight (fading) */
+    om_quat q;            /* sensor-to-NED estimate */
+    om_real lambda;       /* last largest eigenvalue (Newton warm start) */
+    om_vec3 bias;         /* gyro bias estimate, rad/s */
+    om_vec3 acc_e;        /* earth-frame low-passed specific force, NED, m/s^2 */
+    om_real rest_s;       /* time at rest so far */
+    om_real field_ut;     /* learned field magnitude */
+    om_real dip_sin;      /* learned sin(dip) */
+    uint32_t t_prev_us;
+    uint8_t initialised;
+    uint8_t have_t;
+    uint8_t have_field;
+    uint8_t pad;
+    uint32_t flags;
+    om_request_stats stats;
+} om_request;
+
+/** Validate cfg and initialise. OM_E_ARG for NULL or out-of-range values. */
+om_status om_request_init(om_request *f, const om_request_config *cfg) OM_WARN_UNUSED;
+/** Forget the attitude, K, bias and learned field; keep the config. */
+void om_request_reset(om_request *f);
+/** Start from a caller-given attitude (in cfg.frame); K is seeded with it. */
+om_status om_request_set_quat(om_request *f, om_quat q) OM_WARN_UNUSED;
+/**
+ * One sample. @return OM_OK; OM_PARTIAL when the acc or mag reading was rejected or gated
+ * (flags say which); OM_E_INPUT when the sample was refused (gyro not finite, bad dt) with
+ * the state unchanged; OM_E_NODATA before the first usable accelerometer reading; OM_E_ARG.
+ */
+om_status om_request_update(om_request *f, const om_imu_sample *s);
+om_quat om_request_get_quat(const om_request *f);
+om_vec3 om_request_get_bias(const om_request *f);
+uint32_t om_request_get_flags(const om_request *f);
+const om_request_stats *om_request_get_stats(const om_request *f);
+
+/**
+ * One-shot QUEST: the attitude R (sensor-to-earth) best mapping b_i onto r_i in Wahba's
+ * weighted least-squares sense. Vectors need not be unit (they are normalised); weights > 0.
+ * @param n number of pairs (1..16)
+ * @return OM_OK; OM_E_DEGENERATE for fewer than two independent directions (a single pair,
+ *         parallel vectors), or a zero/non-finite vector; OM_E_ARG.
+ * @param lambda_out optional: the largest eigenvalue of K (normalised weights: <= 1)
+ */
+om_status om_quest_solve(const om_vec3 *b, const om_vec3 *r, const om_real *w, int n, om_quat *q,
+                         om_real *lambda_out) OM_WARN_UNUSED;
+
+/** Davenport's K (paper eq. 14) of a profile matrix B, in scalar-first order: g(q) = q^T K q
+ *  for q = (w, x, y, z) Hamilton sensor-to-earth. Exposed for tests and the reference. */
+void om_request_k_from_b(const om_mat3 *b, om_real k[4][4]);
+
+#ifdef __cplusplus
+}
+#endif
+#endif /* OM_REQUEST_H */

@@ -1,0 +1,278 @@
+/* test_request.c - QUEST / REQUEST: known answers, 180 deg cases, degenerate geometry,
+ * recursion vs batch, bad input. */
+#include "om_test.h"
+#include "openmotion/om_math.h"
+#include "openmotion/om_request.h"
+
+/* float: QUEST's characteristic-polynomial route loses ~sqrt(eps) on the eigenvector near
+ * multiple roots; 1e-3 rad (0.06 deg) is 10x the worst seen, double 1e-7 */
+#define QTOL (OM_REAL_IS_DOUBLE ? 1e-7 : 1e-3)
+
+static double ang(om_quat a, om_quat b) { return (double)om_quat_angle(a, b); }
+
+static void observe(om_quat truth, const om_vec3 *r, om_vec3 *b, int n)
+{
+    int i;
+    for (i = 0; i < n; i++) {
+        b[i] = om_quat_rotate_inv(truth, r[i]); /* b = R^T r */
+    }
+}
+
+static void test_quest_identity_two_vectors(void)
+{
+    om_vec3 r[2], b[2];
+    om_real w[2] = {OM_R(1.0), OM_R(1.0)};
+    om_quat q;
+    om_real lam;
+    r[0] = om_v3(OM_R(0.0), OM_R(0.0), OM_R(1.0));
+    r[1] = om_v3(OM_R(1.0), OM_R(0.0), OM_R(0.0));
+    observe(om_quat_identity(), r, b, 2);
+    OM_CHECK(om_quest_solve(b, r, w, 2, &q, &lam) == OM_OK);
+    OM_CHECK_LE(ang(q, om_quat_identity()), QTOL);
+    OM_CHECK_NEAR(lam, 1.0, 1e-5); /* noise-free: lambda_max = sum of normalised weights */
+}
+
+static void test_quest_known_rotation_hand_computed(void)
+{
+    /* 90 deg about z: earth x is seen on sensor -y, earth z stays on sensor z */
+    om_vec3 r[2], b[2];
+    om_real w[2] = {OM_R(2.0), OM_R(1.0)};
+    om_quat q;
+    r[0] = om_v3(OM_R(1.0), OM_R(0.0), OM_R(0.0));
+    r[1] = om_v3(OM_R(0.0), OM_R(0.0), OM_R(1.0));
+    b[0] = om_v3(OM_R(0.0), OM_R(-1.0), OM_R(0.0));
+    b[1] = om_v3(OM_R(0.0), OM_R(0.0), OM_R(1.0));
+    OM_CHECK(om_quest_solve(b, r, w, 2, &q, NULL) == OM_OK);
+    OM_CHECK_LE(ang(q, om_q(OM_R(0.70710678), OM_R(0.0), OM_R(0.0), OM_R(0.70710678))), QTOL);
+}
+
+static void test_quest_180deg_about_each_axis(void)
+{
+    om_vec3 r[3], b[3];
+    om_real w[3] = {OM_R(1.0), OM_R(0.5), OM_R(0.25)};
+    int axis;
+    r[0] = om_v3(OM_R(0.0), OM_R(0.0), OM_R(1.0));
+    r[1] = om_v3(OM_R(0.6), OM_R(0.8), OM_R(0.0));
+    r[2] = om_v3(OM_R(0.0), OM_R(1.0), OM_R(0.3));
+    for (axis = 0; axis < 3; axis++) {
+        om_quat truth = om_q(OM_R(0.0), axis == 0 ? OM_R(1.0) : OM_R(0.0), axis == 1 ? OM_R(1.0) : OM_R(0.0),
+                             axis == 2 ? OM_R(1.0) : OM_R(0.0));
+        om_quat q;
+        observe(truth, r, b, 3);
+        OM_CHECK(om_quest_solve(b, r, w, 3, &q, NULL) == OM_OK);
+        OM_CHECK_LE(ang(q, truth), QTOL);
+        /* and just short of 180 deg, where gamma is small but not zero */
+        truth = om_quat_from_rotvec(om_v3(axis == 0 ? OM_R(3.1) : OM_R(0.0), axis == 1 ? OM_R(3.1) : OM_R(0.0),
+                                          axis == 2 ? OM_R(3.1) : OM_R(0.0)));
+        observe(truth, r, b, 3);
+        OM_CHECK(om_quest_solve(b, r, w, 3, &q, NULL) == OM_OK);
+        OM_CHECK_LE(ang(q, truth), QTOL);
+    }
+}
+
+static void test_quest_random_attitudes(void)
+{
+    unsigned s = 99u;
+    int i;
+    for (i = 0; i < 500; i++) {
+        om_vec3 r[2], b[2];
+        om_real w[2] = {OM_R(1.0), OM_R(0.3)};
+        om_quat truth, q;
+        s = s * 1664525u + 1013904223u;
+        truth = om_quat_from_rotvec(om_v3((om_real)((int)(s >> 20) - 2048) / OM_R(660.0),
+                                          (om_real)((int)((s >> 8) & 4095u) - 2048) / OM_R(660.0),
+                                          (om_real)((int)(s & 255u) - 128) / OM_R(41.0)));
+        r[0] = om_v3(OM_R(0.0), OM_R(0.0), OM_R(1.0));
+        r[1] = om_v3(OM_R(0.5), OM_R(0.0), OM_R(0.866));
+        observe(truth, r, b, 2);
+        OM_CHECK(om_quest_solve(b, r, w, 2, &q, NULL) == OM_OK);
+        OM_CHECK_LE(ang(q, truth), QTOL);
+    }
+}
+
+static void test_quest_refuses_degenerate_geometry(void)
+{
+    om_vec3 r[2], b[2];
+    om_real w[2] = {OM_R(1.0), OM_R(1.0)};
+    om_quat q = om_quat_identity();
+    r[0] = om_v3(OM_R(0.0), OM_R(0.0), OM_R(1.0));
+    r[1] = om_v3(OM_R(0.0), OM_R(0.0), OM_R(2.0)); /* parallel */
+    b[0] = r[0];
+    b[1] = r[1];
+    OM_CHECK(om_quest_solve(b, r, w, 2, &q, NULL) == OM_E_DEGENERATE);
+    OM_CHECK(om_quest_solve(b, r, w, 1, &q, NULL) == OM_E_DEGENERATE); /* a single vector */
+    b[1] = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
+    OM_CHECK(om_quest_solve(b, r, w, 2, &q, NULL) == OM_E_DEGENERATE);
+    b[1] = om_v3((om_real)NAN, OM_R(0.0), OM_R(1.0));
+    OM_CHECK(om_quest_solve(b, r, w, 2, &q, NULL) == OM_E_DEGENERATE);
+    OM_CHECK(om_quat_isfinite(q));
+    OM_CHECK(om_quest_solve(b, r, w, 0, &q, NULL) == OM_E_ARG);
+}
+
+static void test_request_propagation_equals_phi_k_phit(void)
+{
+    /* K(R(dq)^T B) == Phi K(B) Phi^T with Phi the right-multiplication matrix of dq */
+    om_mat3 b, rb, rd;
+    om_real k[4][4], k2[4][4], pk[4][4], phi[4][4];
+    om_quat dq = om_quat_from_rotvec(om_v3(OM_R(0.2), OM_R(-0.1), OM_R(0.3)));
+    int i, j, l;
+    for (i = 0; i < 3; i++)
+        for (j = 0; j < 3; j++) b.m[i][j] = (om_real)(i * 3 + j + 1) / OM_R(10.0) - OM_R(0.3) * (om_real)(i == j);
+    rd = om_quat_to_mat(dq);
+    for (i = 0; i < 3; i++)
+        for (j = 0; j < 3; j++) rb.m[i][j] = rd.m[0][i] * b.m[0][j] + rd.m[1][i] * b.m[1][j] + rd.m[2][i] * b.m[2][j];
+    om_request_k_from_b(&b, k);
+    om_request_k_from_b(&rb, k2);
+    /* q (x) dq = Phi q: columns of Phi are e_i (x) dq */
+    for (j = 0; j < 4; j++) {
+        om_quat e = om_q(j == 0 ? OM_R(1.0) : OM_R(0.0), j == 1 ? OM_R(1.0) : OM_R(0.0), j == 2 ? OM_R(1.0) : OM_R(0.0),
+                         j == 3 ? OM_R(1.0) : OM_R(0.0));
+        om_quat c = om_quat_mul(e, dq);
+        phi[0][j] = c.w; phi[1][j] = c.x; phi[2][j] = c.y; phi[3][j] = c.z;
+    }
+    for (i = 0; i < 4; i++)
+        for (j = 0; j < 4; j++) {
+            pk[i][j] = OM_R(0.0);
+            for (l = 0; l < 4; l++) {
+                int m;
+                for (m = 0; m < 4; m++) pk[i][j] += phi[i][l] * k[l][m] * phi[j][m];
+            }
+        }
+    for (i = 0; i < 4; i++)
+        for (j = 0; j < 4; j++) OM_CHECK_NEAR(pk[i][j], k2[i][j], 1e-5);
+}
+
+static om_imu_sample sample_at(om_quat truth, uint32_t t_us, om_vec3 gyro)
+{
+    om_imu_sample s;
+    s.t_us = t_us;
+    s.has = OM_HAS_GYRO | OM_HAS_ACC | OM_HAS_MAG;
+    s.gyro_rad_s = gyro;
+    s.acc_m_s2 = om_quat_rotate_inv(truth, om_v3(OM_R(0.0), OM_R(0.0), -OM_GRAVITY_M_S2));
+    s.mag_ut = om_quat_rotate_inv(truth, om_v3(OM_R(20.0), OM_R(0.0), OM_R(45.0)));
+    return s;
+}
+
+static void test_request_static_equals_batch_quest(void)
+{
+    /* no motion, fading factor -> 1: the recursion is the batch solution of the same vectors */
+    om_request f;
+    om_request_config c = OM_REQUEST_CONFIG_DEFAULT;
+    om_quat truth = om_quat_from_euler(OM_R(0.3), OM_R(-0.2), OM_R(1.0));
+    om_vec3 r[2], b[2];
+    om_real w[2];
+    om_quat qb;
+    int i;
+    c.memory_s = OM_R(1e3);
+    c.estimate_bias = 0;
+    OM_CHECK(om_request_init(&f, &c) == OM_OK);
+    for (i = 0; i < 200; i++) {
+        om_imu_sample s = sample_at(truth, (uint32_t)i * 10000u, om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0)));
+        OM_CHECK(om_request_update(&f, &s) == OM_OK);
+    }
+    r[0] = om_v3(OM_R(0.0), OM_R(0.0), OM_R(1.0));
+    r[1] = om_v3(OM_R(1.0), OM_R(0.0), OM_R(0.0));
+    observe(truth, r, b, 2);
+    w[0] = c.weight_acc;
+    w[1] = c.weight_mag;
+    OM_CHECK(om_quest_solve(b, r, w, 2, &qb, NULL) == OM_OK);
+    OM_CHECK_LE(ang(om_request_get_quat(&f), qb), QTOL);
+    OM_CHECK_LE(ang(om_request_get_quat(&f), truth), QTOL);
+}
+
+static void test_request_tracks_rotation_through_180deg(void)
+{
+    /* constant 1 rad/s about each axis for 4 s: passes 180 deg, where Shuster's rotations act */
+    int axis;
+    for (axis = 0; axis < 3; axis++) {
+        om_request f;
+        om_request_config c = OM_REQUEST_CONFIG_DEFAULT;
+        om_vec3 w = om_v3(axis == 0 ? OM_R(1.0) : OM_R(0.0), axis == 1 ? OM_R(1.0) : OM_R(0.0),
+                          axis == 2 ? OM_R(1.0) : OM_R(0.0));
+        om_quat truth = om_quat_identity();
+        double worst = 0.0;
+        int i;
+        c.estimate_bias = 0;
+        OM_CHECK(om_request_init(&f, &c) == OM_OK);
+        for (i = 0; i < 400; i++) {
+            om_imu_sample s = sample_at(truth, (uint32_t)i * 10000u, w);
+            (void)om_request_update(&f, &s);
+            if (ang(om_request_get_quat(&f), truth) > worst) worst = ang(om_request_get_quat(&f), truth);
+            truth = om_quat_integrate(truth, w, OM_R(0.01));
+        }
+        OM_CHECK_LE(worst, 2e-3);
+        OM_CHECK(om_request_get_stats(&f)->rotations > 0u);
+    }
+}
+
+static void test_request_rejects_nan_and_bad_dt(void)
+{
+    om_request f, g;
+    om_request_config c = OM_REQUEST_CONFIG_DEFAULT;
+    om_quat truth = om_quat_from_euler(OM_R(0.1), OM_R(0.2), OM_R(0.3));
+    om_imu_sample s;
+    int i;
+    OM_CHECK(om_request_init(&f, &c) == OM_OK);
+    OM_CHECK(om_request_init(&g, &c) == OM_OK);
+    for (i = 0; i < 100; i++) {
+        om_vec3 w = om_v3(OM_R(0.1), OM_R(-0.05), OM_R(0.2));
+        s = sample_at(truth, (uint32_t)i * 5000u, w);
+        (void)om_request_update(&f, &s);
+        (void)om_request_update(&g, &s);
+        truth = om_quat_integrate(truth, w, OM_R(0.005));
+        if (i == 50) {
+            om_imu_sample bad = s;
+            om_quat before = om_request_get_quat(&f);
+            bad.gyro_rad_s.y = (om_real)NAN;
+            OM_CHECK(om_request_update(&f, &bad) == OM_E_INPUT);
+            OM_CHECK(om_request_get_quat(&f).w == before.w && om_request_get_quat(&f).x == before.x &&
+                     om_request_get_quat(&f).y == before.y && om_request_get_quat(&f).z == before.z);
+            bad = s;
+            bad.acc_m_s2 = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
+            bad.mag_ut.x = (om_real)INFINITY;
+            bad.t_us = s.t_us; /* same time stamp: dt = 0 is refused */
+            OM_CHECK(om_request_update(&f, &bad) == OM_E_INPUT);
+            OM_CHECK(om_request_get_quat(&f).w == before.w && om_request_get_quat(&f).x == before.x &&
+                     om_request_get_quat(&f).y == before.y && om_request_get_quat(&f).z == before.z);
+        }
+    }
+    OM_CHECK(om_quat_isfinite(om_request_get_quat(&f)));
+    OM_CHECK_LE(ang(om_request_get_quat(&f), om_request_get_quat(&g)), 1e-6);
+    /* zero and non-finite acc/mag: reading rejected, sample partially used */
+    s = sample_at(truth, 100u * 5000u, om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0)));
+    s.acc_m_s2 = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
+    OM_CHECK(om_request_update(&f, &s) == OM_PARTIAL);
+    OM_CHECK((om_request_get_flags(&f) & OM_REQUEST_REJECT_ACC) != 0u);
+    s.t_us += 5000u;
+    s.mag_ut = om_v3((om_real)NAN, OM_R(1.0), OM_R(1.0));
+    OM_CHECK(om_request_update(&f, &s) == OM_PARTIAL);
+    OM_CHECK(om_quat_isfinite(om_request_get_quat(&f)));
+    OM_CHECK_LE(ang(om_request_get_quat(&f), truth), 0.01);
+}
+
+static void test_request_config_validation(void)
+{
+    om_request f;
+    om_request_config c = OM_REQUEST_CONFIG_DEFAULT;
+    c.memory_s = OM_R(0.0);
+    OM_CHECK(om_request_init(&f, &c) == OM_E_ARG);
+    c = (om_request_config)OM_REQUEST_CONFIG_DEFAULT;
+    c.newton_max_iter = 0;
+    OM_CHECK(om_request_init(&f, &c) == OM_E_ARG);
+    OM_CHECK(om_request_init(NULL, &c) == OM_E_ARG);
+}
+
+int main(void)
+{
+    OM_RUN(test_quest_identity_two_vectors);
+    OM_RUN(test_quest_known_rotation_hand_computed);
+    OM_RUN(test_quest_180deg_about_each_axis);
+    OM_RUN(test_quest_random_attitudes);
+    OM_RUN(test_quest_refuses_degenerate_geometry);
+    OM_RUN(test_request_propagation_equals_phi_k_phit);
+    OM_RUN(test_request_static_equals_batch_quest);
+    OM_RUN(test_request_tracks_rotation_through_180deg);
+    OM_RUN(test_request_rejects_nan_and_bad_dt);
+    OM_RUN(test_request_config_validation);
+    OM_TEST_END("test_request");
+}
