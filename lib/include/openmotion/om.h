@@ -7,4 +7,5 @@
 #include "om_types.h"
 #include "om_math.h"
 #include "om_metrics.h"
+#include "om_cgo.h"
 #endif
