@@ -1,0 +1,342 @@
+/* om_magcal.c - magnetometer hard/soft-iron calibration: TWOSTEP-style centred least-squares
+ * ellipsoid (Gebre-Egziabher et al. 2001), then maximum-likelihood refinement by Newton
+ * steps with analytic gradient and Hessian and an Armijo line search (the scheme of
+ * Vasconcelos et al. 2011, IEEE TAES 47(2), section IV). */
+#include "openmotion/om_magcal.h"
+#include "openmotion/om_math.h"
+
+/* Parameters in normalised coordinates x = (raw - c0) / s0:
+ * th = [b0 b1 b2 | K00 K11 K22 K01 K02 K12], K symmetric, model |K (x - b)| = 1. */
+#define NP 9
+#define CHUNK 256 /* partial sums per chunk keep float accumulation error ~ sqrt(n) eps */
+
+static void th_to_K(const om_real *th, om_real K[3][3])
+{
+    K[0][0] = th[3]; K[1][1] = th[4]; K[2][2] = th[5];
+    K[0][1] = K[1][0] = th[6];
+    K[0][2] = K[2][0] = th[7];
+    K[1][2] = K[2][1] = th[8];
+}
+
+static int sample_ok(const om_vec3 *v) { return om_v3_isfinite(*v); }
+
+/* cost f = 1/2 sum r^2 over the normalised cloud; if g (and H) are given, also the
+ * gradient and the exact Hessian:
+ *   r = |y| - 1, y = K d, d = x - b, u = y / |y|
+ *   dr/db_a = -(K u)_a, dr/dk_m = u^T E_m d                (E_m: symmetric basis matrix)
+ *   d2r = (J^T J - grad r grad r^T) / |y| + C,  C_{b_a,k_m} = -u^T E_m e_a,  J = dy/dth
+ *   H = sum grad r grad r^T + r d2r */
+static om_real eval_cost(const om_magcal *ws, const om_vec3 *raw, size_t n, const om_real *th,
+                         om_real *g, om_real *H)
+{
+    om_real K[3][3], f = OM_R(0.0), fc = OM_R(0.0);
+    om_real gc[NP], Hc[NP * NP];
+    size_t i, cnt = 0;
+    int a, m;
+    th_to_K(th, K);
+    if (g) {
+        for (a = 0; a < NP; a++) g[a] = gc[a] = OM_R(0.0);
+    }
+    if (H) {
+        for (a = 0; a < NP * NP; a++) H[a] = Hc[a] = OM_R(0.0);
+    }
+    for (i = 0; i < n; i++) {
+        om_real x[3], d[3], y[3], rho, r, u[3], J[3][NP], gr[NP];
+        int c;
+        if (!sample_ok(&raw[i])) continue;
+        x[0] = (raw[i].x - ws->c0[0]) / ws->s0;
+        x[1] = (raw[i].y - ws->c0[1]) / ws->s0;
+        x[2] = (raw[i].z - ws->c0[2]) / ws->s0;
+        for (c = 0; c < 3; c++) d[c] = x[c] - th[c];
+        for (c = 0; c < 3; c++) y[c] = K[c][0] * d[0] + K[c][1] * d[1] + K[c][2] * d[2];
+        rho = om_sqrt(y[0] * y[0] + y[1] * y[1] + y[2] * y[2]);
+        if (!(rho > OM_R(1e-12))) rho = OM_R(1e-12);
+        r = rho - OM_R(1.0);
+        fc += OM_R(0.5) * r * r;
+        if (g) {
+            for (c = 0; c < 3; c++) u[c] = y[c] / rho;
+            for (c = 0; c < 3; c++) {
+                J[c][0] = -K[c][0];
+                J[c][1] = -K[c][1];
+                J[c][2] = -K[c][2];
+                J[c][3] = c == 0 ? d[0] : OM_R(0.0);
+                J[c][4] = c == 1 ? d[1] : OM_R(0.0);
+                J[c][5] = c == 2 ? d[2] : OM_R(0.0);
+                J[c][6] = c == 0 ? d[1] : (c == 1 ? d[0] : OM_R(0.0));
+                J[c][7] = c == 0 ? d[2] : (c == 2 ? d[0] : OM_R(0.0));
+                J[c][8] = c == 1 ? d[2] : (c == 2 ? d[1] : OM_R(0.0));
+            }
+            for (a = 0; a < NP; a++) {
+                gr[a] = u[0] * J[0][a] + u[1] * J[1][a] + u[2] * J[2][a];
+                gc[a] += r * gr[a];
+            }
+            if (H) {
+                om_real w1 = OM_R(1.0) - r / rho, w2 = r / rho;
+                for (a = 0; a < NP; a++) {
+                    for (m = a; m < NP; m++) {
+                        om_real jj = J[0][a] * J[0][m] + J[1][a] * J[1][m] + J[2][a] * J[2][m];
+                        Hc[a * NP + m] += w1 * gr[a] * gr[m] + w2 * jj;
+                    }
+                }
+                /* C: b_a with k_m, -u^T E_m e_a */
+                for (a = 0; a < 3; a++) {
+                    Hc[a * NP + 3 + a] -= r * u[a];            /* diagonal k_a */
+                }
+                Hc[0 * NP + 6] -= r * u[1]; Hc[1 * NP + 6] -= r * u[0]; /* k01 */
+                Hc[0 * NP + 7] -= r * u[2]; Hc[2 * NP + 7] -= r * u[0]; /* k02 */
+                Hc[1 * NP + 8] -= r * u[2]; Hc[2 * NP + 8] -= r * u[1]; /* k12 */
+            }
+        }
+        if (++cnt == CHUNK) {
+            f += fc;
+            fc = OM_R(0.0);
+            if (g)
+                for (a = 0; a < NP; a++) { g[a] += gc[a]; gc[a] = OM_R(0.0); }
+            if (H)
+                for (a = 0; a < NP * NP; a++) { H[a] += Hc[a]; Hc[a] = OM_R(0.0); }
+            cnt = 0;
+        }
+    }
+    f += fc;
+    if (g)
+        for (a = 0; a < NP; a++) g[a] += gc[a];
+    if (H) {
+        for (a = 0; a < NP * NP; a++) H[a] += Hc[a];
+        for (a = 0; a < NP; a++)
+            for (m = 0; m < a; m++) H[a * NP + m] = H[m * NP + a];
+    }
+    return f;
+}
+
+/* centred algebraic ellipsoid (TWOSTEP's first step): with the cloud centred on its
+ * centroid (inside the ellipsoid), x^T A x + p^T x = 1 is linear in the 9 unknowns;
+ * then b = -A^-1 p / 2, K = sqrt(A / (1 + b^T A b)). */
+static om_status twostep(const om_magcal *ws, const om_vec3 *raw, size_t n, om_real *th)
+{
+    om_real N[NP * NP], y[NP], v[NP], A[3][3], Ai[3][3], b[3], k, S[3][3];
+    om_real Nc[NP * NP], yc[NP];
+    size_t i, cnt = 0;
+    int a, m, c;
+    om_status st;
+    for (a = 0; a < NP * NP; a++) N[a] = Nc[a] = OM_R(0.0);
+    for (a = 0; a < NP; a++) y[a] = yc[a] = OM_R(0.0);
+    for (i = 0; i < n; i++) {
+        om_real x0, x1, x2, ph[NP];
+        if (!sample_ok(&raw[i])) continue;
+        x0 = (raw[i].x - ws->c0[0]) / ws->s0;
+        x1 = (raw[i].y - ws->c0[1]) / ws->s0;
+        x2 = (raw[i].z - ws->c0[2]) / ws->s0;
+        ph[0] = x0 * x0; ph[1] = x1 * x1; ph[2] = x2 * x2;
+        ph[3] = OM_R(2.0) * x0 * x1; ph[4] = OM_R(2.0) * x0 * x2; ph[5] = OM_R(2.0) * x1 * x2;
+        ph[6] = x0; ph[7] = x1; ph[8] = x2;
+        for (a = 0; a < NP; a++) {
+            yc[a] += ph[a];
+            for (m = a; m < NP; m++) Nc[a * NP + m] += ph[a] * ph[m];
+        }
+        if (++cnt == CHUNK) {
+            for (a = 0; a < NP * NP; a++) { N[a] += Nc[a]; Nc[a] = OM_R(0.0); }
+            for (a = 0; a < NP; a++) { y[a] += yc[a]; yc[a] = OM_R(0.0); }
+            cnt = 0;
+        }
+    }
+    for (a = 0; a < NP * NP; a++) N[a] += Nc[a];
+    for (a = 0; a < NP; a++) y[a] += yc[a];
+    for (a = 0; a < NP; a++)
+        for (m = 0; m < a; m++) N[a * NP + m] = N[m * NP + a];
+    st = om_calib_spd_solve(NP, N, y, v);
+    if (st != OM_OK) return OM_E_DEGENERATE;
+    A[0][0] = v[0]; A[1][1] = v[1]; A[2][2] = v[2];
+    A[0][1] = A[1][0] = v[3];
+    A[0][2] = A[2][0] = v[4];
+    A[1][2] = A[2][1] = v[5];
+    if (om_calib_mat3_inv(&A[0][0], &Ai[0][0]) != OM_OK) return OM_E_NUMERIC;
+    for (c = 0; c < 3; c++) b[c] = OM_R(-0.5) * (Ai[c][0] * v[6] + Ai[c][1] * v[7] + Ai[c][2] * v[8]);
+    k = OM_R(1.0);
+    for (a = 0; a < 3; a++)
+        for (m = 0; m < 3; m++) k += b[a] * A[a][m] * b[m];
+    if (!(k > OM_R(0.0))) return OM_E_NUMERIC;
+    for (a = 0; a < 3; a++)
+        for (m = 0; m < 3; m++) A[a][m] /= k;
+    if (om_calib_sym3_sqrt(&A[0][0], &S[0][0], NULL) != OM_OK) return OM_E_NUMERIC; /* not an ellipsoid */
+    th[0] = b[0]; th[1] = b[1]; th[2] = b[2];
+    th[3] = S[0][0]; th[4] = S[1][1]; th[5] = S[2][2];
+    th[6] = S[0][1]; th[7] = S[0][2]; th[8] = S[1][2];
+    return OM_OK;
+}
+
+static void to_result(const om_magcal *ws, const om_real *th, om_real field_cfg, om_calib_sensor *cal,
+                      om_real *field)
+{
+    om_real K[3][3], det, F;
+    int i, j;
+    th_to_K(th, K);
+    for (i = 0; i < 3; i++)
+        for (j = 0; j < 3; j++) K[i][j] /= ws->s0;
+    det = K[0][0] * (K[1][1] * K[2][2] - K[1][2] * K[2][1]) - K[0][1] * (K[1][0] * K[2][2] - K[1][2] * K[2][0]) +
+          K[0][2] * (K[1][0] * K[2][1] - K[1][1] * K[2][0]);
+    if (field_cfg > OM_R(0.0))
+        F = field_cfg;
+    else
+        F = om_exp(-om_log(om_fabs(det)) / OM_R(3.0)); /* det(F K) = 1 */
+    for (i = 0; i < 3; i++) {
+        cal->b[i] = ws->c0[i] + ws->s0 * th[i];
+        for (j = 0; j < 3; j++) cal->K[i][j] = F * K[i][j];
+    }
+    *field = F;
+}
+
+om_status om_magcal_residual(const om_calib_sensor *cal, const om_vec3 *raw, size_t n, om_real field,
+                             om_real *rms, om_real *mean)
+{
+    om_real s = OM_R(0.0), sm = OM_R(0.0), sc = OM_R(0.0), smc = OM_R(0.0);
+    size_t i, used = 0, cnt = 0;
+    if (!cal || !raw || !rms || !mean) return OM_E_ARG;
+    for (i = 0; i < n; i++) {
+        om_vec3 c;
+        om_real e, nn;
+        if (!sample_ok(&raw[i])) continue;
+        c = om_calib_sensor_apply(cal, raw[i]);
+        nn = om_v3_norm(c);
+        e = nn - field;
+        sc += e * e;
+        smc += nn;
+        used++;
+        if (++cnt == CHUNK) { s += sc; sm += smc; sc = smc = OM_R(0.0); cnt = 0; }
+    }
+    s += sc;
+    sm += smc;
+    if (!used) return OM_E_NODATA;
+    *rms = om_sqrt(s / (om_real)used);
+    *mean = sm / (om_real)used;
+    return OM_OK;
+}
+
+om_status om_magcal_solve(om_magcal *ws, const om_magcal_config *cfg_in, const om_vec3 *raw, size_t n,
+                          om_magcal_result *res)
+{
+    om_magcal_config cfg = OM_MAGCAL_CONFIG_DEFAULT;
+    om_real cov[9], ev[9], f, tol;
+    size_t i, used = 0;
+    int a, m, it;
+    om_status st;
+    if (!ws || !raw || !res) return OM_E_ARG;
+    if (cfg_in) cfg = *cfg_in;
+    if (!(cfg.field >= OM_R(0.0)) || !om_isfinite(cfg.field) || cfg.max_iter < 1 || cfg.max_iter > 500 ||
+        !(cfg.min_spread >= OM_R(0.0)) || !(cfg.min_spread < OM_R(1.0)))
+        return OM_E_ARG;
+    for (a = 0; a < (int)sizeof(*res); a++) ((unsigned char *)res)[a] = 0;
+    om_calib_sensor_identity(&res->cal);
+
+    /* centroid and RMS radius (two passes, so that float keeps its precision) */
+    ws->c0[0] = ws->c0[1] = ws->c0[2] = OM_R(0.0);
+    for (i = 0; i < n; i++) {
+        if (!sample_ok(&raw[i])) continue;
+        used++;
+    }
+    res->n_used = (uint32_t)used;
+    res->n_rejected = (uint32_t)(n - used);
+    if (used < 12) return OM_E_NODATA;
+    {
+        /* a first reading as the shift removes most of the offset before summing */
+        om_vec3 ref = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0)), acc = ref;
+        for (i = 0; i < n; i++)
+            if (sample_ok(&raw[i])) { ref = raw[i]; break; }
+        for (i = 0; i < n; i++)
+            if (sample_ok(&raw[i])) acc = om_v3_add(acc, om_v3_sub(raw[i], ref));
+        acc = om_v3_scale(acc, OM_R(1.0) / (om_real)used);
+        ws->c0[0] = ref.x + acc.x;
+        ws->c0[1] = ref.y + acc.y;
+        ws->c0[2] = ref.z + acc.z;
+    }
+    for (a = 0; a < 9; a++) cov[a] = OM_R(0.0);
+    for (i = 0; i < n; i++) {
+        om_real d[3];
+        if (!sample_ok(&raw[i])) continue;
+        d[0] = raw[i].x - ws->c0[0];
+        d[1] = raw[i].y - ws->c0[1];
+        d[2] = raw[i].z - ws->c0[2];
+        for (a = 0; a < 3; a++)
+            for (m = 0; m < 3; m++) cov[a * 3 + m] += d[a] * d[m];
+    }
+    for (a = 0; a < 9; a++) cov[a] /= (om_real)used;
+    ws->s0 = om_sqrt(cov[0] + cov[4] + cov[8]);
+    if (!(ws->s0 > OM_R(0.0)) || !om_isfinite(ws->s0)) {
+        res->spread_ratio = OM_R(0.0);
+        return OM_E_DEGENERATE;
+    }
+    st = om_calib_sym_eig(3, cov, ev, NULL);
+    if (st != OM_OK) return OM_E_NUMERIC;
+    res->spread_ratio = ev[2] > OM_R(0.0) ? om_sqrt(om_clamp(ev[0], OM_R(0.0), ev[2]) / ev[2]) : OM_R(0.0);
+    if (res->spread_ratio < cfg.min_spread) return OM_E_DEGENERATE;
+
+    st = twostep(ws, raw, n, ws->th);
+    if (st != OM_OK) return st;
+    f = eval_cost(ws, raw, n, ws->th, NULL, NULL);
+    res->residual_twostep = om_sqrt(OM_R(2.0) * f / (om_real)used);
+
+    /* ML refinement: Newton with Armijo backtracking, gradient step when H is not PD */
+    tol = OM_REAL_EPS * OM_R(64.0);
+    for (it = 0; cfg.refine && it < cfg.max_iter; it++) {
+        om_real gd = OM_R(0.0), alpha = OM_R(1.0), fn = f, smax = OM_R(0.0);
+        int newton = 1, k, accepted = 0;
+        f = eval_cost(ws, raw, n, ws->th, ws->g, ws->H);
+        for (a = 0; a < NP; a++) ws->g[a] = -ws->g[a];
+        if (om_calib_spd_solve(NP, ws->H, ws->g, ws->step) != OM_OK) newton = 0;
+        for (a = 0; a < NP; a++) ws->g[a] = -ws->g[a];
+        if (newton) {
+            for (a = 0; a < NP; a++) gd += ws->g[a] * ws->step[a];
+            if (!(gd < OM_R(0.0))) newton = 0;
+        }
+        if (!newton) {
+            om_real hmax = OM_R(0.0);
+            for (a = 0; a < NP; a++)
+                if (ws->H[a * NP + a] > hmax) hmax = ws->H[a * NP + a];
+            if (!(hmax > OM_R(0.0))) hmax = (om_real)used;
+            gd = OM_R(0.0);
+            for (a = 0; a < NP; a++) {
+                ws->step[a] = -ws->g[a] / hmax;
+                gd += ws->g[a] * ws->step[a];
+            }
+        }
+        if (!(gd < OM_R(0.0))) { res->converged = 1; break; } /* zero gradient */
+        for (k = 0; k < 40; k++) {
+            for (a = 0; a < NP; a++) ws->trial[a] = ws->th[a] + alpha * ws->step[a];
+            fn = eval_cost(ws, raw, n, ws->trial, NULL, NULL);
+            if (om_isfinite(fn) && fn <= f + OM_R(1e-4) * alpha * gd) { accepted = 1; break; }
+            alpha *= OM_R(0.5);
+        }
+        if (!accepted) { res->converged = 1; break; } /* no decrease at this precision */
+        for (a = 0; a < NP; a++) {
+            om_real s = om_fabs(alpha * ws->step[a]);
+            if (s > smax) smax = s;
+            ws->th[a] = ws->trial[a];
+        }
+        f = fn;
+        res->iterations++;
+        if (newton) res->newton_steps++;
+        else res->gradient_steps++;
+        if (smax < tol) { res->converged = 1; break; }
+    }
+    if (!cfg.refine) res->converged = 1;
+    /* the refined K must stay positive definite (a reflection would fit |.| equally) */
+    {
+        om_real K[3][3], S[3][3];
+        th_to_K(ws->th, K);
+        if (om_calib_sym3_sqrt(&K[0][0], &S[0][0], NULL) != OM_OK) return OM_E_NUMERIC;
+    }
+    f = eval_cost(ws, raw, n, ws->th, ws->g, ws->H);
+    if (om_calib_sym_eig(NP, ws->H, ev, NULL) == OM_OK && ev[0] > OM_R(0.0))
+        res->cond = ev[NP - 1] / ev[0];
+    else
+        res->cond = OM_R(1.0) / OM_REAL_EPS;
+    to_result(ws, ws->th, cfg.field, &res->cal, &res->field);
+    res->residual_rms = res->field * om_sqrt(OM_R(2.0) * f / (om_real)used);
+    res->residual_twostep *= res->field;
+    {
+        om_real s2 = OM_R(2.0) * f / (om_real)used;
+        s2 = s2 > OM_R(1e-30) ? s2 : OM_R(1e-30);
+        /* per sample: 1/2 log(2 pi s^2) + 1/2, in the normalised unit */
+        res->nll = OM_R(0.5) * om_log(OM_R(2.0) * OM_PI * s2) + OM_R(0.5);
+    }
+    return OM_OK;
+}

@@ -1,0 +1,324 @@
+/* om_magonline.c - recursive magnetometer calibration from normal use: direction buckets
+ * with slow forgetting, periodic sphere (hard iron) or ellipsoid (om_magcal) fits, commit only
+ * on a quality improvement, gate on the committed calibration's residual. */
+#include "openmotion/om_magonline.h"
+#include "openmotion/om_math.h"
+
+#define NB OM_MAGONLINE_BUCKETS
+#define NC OM_MAGONLINE_CELLS
+
+static int cfg_ok(const om_magonline_config *c)
+{
+    return om_isfinite(c->bucket_n) && c->bucket_n >= OM_R(1.0) && om_isfinite(c->min_coverage_hard) &&
+           c->min_coverage_hard > OM_R(0.0) && c->min_coverage_hard <= OM_R(1.0) &&
+           om_isfinite(c->min_coverage_soft) && c->min_coverage_soft >= c->min_coverage_hard &&
+           c->min_coverage_soft <= OM_R(1.0) && om_isfinite(c->gate_rel) && c->gate_rel > OM_R(0.0) &&
+           om_isfinite(c->outlier_rel) && c->outlier_rel > OM_R(0.0) && om_isfinite(c->improve) &&
+           c->improve >= OM_R(0.0) && c->improve < OM_R(1.0) && c->fit_every >= 1u;
+}
+
+void om_magonline_reset(om_magonline *m)
+{
+    int i;
+    if (!m) return;
+    for (i = 0; i < NB; i++) {
+        m->pts[i] = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
+        m->cnt[i] = OM_R(0.0);
+    }
+    om_calib_sensor_identity(&m->cal);
+    m->field = OM_R(0.0);
+    m->committed = 0;
+    m->center = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
+    m->center_n = OM_R(0.0);
+    m->since_fit = m->accepted = m->gated = m->rejected = m->fits = m->commits = 0;
+}
+
+om_status om_magonline_init(om_magonline *m, const om_magonline_config *cfg)
+{
+    om_magonline_config d = OM_MAGONLINE_CONFIG_DEFAULT;
+    if (!m) return OM_E_ARG;
+    if (cfg) d = *cfg;
+    if (!cfg_ok(&d)) return OM_E_ARG;
+    m->cfg = d;
+    om_magonline_reset(m);
+    return OM_OK;
+}
+
+/* direction bucket of a reading under calibration (cal, committed) or around the centre */
+static int bucket_of(const om_magonline *m, const om_calib_sensor *cal, int use_cal, om_vec3 raw)
+{
+    om_vec3 v = use_cal ? om_calib_sensor_apply(cal, raw) : om_v3_sub(raw, m->center);
+    om_real a[3], mx;
+    int ax = 0, face, i, j, k, o1, o2;
+    a[0] = v.x;
+    a[1] = v.y;
+    a[2] = v.z;
+    for (k = 1; k < 3; k++)
+        if (om_fabs(a[k]) > om_fabs(a[ax])) ax = k;
+    mx = om_fabs(a[ax]);
+    if (!(mx > OM_R(0.0)) || !om_isfinite(mx)) return -1;
+    face = 2 * ax + (a[ax] < OM_R(0.0) ? 1 : 0);
+    o1 = (ax + 1) % 3;
+    o2 = (ax + 2) % 3;
+    i = (int)om_floor((a[o1] / mx + OM_R(1.0)) * OM_R(0.5) * (om_real)NC);
+    j = (int)om_floor((a[o2] / mx + OM_R(1.0)) * OM_R(0.5) * (om_real)NC);
+    i = i < 0 ? 0 : (i >= NC ? NC - 1 : i);
+    j = j < 0 ? 0 : (j >= NC ? NC - 1 : j);
+    return (face * NC + i) * NC + j;
+}
+
+static void coverage(const om_magonline *m, int *filled, int *faces)
+{
+    int f, k, nf = 0, n = 0;
+    for (f = 0; f < 6; f++) {
+        int any = 0;
+        for (k = 0; k < NC * NC; k++)
+            if (m->cnt[f * NC * NC + k] > OM_R(0.0)) { any = 1; n++; }
+        nf += any;
+    }
+    *filled = n;
+    *faces = nf;
+}
+
+/* relative residual RMS(|K(h-b)| - F) / F over the filled buckets */
+static om_real rel_resid(const om_magonline *m, const om_calib_sensor *cal, om_real F)
+{
+    om_real s = OM_R(0.0);
+    int k, n = 0;
+    if (!(F > OM_R(0.0))) return OM_R(1e30);
+    for (k = 0; k < NB; k++) {
+        om_real e;
+        if (!(m->cnt[k] > OM_R(0.0))) continue;
+        e = om_v3_norm(om_calib_sensor_apply(cal, m->pts[k])) - F;
+        s += e * e;
+        n++;
+    }
+    if (!n) return OM_R(1e30);
+    return om_sqrt(s / (om_real)n) / F;
+}
+
+/* linear sphere fit in the space of the current K: |K h - c|^2 = F^2 */
+static om_status fit_hard(const om_magonline *m, const om_real *K, om_calib_sensor *out, om_real *F)
+{
+    om_real N[16], y[4], x[4], Ki[3][3], cy[3] = { OM_R(0.0), OM_R(0.0), OM_R(0.0) };
+    int k, a, b, n = 0;
+    om_calib_sensor kc;
+    for (a = 0; a < 3; a++) {
+        kc.b[a] = OM_R(0.0);
+        for (b = 0; b < 3; b++) kc.K[a][b] = K[a * 3 + b];
+    }
+    for (k = 0; k < NB; k++) {
+        om_vec3 v;
+        if (!(m->cnt[k] > OM_R(0.0))) continue;
+        v = om_calib_sensor_apply(&kc, m->pts[k]);
+        cy[0] += v.x; cy[1] += v.y; cy[2] += v.z;
+        n++;
+    }
+    if (n < 8) return OM_E_NODATA;
+    for (a = 0; a < 3; a++) cy[a] /= (om_real)n;
+    for (a = 0; a < 16; a++) N[a] = OM_R(0.0);
+    for (a = 0; a < 4; a++) y[a] = OM_R(0.0);
+    for (k = 0; k < NB; k++) {
+        om_vec3 v;
+        om_real z[4], r;
+        if (!(m->cnt[k] > OM_R(0.0))) continue;
+        v = om_calib_sensor_apply(&kc, m->pts[k]);
+        z[0] = OM_R(2.0) * (v.x - cy[0]);
+        z[1] = OM_R(2.0) * (v.y - cy[1]);
+        z[2] = OM_R(2.0) * (v.z - cy[2]);
+        z[3] = OM_R(1.0);
+        r = OM_R(0.25) * (z[0] * z[0] + z[1] * z[1] + z[2] * z[2]);
+        for (a = 0; a < 4; a++) {
+            y[a] += z[a] * r;
+            for (b = 0; b < 4; b++) N[a * 4 + b] += z[a] * z[b];
+        }
+    }
+    if (om_calib_spd_solve(4, N, y, x) != OM_OK) return OM_E_DEGENERATE;
+    {
+        om_real r2 = x[3] + x[0] * x[0] + x[1] * x[1] + x[2] * x[2];
+        om_real c[3];
+        if (!(r2 > OM_R(0.0))) return OM_E_NUMERIC;
+        *F = om_sqrt(r2);
+        for (a = 0; a < 3; a++) c[a] = x[a] + cy[a];
+        if (om_calib_mat3_inv(K, &Ki[0][0]) != OM_OK) return OM_E_NUMERIC;
+        for (a = 0; a < 3; a++) {
+            out->b[a] = Ki[a][0] * c[0] + Ki[a][1] * c[1] + Ki[a][2] * c[2];
+            for (b = 0; b < 3; b++) out->K[a][b] = K[a * 3 + b];
+        }
+    }
+    return OM_OK;
+}
+
+static om_status fit_soft(om_magonline *m, om_calib_sensor *out, om_real *F)
+{
+    om_magcal_config mc = OM_MAGCAL_CONFIG_DEFAULT;
+    om_magcal_result r;
+    om_status st;
+    int k, n = 0;
+    for (k = 0; k < NB; k++)
+        if (m->cnt[k] > OM_R(0.0)) m->tmp[n++] = m->pts[k];
+    mc.field = m->committed ? m->field : OM_R(0.0);
+    mc.max_iter = 30;
+    st = om_magcal_solve(&m->ws, &mc, m->tmp, (size_t)n, &r);
+    if (st != OM_OK) return st;
+    *out = r.cal;
+    *F = r.field;
+    return OM_OK;
+}
+
+static om_status fit_candidate(om_magonline *m, int soft, om_calib_sensor *cand, om_real *F)
+{
+    static const om_real I[9] = { OM_R(1.0), OM_R(0.0), OM_R(0.0), OM_R(0.0), OM_R(1.0),
+                                  OM_R(0.0), OM_R(0.0), OM_R(0.0), OM_R(1.0) };
+    om_status st = OM_E_NODATA;
+    if (soft) st = fit_soft(m, cand, F);
+    if (st != OM_OK) st = fit_hard(m, m->committed ? &m->cal.K[0][0] : I, cand, F);
+    return st;
+}
+
+static void rebucket(om_magonline *m)
+{
+    int k;
+    for (k = 0; k < NB; k++) m->tcnt[k] = OM_R(0.0);
+    for (k = 0; k < NB; k++) {
+        int j;
+        if (!(m->cnt[k] > OM_R(0.0))) continue;
+        j = bucket_of(m, &m->cal, 1, m->pts[k]);
+        if (j < 0) continue;
+        if (m->cnt[k] > m->tcnt[j]) {
+            m->tmp[j] = m->pts[k];
+            m->tcnt[j] = m->cnt[k];
+        }
+    }
+    for (k = 0; k < NB; k++) {
+        m->cnt[k] = m->tcnt[k];
+        m->pts[k] = m->tmp[k];
+    }
+}
+
+static void try_fit(om_magonline *m)
+{
+    om_calib_sensor cand;
+    om_real F = OM_R(0.0), cr, old;
+    int filled, faces, soft, k, emptied = 0;
+    om_status st;
+    coverage(m, &filled, &faces);
+    if ((om_real)filled < m->cfg.min_coverage_hard * (om_real)NB) return;
+    soft = (om_real)filled >= m->cfg.min_coverage_soft * (om_real)NB && faces == 6;
+    m->fits++;
+    st = fit_candidate(m, soft, &cand, &F);
+    if (st != OM_OK) return;
+    /* buckets that the candidate cannot explain were spoiled (disturbance): forget, refit */
+    for (k = 0; k < NB; k++) {
+        om_real e;
+        if (!(m->cnt[k] > OM_R(0.0))) continue;
+        e = om_v3_norm(om_calib_sensor_apply(&cand, m->pts[k])) - F;
+        if (om_fabs(e) > m->cfg.outlier_rel * F) {
+            m->cnt[k] = OM_R(0.0);
+            emptied++;
+        }
+    }
+    if (emptied) {
+        coverage(m, &filled, &faces);
+        if ((om_real)filled < m->cfg.min_coverage_hard * (om_real)NB) return;
+        soft = soft && (om_real)filled >= m->cfg.min_coverage_soft * (om_real)NB && faces == 6;
+        st = fit_candidate(m, soft, &cand, &F);
+        if (st != OM_OK) return;
+    }
+    if (om_calib_sensor_validate(&cand) != OM_OK || !(F > OM_R(0.0)) || !om_isfinite(F)) return;
+    cr = rel_resid(m, &cand, F);
+    old = m->committed ? rel_resid(m, &m->cal, m->field) : OM_R(1e30);
+    if (!(cr < old * (OM_R(1.0) - m->cfg.improve))) return;
+    m->cal = cand;
+    m->field = F;
+    m->committed = soft ? 2 : (m->committed == 2 ? 2 : 1);
+    m->commits++;
+    rebucket(m);
+}
+
+om_status om_magonline_update(om_magonline *m, om_vec3 raw)
+{
+    int k;
+    if (!m) return OM_E_ARG;
+    if (!om_v3_isfinite(raw) || om_v3_dot(raw, raw) == OM_R(0.0)) {
+        m->rejected++;
+        return OM_E_INPUT;
+    }
+    if (m->committed) {
+        om_real e = om_v3_norm(om_calib_sensor_apply(&m->cal, raw)) - m->field;
+        if (om_fabs(e) > m->cfg.gate_rel * m->field) {
+            m->gated++;
+            return OM_PARTIAL;
+        }
+    } else {
+        if (m->center_n < OM_R(1e6)) m->center_n += OM_R(1.0);
+        m->center = om_v3_add(m->center, om_v3_scale(om_v3_sub(raw, m->center), OM_R(1.0) / m->center_n));
+    }
+    k = bucket_of(m, &m->cal, m->committed, raw);
+    if (k < 0) {
+        m->rejected++;
+        return OM_E_INPUT;
+    }
+    if (m->cnt[k] < m->cfg.bucket_n) m->cnt[k] += OM_R(1.0);
+    {
+        om_real w = OM_R(1.0) / m->cnt[k];
+        m->pts[k] = om_v3_add(m->pts[k], om_v3_scale(om_v3_sub(raw, m->pts[k]), w));
+    }
+    m->accepted++;
+    if (++m->since_fit >= m->cfg.fit_every) {
+        m->since_fit = 0;
+        try_fit(m);
+    }
+    return OM_OK;
+}
+
+om_status om_magonline_get(const om_magonline *m, om_calib_sensor *cal)
+{
+    if (!m || !cal) return OM_E_ARG;
+    if (!m->committed) {
+        om_calib_sensor_identity(cal);
+        return OM_E_NODATA;
+    }
+    *cal = m->cal;
+    return OM_OK;
+}
+
+om_status om_magonline_set(om_magonline *m, const om_calib_sensor *cal, om_real field)
+{
+    if (!m || !cal || !om_isfinite(field) || !(field > OM_R(0.0))) return OM_E_ARG;
+    if (om_calib_sensor_validate(cal) != OM_OK) return OM_E_RANGE;
+    m->cal = *cal;
+    m->field = field;
+    m->committed = 2;
+    rebucket(m);
+    return OM_OK;
+}
+
+om_status om_magonline_apply(const om_magonline *m, om_imu_sample *s)
+{
+    if (!m || !s) return OM_E_ARG;
+    if (!(s->has & OM_HAS_MAG)) return m->committed ? OM_OK : OM_E_NODATA;
+    if (!m->committed) {
+        if (!m->cfg.pass_uncalibrated) s->has = (uint8_t)(s->has & ~OM_HAS_MAG);
+        return OM_E_NODATA;
+    }
+    s->mag_ut = om_calib_sensor_apply(&m->cal, s->mag_ut);
+    return OM_OK;
+}
+
+void om_magonline_get_quality(const om_magonline *m, om_magonline_quality *q)
+{
+    int filled = 0, faces = 0;
+    if (!m || !q) return;
+    coverage(m, &filled, &faces);
+    q->committed = m->committed;
+    q->coverage = (om_real)filled / (om_real)NB;
+    q->faces = faces;
+    q->residual_rel = m->committed ? rel_resid(m, &m->cal, m->field) : OM_R(0.0);
+    q->field = m->field;
+    q->accepted = m->accepted;
+    q->gated = m->gated;
+    q->rejected = m->rejected;
+    q->fits = m->fits;
+    q->commits = m->commits;
+}
