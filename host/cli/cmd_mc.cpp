@@ -74,7 +74,8 @@ const char *HELP =
     "sensors by the factor shown (initial biases and calibration errors are not scaled).\n\n"
     "Per filter and strength it prints: s1 = eps-bar (paper eqs. 20-24: mean over samples of\n"
     "eq. 22's MRP error eps, rad, then mean over runs) with its std over runs; tau-bar, the\n"
-    "measured mean time per update (us); s2 = 1/(s1 tau-bar) (eq. 25, tau in s); the steady-\n"
+    "measured time per update (update + quat(), us; each run's mean, median over runs);\n"
+    "s2 = 1/(s1 tau-bar) (eq. 25, tau in s); the steady-\n"
     "state error (mean total angle error over the last quarter of each run, deg); and how many\n"
     "runs converged (mean total error over the last 10 % below --converge-deg, default 5).\n"
     "Writes DIR/mc_runs.csv (one row per run and filter), DIR/mc_summary.csv and, through\n"
@@ -376,7 +377,12 @@ int cmd_mc(int argc, char **argv)
         const Strength &st = sc->strengths[si];
         for (const auto &name : names) {
             const Acc &A = acc[{si, name}];
-            double s1 = mean(A.eps), tau = mean(A.tau_s), s2 = 1.0 / (s1 * tau);
+            // tau-bar: median over runs of each run's mean update time (robust to other
+            // processes preempting a run on a shared machine)
+            std::vector<double> ts = A.tau_s;
+            std::sort(ts.begin(), ts.end());
+            double tau = ts.size() % 2 ? ts[ts.size() / 2] : 0.5 * (ts[ts.size() / 2 - 1] + ts[ts.size() / 2]);
+            double s1 = mean(A.eps), s2 = 1.0 / (s1 * tau);
             std::printf("%-10s %-16s %12.5g %10.3g %10.3f %12.4g %11.3f %6d/%-3ld%s\n", st.label, name.c_str(), s1,
                         stdev(A.eps), tau * 1e6, s2, mean(A.steady_deg), A.converged, runs,
                         A.nonfinite ? " NONFINITE" : "");
