@@ -446,6 +446,31 @@ void test_sim_cli_matches_library()
     OM_CHECK(std::system((std::string(bin) + " sim --seconds -1 --out /dev/null 2>/dev/null").c_str()) != 0);
 }
 
+// moving = 1 exactly while the body turns or translates: the 1 s initial rest is 0, the
+// smooth trajectory is 1 afterwards, and the mixed trajectory has rest segments in between
+// where the gyro (ideal) reads exactly zero.
+void test_sim_moving_flag_follows_motion()
+{
+    Config c = quiet_spec("smooth", 10, 100);
+    Output o = run(c);
+    if (o.samples.empty()) return;
+    long bad = 0;
+    for (size_t k = 0; k < o.samples.size(); k++) bad += o.moving[k] != (o.t[k] > 1.0 ? 1 : 0);
+    OM_CHECK(bad == 0);
+    Config m = quiet_spec("mixed", 60, 100);
+    Output p = run(m);
+    if (p.samples.empty()) return;
+    long rest_after_start = 0, bad_rest = 0;
+    for (size_t k = 0; k < p.samples.size(); k++) {
+        if (p.moving[k] == 0 && p.t[k] > 2.0) {
+            rest_after_start++;
+            bad_rest += V(p.samples[k].gyro_rad_s).norm() != 0.0;
+        }
+    }
+    OM_CHECK(rest_after_start > 100);
+    OM_CHECK(bad_rest == 0);
+}
+
 void test_sim_rejects_bad_config()
 {
     Output o;
@@ -489,6 +514,7 @@ int main()
     OM_RUN(test_sim_error_model_recovers_ideal_reading);
     OM_RUN(test_sim_log_round_trip);
     OM_RUN(test_sim_cli_matches_library);
+    OM_RUN(test_sim_moving_flag_follows_motion);
     OM_RUN(test_sim_rejects_bad_config);
     OM_TEST_END("test_sim");
 }
