@@ -57,6 +57,16 @@ typedef struct om_vec3_q30 { om_q30 x, y, z; } om_vec3_q30;
 /** Quaternion, Q30 components (w, x, y, z), Hamilton, scalar first. */
 typedef struct om_quat_q30 { om_q30 w, x, y, z; } om_quat_q30;
 
+/** One IMU sample in fixed point: what om_calib_q31_apply() makes of int16 sensor counts,
+ *  and what om_cgo_q31_update() takes. Bits of `has` as om_imu_sample (OM_HAS_*). */
+typedef struct om_imu_sample_q31 {
+    uint32_t t_us;         /**< timestamp, us, wraps mod 2^32 */
+    uint8_t has;           /**< OM_HAS_* bits */
+    int32_t gyro_q24[3];   /**< angular rate, sensor frame, rad/s, Q24 (+-128 rad/s) */
+    int32_t acc_q16[3];    /**< specific force, sensor frame, m/s^2, Q16 */
+    int32_t mag_q16[3];    /**< magnetic field, sensor frame, uT, Q16 (|m| < 16384 uT) */
+} om_imu_sample_q31;
+
 /* ---- saturation and basic arithmetic -------------------------------------- */
 
 /** @brief Saturate a 64-bit value to int32.
