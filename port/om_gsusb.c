@@ -82,16 +82,18 @@ om_status om_gs_parse_device_config(const uint8_t *d, size_t n, om_gs_device_con
 
 om_status om_gs_bittiming_calc(const om_gs_bt_const *c, uint32_t bitrate, om_gs_bittiming *out)
 {
-    uint32_t brp, inc;
+    uint32_t brp, inc, best_err = 0xFFFFFFFFu;
+    om_gs_bittiming best = {0, 0, 0, 0, 0};
     if (!c || !out || bitrate == 0 || c->fclk_can == 0 || c->brp_min == 0) return OM_E_ARG;
     inc = c->brp_inc ? c->brp_inc : 1u;
+    /* every prescaler that divides exactly; keep the one whose sample point is closest to
+     * 87.5 % (CiA 301), the smallest prescaler (most quanta) on ties */
     for (brp = c->brp_min; brp <= c->brp_max && brp <= 1024u; brp += inc) {
         uint64_t div = (uint64_t)brp * bitrate;
-        uint32_t nq, tseg1, tseg2;
+        uint32_t nq, tseg1, tseg2, sp, err;
         if (c->fclk_can % div != 0) continue;
         nq = (uint32_t)(c->fclk_can / div); /* time quanta per bit = 1 (sync) + tseg1 + tseg2 */
         if (nq < 1u + c->tseg1_min + c->tseg2_min || nq > 1u + c->tseg1_max + c->tseg2_max) continue;
-        /* sample point 87.5 %: (1 + tseg1) / nq = 7/8, rounded */
         tseg1 = (nq * 7u + 4u) / 8u - 1u;
         if (tseg1 < c->tseg1_min) tseg1 = c->tseg1_min;
         if (tseg1 > c->tseg1_max) tseg1 = c->tseg1_max;
@@ -105,14 +107,20 @@ om_status om_gs_bittiming_calc(const om_gs_bt_const *c, uint32_t bitrate, om_gs_
             tseg1 = nq - 1u - tseg2;
         }
         if (tseg1 < c->tseg1_min || tseg1 > c->tseg1_max || tseg1 < 2u) continue;
-        out->prop_seg = 1;
-        out->phase_seg1 = tseg1 - 1u;
-        out->phase_seg2 = tseg2;
-        out->sjw = c->sjw_max >= 1u ? 1u : c->sjw_max;
-        out->brp = brp;
-        return OM_OK;
+        sp = 10000u * (1u + tseg1) / nq;
+        err = sp > 8750u ? sp - 8750u : 8750u - sp;
+        if (err < best_err) {
+            best_err = err;
+            best.prop_seg = 1;
+            best.phase_seg1 = tseg1 - 1u;
+            best.phase_seg2 = tseg2;
+            best.sjw = c->sjw_max >= 1u ? 1u : c->sjw_max;
+            best.brp = brp;
+        }
     }
-    return OM_E_RANGE;
+    if (best.brp == 0) return OM_E_RANGE;
+    *out = best;
+    return OM_OK;
 }
 
 om_status om_gs_frame_decode(const uint8_t *b, size_t n, om_can_frame *f, uint32_t *echo_id, uint32_t *ts_us,

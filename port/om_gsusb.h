@@ -73,8 +73,8 @@ om_status om_gs_parse_bt_const(const uint8_t *d, size_t n, om_gs_bt_const *out) 
 /** @brief Parses a DEVICE_CONFIG reply (>= 12 bytes). @return OM_OK or OM_E_FRAME */
 om_status om_gs_parse_device_config(const uint8_t *d, size_t n, om_gs_device_config *out) OM_WARN_UNUSED;
 /**
- * @brief Bit timing for a bit rate: the smallest prescaler that divides exactly, sample point
- *        87.5 % (CiA 301) as close as the limits allow, sjw 1.
+ * @brief Bit timing for a bit rate: among the prescalers that divide exactly, the one whose
+ *        sample point is closest to 87.5 % (CiA 301) within the limits; sjw 1.
  * @return OM_OK, OM_E_RANGE (no exact setting), OM_E_ARG
  */
 om_status om_gs_bittiming_calc(const om_gs_bt_const *c, uint32_t bitrate, om_gs_bittiming *out) OM_WARN_UNUSED;
