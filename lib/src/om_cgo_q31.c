@@ -398,7 +398,12 @@ uint32_t om_cgo_q31_get_flags(const om_cgo_q31 *f) { return f == NULL ? 0u : (ui
 om_cgo_q31_stats om_cgo_q31_get_stats(const om_cgo_q31 *f)
 {
     om_cgo_q31_stats z = {0u, 0u, 0u};
-    return f == NULL ? z : f->stats;
+    if (f != NULL) { /* field copies: a struct copy is a memcpy call on Cortex-M0+ */
+        z.input_rejected = f->stats.input_rejected;
+        z.acc_rejected = f->stats.acc_rejected;
+        z.mag_rejected = f->stats.mag_rejected;
+    }
+    return z;
 }
 
 int om_cgo_q31_is_initialised(const om_cgo_q31 *f) { return f != NULL && (f->mode & M_INIT) != 0u; }
