@@ -95,12 +95,15 @@ static om_real cost_of(const om_real *th, const om_vec3 *a, size_t n, om_real g)
     return c;
 }
 
-/* condition number of N after Jacobi (unit-diagonal) scaling; eigenvectors in V */
-static om_real scaled_cond(int p, const om_real *N, om_real *ev, om_real *V)
+/* condition number of N in natural units: a bias change and a K change of g x its value
+ * move the corrected reading by the same amount, so K's columns are scaled by 1/g (a
+ * per-column Jacobi scaling would blow up the numerically tiny columns of unexcited
+ * parameters into O(1) noise); eigenvectors in V */
+static om_real scaled_cond(int p, const om_real *N, om_real g, om_real *ev, om_real *V)
 {
     om_real S[NT * NT], dg[NT];
     int j, k;
-    for (j = 0; j < p; j++) dg[j] = N[j * p + j] > OM_R(0.0) ? OM_R(1.0) / om_sqrt(N[j * p + j]) : OM_R(0.0);
+    for (j = 0; j < p; j++) dg[j] = j < 3 ? OM_R(1.0) : OM_R(1.0) / g;
     for (j = 0; j < p; j++)
         for (k = 0; k < p; k++) S[j * p + k] = N[j * p + k] * dg[j] * dg[k];
     if (om_calib_sym_eig(p, S, ev, V) != OM_OK) return OM_R(1.0) / OM_REAL_EPS;
@@ -147,7 +150,7 @@ static om_status fit_model(const om_acccal_config *cfg, const om_vec3 *a, size_t
         if (step < OM_REAL_EPS * OM_R(16.0) || c2 == OM_R(0.0)) break;
     }
     (void)normal_eq(th, a, n, cfg->g_m_s2, T, p, N, y);
-    *cond = scaled_cond(p, N, ev, NULL);
+    *cond = scaled_cond(p, N, cfg->g_m_s2, ev, NULL);
     return OM_OK;
 }
 
@@ -194,7 +197,7 @@ om_status om_acccal_solve(const om_acccal_config *cfg_in, const om_vec3 *means, 
     (void)model_map(OM_ACCCAL_SYM, T);
     if (st == OM_OK) {
         (void)normal_eq(th, means, n, cfg.g_m_s2, T, NT, N, y);
-        res->cond_sym = scaled_cond(NT, N, ev, V);
+        res->cond_sym = scaled_cond(NT, N, cfg.g_m_s2, ev, V);
         for (k = 0; k < NT; k++) {
             if (ev[k] * cfg.max_cond >= ev[NT - 1] && ev[k] > OM_R(0.0)) continue;
             for (j = 0; j < NT; j++)

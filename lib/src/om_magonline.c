@@ -14,7 +14,9 @@ static int cfg_ok(const om_magonline_config *c)
            om_isfinite(c->min_coverage_soft) && c->min_coverage_soft >= c->min_coverage_hard &&
            c->min_coverage_soft <= OM_R(1.0) && om_isfinite(c->gate_rel) && c->gate_rel > OM_R(0.0) &&
            om_isfinite(c->outlier_rel) && c->outlier_rel > OM_R(0.0) && om_isfinite(c->improve) &&
-           c->improve >= OM_R(0.0) && c->improve < OM_R(1.0) && c->fit_every >= 1u;
+           c->improve >= OM_R(0.0) && c->improve < OM_R(1.0) && c->fit_every >= 1u &&
+           om_isfinite(c->max_resid_rel) && c->max_resid_rel > OM_R(0.0) && c->relearn_n >= 1u && om_isfinite(c->min_field) &&
+           c->min_field > OM_R(0.0) && om_isfinite(c->max_field) && c->max_field > c->min_field;
 }
 
 void om_magonline_reset(om_magonline *m)
@@ -28,9 +30,11 @@ void om_magonline_reset(om_magonline *m)
     om_calib_sensor_identity(&m->cal);
     m->field = OM_R(0.0);
     m->committed = 0;
+    m->gating = 0;
+    m->gated_run = 0;
     m->center = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
     m->center_n = OM_R(0.0);
-    m->since_fit = m->accepted = m->gated = m->rejected = m->fits = m->commits = 0;
+    m->since_fit = m->accepted = m->gated = m->rejected = m->fits = m->commits = m->relearns = 0;
 }
 
 om_status om_magonline_init(om_magonline *m, const om_magonline_config *cfg)
@@ -179,7 +183,10 @@ static om_status fit_candidate(om_magonline *m, int soft, om_calib_sensor *cand,
 static void rebucket(om_magonline *m)
 {
     int k;
-    for (k = 0; k < NB; k++) m->tcnt[k] = OM_R(0.0);
+    for (k = 0; k < NB; k++) {
+        m->tcnt[k] = OM_R(0.0);
+        m->tmp[k] = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
+    }
     for (k = 0; k < NB; k++) {
         int j;
         if (!(m->cnt[k] > OM_R(0.0))) continue;
@@ -226,13 +233,31 @@ static void try_fit(om_magonline *m)
         if (st != OM_OK) return;
     }
     if (om_calib_sensor_validate(&cand) != OM_OK || !(F > OM_R(0.0)) || !om_isfinite(F)) return;
+    if (F < m->cfg.min_field || F > m->cfg.max_field) return;
     cr = rel_resid(m, &cand, F);
-    old = m->committed ? rel_resid(m, &m->cal, m->field) : OM_R(1e30);
+    if (!(cr <= m->cfg.max_resid_rel)) return;
+    {
+        /* coverage as the candidate sees the data (tcnt as scratch) */
+        int n = 0;
+        for (k = 0; k < NB; k++) m->tcnt[k] = OM_R(0.0);
+        for (k = 0; k < NB; k++) {
+            int j;
+            if (!(m->cnt[k] > OM_R(0.0))) continue;
+            j = bucket_of(m, &cand, 1, m->pts[k]);
+            if (j >= 0 && m->tcnt[j] == OM_R(0.0)) {
+                m->tcnt[j] = OM_R(1.0);
+                n++;
+            }
+        }
+        if ((om_real)n < m->cfg.min_coverage_hard * (om_real)NB) return;
+    }
+    old = (m->committed && m->gating) ? rel_resid(m, &m->cal, m->field) : OM_R(1e30);
     if (!(cr < old * (OM_R(1.0) - m->cfg.improve))) return;
     m->cal = cand;
     m->field = F;
     m->committed = soft ? 2 : (m->committed == 2 ? 2 : 1);
     m->commits++;
+    m->gating = 1;
     rebucket(m);
 }
 
@@ -244,21 +269,32 @@ om_status om_magonline_update(om_magonline *m, om_vec3 raw)
         m->rejected++;
         return OM_E_INPUT;
     }
-    if (m->committed) {
+    if (m->gating) {
         om_real e = om_v3_norm(om_calib_sensor_apply(&m->cal, raw)) - m->field;
         if (om_fabs(e) > m->cfg.gate_rel * m->field) {
             m->gated++;
+            if (++m->gated_run < m->cfg.relearn_n) return OM_PARTIAL;
+            /* not a transient: relearn from scratch around the current readings */
+            for (k = 0; k < NB; k++) m->cnt[k] = OM_R(0.0);
+            m->gating = 0;
+            m->gated_run = 0;
+            m->center = raw;
+            m->center_n = OM_R(1.0);
+            m->relearns++;
             return OM_PARTIAL;
         }
+        m->gated_run = 0;
     } else {
         if (m->center_n < OM_R(1e6)) m->center_n += OM_R(1.0);
         m->center = om_v3_add(m->center, om_v3_scale(om_v3_sub(raw, m->center), OM_R(1.0) / m->center_n));
+        if (om_v3_norm(om_v3_sub(raw, m->center)) < OM_R(0.5) * m->cfg.min_field) return OM_OK;
     }
-    k = bucket_of(m, &m->cal, m->committed, raw);
+    k = bucket_of(m, &m->cal, m->gating, raw);
     if (k < 0) {
         m->rejected++;
         return OM_E_INPUT;
     }
+    if (!(m->cnt[k] > OM_R(0.0))) m->pts[k] = raw; /* an empty bucket's old content is void */
     if (m->cnt[k] < m->cfg.bucket_n) m->cnt[k] += OM_R(1.0);
     {
         om_real w = OM_R(1.0) / m->cnt[k];
@@ -290,6 +326,7 @@ om_status om_magonline_set(om_magonline *m, const om_calib_sensor *cal, om_real 
     m->cal = *cal;
     m->field = field;
     m->committed = 2;
+    m->gating = 1;
     rebucket(m);
     return OM_OK;
 }
@@ -321,4 +358,5 @@ void om_magonline_get_quality(const om_magonline *m, om_magonline_quality *q)
     q->rejected = m->rejected;
     q->fits = m->fits;
     q->commits = m->commits;
+    q->relearns = m->relearns;
 }

@@ -14,8 +14,8 @@
  * @code
  *   static om_calib s_cal = OM_CALIB_IDENTITY;     // or filled from flash
  *   om_imu_sample s = read_imu();
- *   om_calib_apply(&s_cal, &s);                    // in place, before om_X_update()
- *   (void)om_mekf_update(&s_att, &s);
+ *   st = om_calib_apply(&s_cal, &s);               // in place, before om_X_update()
+ *   st = om_mekf_update(&s_att, &s);
  * @endcode
  */
 #ifndef OM_CALIB_H

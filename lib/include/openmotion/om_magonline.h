@@ -23,15 +23,21 @@
  * committed one's by the factor (1 - cfg.improve); so data that a disturbance corrupted (and
  * that fits worse) can never displace a better calibration.
  *
+ * A candidate must also explain the data (relative residual <= cfg.max_resid_rel) and its
+ * own view of the data must cover cfg.min_coverage_hard of the sphere (directions taken
+ * about the candidate's centre, so that a small cap of data cannot pass for coverage).
+ *
  * Gate: once a calibration is committed, a reading whose |K (h - b)| deviates from F by more
  * than cfg.gate_rel x F is not learned from (a magnet nearby, a motor current) and is
  * counted; om_magonline_apply() still corrects it (the filter's own disturbance gate decides).
+ * cfg.relearn_n consecutive gated readings are no longer a transient: the iron changed, and
+ * learning restarts (buckets cleared, gate off until the next commit).
  *
  * Firmware loop:
  * @code
- *   (void)om_magonline_update(&mc, s.mag_ut);     // raw reading, when OM_HAS_MAG
- *   (void)om_magonline_apply(&mc, &s);           // corrected, or mag withheld until calibrated
- *   (void)om_cgo_update(&att, &s);
+ *   st = om_magonline_update(&mc, s.mag_ut);     // raw reading, when OM_HAS_MAG
+ *   st = om_magonline_apply(&mc, &s);           // corrected, or mag withheld until calibrated
+ *   st = om_cgo_update(&att, &s);
  * @endcode
  */
 #ifndef OM_MAGONLINE_H
@@ -56,12 +62,21 @@ typedef struct om_magonline_config {
     om_real outlier_rel;       /**< bucket residual that empties the bucket at fit time, x F. Default 0.1 */
     om_real improve;           /**< relative residual improvement needed to commit. Default 0.05 */
     uint32_t fit_every;        /**< accepted readings between fit attempts, >= 1. Default 100 */
+    om_real max_resid_rel;     /**< a candidate with RMS(|K(h-b)| - F) / F above this is refused. Default 0.05 */
+    om_real min_field;         /**< plausible |corrected| range, raw unit (uT: the earth's field is 22-67 uT
+                                    anywhere); fits outside are refused, and before the first commit
+                                    readings within min_field / 2 of the running centre are not
+                                    bucketed (their direction is noise). Default 10 */
+    om_real max_field;         /**< see min_field. Default 200 */
+    uint32_t relearn_n;        /**< this many consecutive gated readings mean the sensor's iron changed
+                                    (e.g. a magnet attached): buckets are cleared and learning restarts
+                                    without the gate, the old correction stays applied meanwhile. Default 3000 */
     int pass_uncalibrated;     /**< 1: om_magonline_apply() passes raw readings before the first
                                     commit; 0: it withholds them (filter runs 6D). Default 0 */
 } om_magonline_config;
 
 #define OM_MAGONLINE_CONFIG_DEFAULT \
-    { OM_R(32.0), OM_R(0.15), OM_R(0.4), OM_R(0.15), OM_R(0.1), OM_R(0.05), 100u, 0 }
+    { OM_R(32.0), OM_R(0.15), OM_R(0.4), OM_R(0.15), OM_R(0.1), OM_R(0.05), 100u, OM_R(0.05), OM_R(10.0), OM_R(200.0), 3000u, 0 }
 
 /** Quality of the committed calibration. */
 typedef struct om_magonline_quality {
@@ -70,7 +85,7 @@ typedef struct om_magonline_quality {
     int faces;                /**< cube faces visited now (0..6) */
     om_real residual_rel;     /**< committed calibration's RMS(|K(h-b)| - F) / F on the buckets now */
     om_real field;            /**< F, raw unit */
-    uint32_t accepted, gated, rejected, fits, commits;
+    uint32_t accepted, gated, rejected, fits, commits, relearns;
 } om_magonline_quality;
 
 /** State (private; caller-owned, ~3 KB in float). */
@@ -83,9 +98,11 @@ typedef struct om_magonline {
     om_calib_sensor cal;       /* committed */
     om_real field;
     int committed;
+    int gating;                /* gate readings on the committed calibration (off while relearning) */
+    uint32_t gated_run;        /* consecutive gated readings */
     om_vec3 center;            /* bucketing centre before a commit: running mean of raw */
     om_real center_n;
-    uint32_t since_fit, accepted, gated, rejected, fits, commits;
+    uint32_t since_fit, accepted, gated, rejected, fits, commits, relearns;
     om_magcal ws;
 } om_magonline;
 

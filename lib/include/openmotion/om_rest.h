@@ -16,10 +16,10 @@
  *
  * Using it in front of a filter (firmware loop):
  * @code
- *   om_rest_update(&rest, &s);               // before any bias correction of s
+ *   st = om_rest_update(&rest, &s);          // before any bias correction of s
  *   if (om_rest_bias_valid(&rest))
- *       (void)om_rest_correct(&rest, &s);    // s.gyro -= learned bias
- *   (void)om_cgo_update(&att, &s);           // the filter sees a bias-free gyro
+ *       st = om_rest_correct(&rest, &s);    // s.gyro -= learned bias
+ *   st = om_cgo_update(&att, &s);           // the filter sees a bias-free gyro
  * @endcode
  * A filter that estimates its own bias (CGO, MEKF, USQUE) can instead be left on the raw gyro
  * and seeded once, e.g. by calling om_rest_correct() only until the filter's own estimate has
