@@ -12,7 +12,7 @@
 ARM_CC := arm-none-eabi-gcc
 RV_CC := riscv64-unknown-elf-gcc
 CROSS_WARN := $(WARN_C)
-CROSS_COMMON := -Os -ffunction-sections -fdata-sections -fstack-usage -fcallgraph-info=su -Ilib/include
+CROSS_COMMON := -Os -ffunction-sections -fdata-sections -fstack-usage -fcallgraph-info=su -Ilib/include -MMD -MP
 CROSS_M4F := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard
 CROSS_M0P := -mcpu=cortex-m0plus -mthumb -mfloat-abi=soft
 CROSS_RV := -march=rv32imac -mabi=ilp32 -ffreestanding
@@ -32,13 +32,13 @@ RV_OBJ := $(RV_SRC:lib/src/%.c=$(CROSS_DIR)/rv32imac/%.o)
 FIX_OBJ_ALL := $(FIX_SRC:lib/src/%.c=$(CROSS_DIR)/cortex-m4f/%.o) $(FIX_SRC:lib/src/%.c=$(CROSS_DIR)/cortex-m0plus/%.o) \
                $(FIX_SRC:lib/src/%.c=$(CROSS_DIR)/rv32imac/%.o)
 
-$(CROSS_DIR)/cortex-m4f/%.o: lib/src/%.c
+$(CROSS_DIR)/cortex-m4f/%.o: lib/src/%.c tools/mk/embedded.mk
 	@mkdir -p $(dir $@)
 	$(ARM_CC) $(CROSS_WARN) $(CROSS_M4F) $(CROSS_COMMON) -c $< -o $@
-$(CROSS_DIR)/cortex-m0plus/%.o: lib/src/%.c
+$(CROSS_DIR)/cortex-m0plus/%.o: lib/src/%.c tools/mk/embedded.mk
 	@mkdir -p $(dir $@)
 	$(ARM_CC) $(CROSS_WARN) $(CROSS_M0P) $(CROSS_COMMON) -c $< -o $@
-$(CROSS_DIR)/rv32imac/%.o: lib/src/%.c
+$(CROSS_DIR)/rv32imac/%.o: lib/src/%.c tools/mk/embedded.mk
 	@mkdir -p $(dir $@)
 	$(RV_CC) $(CROSS_WARN) $(CROSS_RV) $(CROSS_COMMON) -c $< -o $@
 
@@ -70,3 +70,4 @@ size: cross
 	  --target rv32imac "$(RV_CC) $(CROSS_RV)" $(CROSS_DIR)/rv32imac
 
 TEST_EXTRA += cross check-symbols
+-include $(wildcard $(CROSS_DIR)/*/*.d)
