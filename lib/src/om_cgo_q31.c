@@ -22,32 +22,24 @@
 /* magnetometer inputs are clamped to +-8192 units (Q16) so the gate's squares fit */
 #define MAG_CLAMP (1 << 29)
 
-/* Small helpers are kept out of line: on Cortex-M0+ each inlined 64-bit round/shift/saturate
- * costs ~40 bytes of code, a call ~8 (flash goal of the fixed-point CGO on M0+). */
-#if defined(__GNUC__) || defined(__clang__)
-#define NOINLINE __attribute__((noinline))
-#else
-#define NOINLINE
-#endif
-
 static void count(uint16_t *c)
 {
     if (*c < 0xFFFFu) (*c)++;
 }
 
-static NOINLINE int32_t rsh(int64_t acc, unsigned sh) { return om_sat32((acc + (1LL << (sh - 1u))) >> sh); }
-static NOINLINE int32_t mulsh(int32_t a, int32_t b, unsigned sh) { return rsh((int64_t)a * b, sh); }
+static int32_t rsh(int64_t acc, unsigned sh) { return om_sat32((acc + (1LL << (sh - 1u))) >> sh); }
+static int32_t mulsh(int32_t a, int32_t b, unsigned sh) { return rsh((int64_t)a * b, sh); }
 static uint64_t sq(int32_t a) { return (uint64_t)((int64_t)a * a); }
 static int32_t clampi(int32_t a, int32_t lo, int32_t hi) { return a < lo ? lo : (a > hi ? hi : a); }
 static int32_t absi(int32_t a) { return a < 0 ? (a == INT32_MIN ? INT32_MAX : -a) : a; }
 
 /* Q30 unit-vector components (r) dotted with any-format v, result in v's format */
-static NOINLINE int32_t dot_r(const int32_t r[3], const int32_t v[3])
+static int32_t dot_r(const int32_t r[3], const int32_t v[3])
 {
     return rsh((int64_t)r[0] * v[0] + (int64_t)r[1] * v[1] + (int64_t)r[2] * v[2], 30);
 }
 
-static NOINLINE void cross_q30(const int32_t a[3], const int32_t b[3], int32_t out[3], unsigned sh)
+static void cross_q30(const int32_t a[3], const int32_t b[3], int32_t out[3], unsigned sh)
 {
     int32_t x = rsh((int64_t)a[1] * b[2] - (int64_t)a[2] * b[1], sh);
     int32_t y = rsh((int64_t)a[2] * b[0] - (int64_t)a[0] * b[2], sh);
@@ -128,7 +120,7 @@ static int nonzero3(const int32_t v[3]) { return v[0] != 0 || v[1] != 0 || v[2] 
 
 /* om_quat_from_acc_mag in fixed point: TRIAD with gravity trusted, then the quaternion of
  * the rows (north, east, down) by Shepperd's pivot, normalised instead of divided. */
-static NOINLINE om_status try_init(om_cgo_q31 *f, const om_imu_sample_q31 *s)
+static om_status try_init(om_cgo_q31 *f, const om_imu_sample_q31 *s)
 {
     const om_cgo_q31_config *c = f->cfg;
     int32_t d[3], e[3], n[3], m[3];
