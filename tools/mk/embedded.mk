@@ -69,5 +69,48 @@ size: cross
 	  --target cortex-m0plus "$(ARM_CC) $(CROSS_M0P)" $(CROSS_DIR)/cortex-m0plus \
 	  --target rv32imac "$(RV_CC) $(CROSS_RV)" $(CROSS_DIR)/rv32imac
 
-TEST_EXTRA += cross check-symbols
+# test-qemu: ~20 s on this machine, deterministic (-icount), so it runs in make test too
+TEST_EXTRA += cross check-symbols test-qemu
 -include $(wildcard $(CROSS_DIR)/*/*.d)
+
+# ---- emulated runs: make test-qemu ---------------------------------------------------------
+# Bare-metal images of a subset of the unit tests for QEMU's mps2-an386 (Cortex-M4F, hard
+# float) and mps2-an385 (Cortex-M3, no FPU: soft-float build), newlib + semihosting
+# (rdimon.specs) for printf and the exit code, test/qemu/startup.c + mps2.ld; then the
+# instruction counts per update of every filter whose header exists (test/qemu/bench.c,
+# -O2 on Cortex-M4F, samples generated into build/qemu from $OM_SHARED when present).
+QEMU_DIR := build/qemu
+QEMU_TESTS := $(wildcard test/unit/test_math.c test/unit/test_cgo.c test/unit/test_fix*.c test/unit/test_mekf.c \
+                         test/unit/test_cgo_q31.c test/unit/test_calib_q31.c)
+QEMU_CF := -std=c99 -O2 -g -Ilib/include -Itest -Itest/qemu -I$(QEMU_DIR) -DOM_BARE_METAL=1 \
+           -ffunction-sections -fdata-sections -Wall -Wextra
+QEMU_FLAGS_an386 := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard
+QEMU_FLAGS_an385 := -mcpu=cortex-m3 -mthumb -mfloat-abi=soft
+QEMU_LD := --specs=rdimon.specs -T test/qemu/mps2.ld -Wl,--gc-sections
+QEMU_BENCH_N ?= 3000
+QEMU_BENCH_FILTERS := $(foreach f,cgo cgo_q31 mekf usque request pf,$(if $(wildcard lib/include/openmotion/om_$(f).h),$(f)))
+QEMU_BENCH_DEFS := $(foreach f,$(QEMU_BENCH_FILTERS),-DOM_BENCH_$(shell echo $(f) | tr a-z A-Z)=1) -DOM_BENCH_N=$(QEMU_BENCH_N)
+
+$(QEMU_DIR)/%/obj/lib.stamp: $(LIB_SRC) $(wildcard lib/include/openmotion/*.h) tools/mk/embedded.mk
+	@mkdir -p $(dir $@)
+	@rm -f $(dir $@)*.o $(QEMU_DIR)/$*/libom.a
+	cd $(dir $@) && $(ARM_CC) $(QEMU_FLAGS_$*) $(patsubst -I%,-I$(CURDIR)/%,$(QEMU_CF)) -c $(addprefix $(CURDIR)/,$(LIB_SRC))
+	arm-none-eabi-ar rcs $(QEMU_DIR)/$*/libom.a $(dir $@)*.o
+	@touch $@
+
+$(QEMU_DIR)/an386/%.elf: test/unit/%.c $(QEMU_DIR)/an386/obj/lib.stamp test/qemu/startup.c test/qemu/mps2.ld
+	$(ARM_CC) $(QEMU_FLAGS_an386) $(QEMU_CF) $< test/qemu/startup.c $(QEMU_DIR)/an386/libom.a $(QEMU_LD) -lm -o $@
+$(QEMU_DIR)/an385/%.elf: test/unit/%.c $(QEMU_DIR)/an385/obj/lib.stamp test/qemu/startup.c test/qemu/mps2.ld
+	$(ARM_CC) $(QEMU_FLAGS_an385) $(QEMU_CF) $< test/qemu/startup.c $(QEMU_DIR)/an385/libom.a $(QEMU_LD) -lm -o $@
+
+$(QEMU_DIR)/bench_samples.c: test/qemu/gen_samples.py
+	@mkdir -p $(dir $@)
+	OM_SHARED=$${OM_SHARED:-$(CURDIR)/../shared} python3 test/qemu/gen_samples.py $@ $(QEMU_BENCH_N)
+$(QEMU_DIR)/bench.elf: test/qemu/bench.c $(QEMU_DIR)/bench_samples.c $(QEMU_DIR)/an386/obj/lib.stamp test/qemu/startup.c
+	$(ARM_CC) $(QEMU_FLAGS_an386) $(QEMU_CF) $(QEMU_BENCH_DEFS) test/qemu/bench.c $(QEMU_DIR)/bench_samples.c \
+	  test/qemu/startup.c $(QEMU_DIR)/an386/libom.a $(QEMU_LD) -lm -o $@
+
+QEMU_ELF := $(foreach t,$(QEMU_TESTS:test/unit/%.c=%),$(QEMU_DIR)/an386/$(t).elf $(QEMU_DIR)/an385/$(t).elf)
+test-qemu: $(QEMU_ELF) $(QEMU_DIR)/bench.elf
+	@test/qemu/run.sh $(foreach t,$(QEMU_TESTS:test/unit/%.c=%),mps2-an386:$(QEMU_DIR)/an386/$(t).elf mps2-an385:$(QEMU_DIR)/an385/$(t).elf) \
+	  mps2-an386:$(QEMU_DIR)/bench.elf | tee $(QEMU_DIR)/test-qemu.log; exit $${PIPESTATUS[0]}
