@@ -18,8 +18,7 @@ std::vector<om::ParamDef> cgo_params(om_cgo_config &c)
         om::param_real("k_mag", &c.k_mag, "weight of the horizontal magnetic direction"),
         om::param_real("kp_boost", &c.kp_boost, "gain factor while converging"),
         om::param_real("gravity", &c.gravity_m_s2, "gravity magnitude, m/s^2"),
-        om::param_real("acc_gate", &c.acc_gate_m_s2, "max implied linear acceleration, m/s^2"),
-        om::param_real("acc_recover", &c.acc_recover_s, "drop the acc direction test after this long gated, s"),
+        om::param_real("acc_gate", &c.acc_gate_m_s2, "readings with ||a| - g| above are not used, m/s^2"),
         om::param_real("mag_gate", &c.mag_gate, "max field deviation from the reference, relative"),
         om::param_real("mag_tau", &c.mag_tau_s, "reference field learning time constant, s"),
         om::param_real("rest_gyro", &c.rest_gyro_rad_s, "rest: |gyro - bias| below, rad/s"),
@@ -28,6 +27,7 @@ std::vector<om::ParamDef> cgo_params(om_cgo_config &c)
         om::param_real("rest_tau", &c.rest_tau_s, "bias learning time constant at rest, s"),
         om::param_real("bias_max", &c.bias_max_rad_s, "bias clamp per axis, rad/s"),
         om::param_real("max_dt", &c.max_dt_s, "largest accepted time step, s"),
+        om::param_real("acc_tau", &c.acc_tau_s, "earth-frame low-pass of the specific force, s (0: raw)"),
     };
 }
 

@@ -15,12 +15,18 @@
  *  1. Input checks (common rules): non-finite gyro or bad dt => sample refused.
  *  2. Rows of R(q): r1, r2, r3 = north, east, down expressed in the sensor frame
  *     (vhat_i = R^T e_i are exactly these rows), 15 multiplies, no trigonometry.
- *  3. Gravity: v1 = a/|a| (measured "up"), vhat1 = -r3 (predicted "up").
- *     Gate: the implied linear acceleration |a - g vhat1| = |a + g r3| must be below
- *     acc_gate (this tests norm and direction at once). Used reading: e1 = v1 x vhat1 =
- *     (r3 x a)/|a| (eq. 32's term). Beyond 90 deg the cross product is rescaled to unit
- *     length (so convergence does not slow down near 180 deg, and the 180 deg point, where
- *     it vanishes, is left along r1, any axis orthogonal to vhat1).
+ *  3. Gravity: eq. (32)'s term v1 x vhat1 with v1 = a/|a| (measured "up"), vhat1 = -r3
+ *     (predicted "up"), rotated into the earth frame: R (v1 x vhat1) = (R v1) x (0,0,-1)
+ *     = (-a_e, a_n, 0)/|a| with (a_n, a_e, a_d) = R a the specific force in the estimated
+ *     earth frame. Robustness to linear acceleration: the horizontal part (a_n, a_e) is
+ *     low-passed IN THE EARTH FRAME (time constant acc_tau_s) before use, where the linear
+ *     acceleration of any bounded motion averages to zero (its integral is the change of
+ *     velocity), while in the sensor frame it would not; the same idea as VQF's inertial-
+ *     frame filtering (Laidig & Seel 2023). The stored low-pass state is rotated with every
+ *     correction the filter applies to its earth frame, so nothing is corrected twice, and
+ *     |A| is taken as g. Readings with ||a| - g| > acc_gate (shocks, saturation) are not fed
+ *     to the low-pass; gating ordinary motion would bias the average, so the gate is wide.
+ *     The earth-frame error (ex, ey, 0) is mapped to the sensor frame as ex r1 + ey r2.
  *  4. Magnetometer, heading only: the reading in the estimated earth frame has components
  *     m_n = r1.m, m_e = r2.m, m_d = r3.m. Using in eq. (32) v2 = horizontal part of m
  *     (normalised) and vhat2 = r1 (north), v2 x vhat2 is parallel to r3, the vertical axis,
@@ -41,14 +47,14 @@
  *     rad; exact sin/cos beyond, a rare branch), then renormalisation.
  *
  * Initial convergence: after initialisation or set_quat the gains are multiplied by
- * kp_boost and the accelerometer is tested on its norm only, until one reading agrees
- * with the estimate within acc_gate (the estimate has converged); the heading gain stays
- * boosted until the heading error is below ~6 deg. After acc_recover_s without a usable
- * accelerometer reading, the direction test is likewise dropped (normal gains) until the
- * estimate agrees again, so a long disturbance cannot lock the filter out.
+ * kp_boost and raw readings are used (no low-pass), until one accelerometer reading agrees
+ * with the estimate within ~3 deg; beyond 90 deg of error the correction is unit-length so
+ * that even 180 deg converges in a few seconds. The heading gain stays boosted until the
+ * heading error is below ~6 deg. The bias integrator is frozen meanwhile (anti-windup).
  *
  * Fixed point: every per-update operation is a multiply-add, a comparison, a square root
- * (3: |a|, |m_h|, |q|) or a reciprocal; no atan2/acos/exp per update.
+ * (|a|, |m_h|, |q|) or a reciprocal; no atan2/acos/exp per update. Stack: a few dozen
+ * scalars; no arrays.
  */
 #include "openmotion/om_cgo.h"
 #include "openmotion/om_math.h"
@@ -57,9 +63,11 @@
 #define M_INIT     0x01u /* attitude valid */
 #define M_TIME     0x02u /* t_prev_us valid */
 #define M_CONV     0x04u /* converging: boosted gains, acc norm test only */
-#define M_RECOVER  0x08u /* acc direction test dropped after a long rejection */
 #define M_MAGREF   0x10u /* mag_ref_h/v valid */
 #define M_MAGCONV  0x20u /* heading converging: boosted heading gain */
+
+/* converging ends when the accelerometer direction agrees within this chord (~3 deg) */
+#define CONV_DONE_CHORD OM_R(0.05)
 
 /* |gyro| above this (rad/s) is not a measurement: refused like a non-finite value */
 #define GYRO_ABSURD_RAD_S OM_R(1e6)
@@ -82,10 +90,10 @@ om_status om_cgo_init(om_cgo *f, const om_cgo_config *cfg)
     if ((cfg->frame != OM_FRAME_NED && cfg->frame != OM_FRAME_ENU) || (cfg->use_mag != 0 && cfg->use_mag != 1) ||
         !nonneg_finite(cfg->kp_rad_s) || !nonneg_finite(cfg->ki_rad_s2) || !nonneg_finite(cfg->k_acc) ||
         !nonneg_finite(cfg->k_mag) || !(om_isfinite(cfg->kp_boost) && cfg->kp_boost >= OM_R(1.0)) ||
-        !pos_finite(cfg->gravity_m_s2) || !pos_finite(cfg->acc_gate_m_s2) || !pos_finite(cfg->acc_recover_s) ||
+        !pos_finite(cfg->gravity_m_s2) || !pos_finite(cfg->acc_gate_m_s2) ||
         !pos_finite(cfg->mag_gate) || !pos_finite(cfg->mag_tau_s) || !nonneg_finite(cfg->rest_gyro_rad_s) ||
         !nonneg_finite(cfg->rest_acc_m_s2) || !pos_finite(cfg->rest_min_s) || !pos_finite(cfg->rest_tau_s) ||
-        !pos_finite(cfg->bias_max_rad_s) || !pos_finite(cfg->max_dt_s)) {
+        !pos_finite(cfg->bias_max_rad_s) || !pos_finite(cfg->max_dt_s) || !nonneg_finite(cfg->acc_tau_s)) {
         return OM_E_ARG;
     }
     f->cfg = cfg;
@@ -103,9 +111,9 @@ void om_cgo_reset(om_cgo *f)
     f->t_prev_us = 0u;
     f->mag_ref_h = OM_R(0.0);
     f->mag_ref_v = OM_R(0.0);
-    f->acc_rej_s = OM_R(0.0);
     f->rest_s = OM_R(0.0);
-    f->spare = OM_R(0.0);
+    f->acc_n = OM_R(0.0);
+    f->acc_e = OM_R(0.0);
     f->stats.input_rejected = 0u;
     f->stats.acc_rejected = 0u;
     f->stats.mag_rejected = 0u;
@@ -124,8 +132,7 @@ om_status om_cgo_set_quat(om_cgo *f, om_quat q)
         return OM_E_ARG;
     }
     f->q = om_quat_to_ned(om_quat_normalize(q), f->cfg->frame);
-    f->mode = (uint8_t)((f->mode | M_INIT | M_CONV | M_MAGCONV) & ~M_RECOVER);
-    f->acc_rej_s = OM_R(0.0);
+    f->mode = (uint8_t)(f->mode | M_INIT | M_CONV | M_MAGCONV);
     return OM_OK;
 }
 
@@ -172,6 +179,7 @@ om_status om_cgo_update(om_cgo *f, const om_imu_sample *s)
     om_status ret = OM_OK;
     om_vec3 r1, r2, r3, w, corr, integ;
     om_real dt = OM_R(0.0), qw, qx, qy, qz, acc_dev = OM_R(-1.0), kp_a, kp_m;
+    om_real ecorr_x = OM_R(0.0), ecorr_y = OM_R(0.0), ecorr_z = OM_R(0.0);
     int has_g, acc_used = 0;
     uint8_t mode;
 
@@ -240,41 +248,56 @@ om_status om_cgo_update(om_cgo *f, const om_imu_sample *s)
             count(&f->stats.acc_rejected);
             ret = OM_PARTIAL;
         } else {
-            om_real na = om_sqrt(n2);
-            om_vec3 lin = om_v3_add(a, om_v3_scale(r3, c->gravity_m_s2)); /* a - g vhat1 */
-            int agrees = om_v3_dot(lin, lin) < c->acc_gate_m_s2 * c->acc_gate_m_s2;
-            int ok;
-            acc_dev = om_fabs(na - c->gravity_m_s2);
-            if (mode & (M_CONV | M_RECOVER)) {
-                ok = acc_dev < c->acc_gate_m_s2;
-                if (agrees) {
-                    mode = (uint8_t)(mode & ~(M_CONV | M_RECOVER));
-                }
-            } else {
-                ok = agrees;
-            }
-            if (ok) {
-                om_real inv = OM_R(1.0) / na;
-                om_vec3 e = om_v3_scale(om_v3_cross(r3, a), inv); /* v1 x vhat1, eq. (32) */
-                if (om_v3_dot(a, r3) > OM_R(0.0)) {
-                    /* more than 90 deg off: unit-length correction (see header comment) */
-                    om_real e2 = om_v3_dot(e, e);
-                    e = e2 > OM_R(1e-12) ? om_v3_scale(e, OM_R(1.0) / om_sqrt(e2)) : r1;
-                }
-                corr = om_v3_scale(e, kp_a * c->k_acc);
-                if (!(f->mode & (M_CONV | M_RECOVER))) {
-                    integ = om_v3_scale(e, c->k_acc);
-                    acc_used = 1;
-                }
-                f->acc_rej_s = OM_R(0.0);
-            } else {
+            om_real g = c->gravity_m_s2;
+            acc_dev = om_fabs(om_sqrt(n2) - g);
+            int use = acc_dev < c->acc_gate_m_s2 || (mode & M_CONV);
+            /* specific force in the estimated earth frame (NED; at rest (0, 0, -g)) */
+            om_real an = om_v3_dot(r1, a), ae = om_v3_dot(r2, a), ad = om_v3_dot(r3, a);
+            om_real ex, ey, e2, k;
+            if (!use) {
+                /* a shock: not fed to the low-pass, whose memory still corrects below */
                 f->flags |= OM_CGO_ACC_GATED;
                 count(&f->stats.acc_rejected);
                 ret = OM_PARTIAL;
-                f->acc_rej_s += dt;
-                if (f->acc_rej_s > c->acc_recover_s) {
-                    mode = (uint8_t)(mode | M_RECOVER);
-                    f->acc_rej_s = c->acc_recover_s;
+            } else if (mode & M_CONV) {
+                /* converged once the reading agrees within CONV_DONE_CHORD */
+                om_real na = om_sqrt(n2);
+                om_real ch = (an * an + ae * ae + (ad + na) * (ad + na)) / n2;
+                f->acc_n = an;
+                f->acc_e = ae;
+                if (ch < CONV_DONE_CHORD * CONV_DONE_CHORD) {
+                    mode = (uint8_t)(mode & ~M_CONV);
+                }
+            } else {
+                om_real al = c->acc_tau_s > OM_R(0.0) ? om_clamp(dt / c->acc_tau_s, OM_R(0.0), OM_R(1.0))
+                                                      : OM_R(1.0);
+                f->acc_n += al * (an - f->acc_n);
+                f->acc_e += al * (ae - f->acc_e);
+            }
+            /* earth-frame error u x (0,0,-1) = (-A_e, A_n, 0)/g: eq. (32)'s v x vhat rotated
+               into the earth frame, with the low-passed horizontal specific force A */
+            k = OM_R(1.0) / g;
+            ex = -f->acc_e * k;
+            ey = f->acc_n * k;
+            e2 = ex * ex + ey * ey;
+            if (((mode & M_CONV) && ad > OM_R(0.0)) || e2 > OM_R(1.0)) {
+                /* more than 90 deg off, or saturated: unit-length correction */
+                if (e2 > OM_R(1e-12)) {
+                    k = OM_R(1.0) / om_sqrt(e2);
+                    ex *= k;
+                    ey *= k;
+                } else {
+                    ex = OM_R(1.0);
+                }
+            }
+            ecorr_x = kp_a * c->k_acc * ex;
+            ecorr_y = kp_a * c->k_acc * ey;
+            {
+                om_vec3 e = om_v3_add(om_v3_scale(r1, ex), om_v3_scale(r2, ey)); /* R^T e_earth */
+                corr = om_v3_scale(e, kp_a * c->k_acc);
+                if (use && !(mode & M_CONV) && !(f->mode & M_CONV)) {
+                    integ = om_v3_scale(e, c->k_acc);
+                    acc_used = 1;
                 }
             }
         }
@@ -313,6 +336,7 @@ om_status om_cgo_update(om_cgo *f, const om_imu_sample *s)
                     sn = me > OM_R(0.0) ? OM_R(-1.0) : OM_R(1.0);
                 }
                 corr = om_v3_add(corr, om_v3_scale(r3, kp_m * c->k_mag * sn));
+                ecorr_z = kp_m * c->k_mag * sn;
                 if (mode & M_MAGCONV) {
                     if (mn > OM_R(0.0) && om_fabs(sn) < OM_R(0.1)) {
                         mode = (uint8_t)(mode & ~M_MAGCONV);
@@ -375,6 +399,14 @@ om_status om_cgo_update(om_cgo *f, const om_imu_sample *s)
             om_real k = OM_R(1.0) / om_sqrt(n2);
             f->q = om_q(qn.w * k, qn.x * k, qn.y * k, qn.z * k);
         }
+    }
+    {
+        /* the correction rotated the estimated earth frame by w = ecorr dt: rotate the stored
+           low-passed specific force A = (acc_n, acc_e, -g) with it (A += w x A), so that the
+           same tilt is not corrected twice */
+        om_real g = c->gravity_m_s2, an = f->acc_n, ae = f->acc_e;
+        f->acc_n = an - (g * ecorr_y + ecorr_z * ae) * dt;
+        f->acc_e = ae + (g * ecorr_x + ecorr_z * an) * dt;
     }
     if (has_g) {
         f->t_prev_us = s->t_us;

@@ -42,20 +42,23 @@ typedef struct om_cgo_config {
     om_frame frame;            /**< earth frame of get_quat/set_quat. Default OM_FRAME_NED */
     int use_mag;               /**< 1: 9D (heading from the magnetometer), 0: 6D. Default 1 */
     om_real kp_rad_s;          /**< proportional gain k_P of the paper's eq. (32), rad/s per unit
-                                    error (1/kp is the tilt time constant, s). Default 0.4 */
-    om_real ki_rad_s2;         /**< bias integral gain k_I, rad/s^2 per unit error. Default 0.004 */
+                                    error (1/kp is the tilt time constant, s). Default 0.5 */
+    om_real ki_rad_s2;         /**< bias integral gain k_I, rad/s^2 per unit error. Default 0.001 */
     om_real k_acc;             /**< weight k_1 of the gravity direction in omega_mes. Default 1 */
-    om_real k_mag;             /**< weight k_2 of the horizontal magnetic direction. Default 1 */
+    om_real k_mag;             /**< weight k_2 of the horizontal magnetic direction (heading time
+                                    constant 1/(kp k_mag), s). Default 0.1 */
     om_real kp_boost;          /**< gain factor while converging (after init/set_quat, until the
-                                    accelerometer agrees within acc_gate_m_s2). Default 10 */
+                                    accelerometer agrees within ~3 deg). Default 10 */
     om_real gravity_m_s2;      /**< magnitude of gravity, m/s^2. Default 9.80665 */
-    om_real acc_gate_m_s2;     /**< max implied linear acceleration |a - g v_hat| for an
-                                    accelerometer reading to be used, m/s^2. Default 1.0 */
-    om_real acc_recover_s;     /**< after this long without a usable accelerometer reading, the
-                                    direction test is dropped (norm test only) until the
-                                    estimate agrees again, s. Default 5 */
+    om_real acc_gate_m_s2;     /**< accelerometer readings with ||a| - g| above this are not used
+                                    (shocks, saturation; every other reading counts, since the
+                                    low-pass relies on linear acceleration averaging to zero),
+                                    m/s^2. Default 50 (~5 g) */
+    om_real acc_tau_s;         /**< low-pass time constant of the specific force expressed in the
+                                    estimated earth frame, where linear accelerations average
+                                    out (0: raw readings, the paper's filter), s. Default 2 */
     om_real mag_gate;          /**< max distance of the measured (horizontal, vertical) field
-                                    from the learned reference, relative to |reference|. Default 0.15 */
+                                    from the learned reference, relative to |reference|. Default 0.2 */
     om_real mag_tau_s;         /**< time constant of the reference-field learning, s. Default 30 */
     om_real rest_gyro_rad_s;   /**< rest: |gyro - bias| below this, rad/s. Default 0.03 */
     om_real rest_acc_m_s2;     /**< rest: ||a| - g| below this, m/s^2. Default 0.3 */
@@ -68,8 +71,8 @@ typedef struct om_cgo_config {
 /** Default configuration (one parameter set for all data). */
 #define OM_CGO_CONFIG_DEFAULT                                                              \
     {                                                                                      \
-        OM_FRAME_NED, 1, OM_R(0.4), OM_R(0.004), OM_R(1.0), OM_R(1.0), OM_R(10.0),         \
-        OM_GRAVITY_M_S2, OM_R(1.0), OM_R(5.0), OM_R(0.15), OM_R(30.0), OM_R(0.03),         \
+        OM_FRAME_NED, 1, OM_R(0.5), OM_R(0.001), OM_R(1.0), OM_R(0.1), OM_R(10.0),         \
+        OM_GRAVITY_M_S2, OM_R(50.0), OM_R(2.0), OM_R(0.2), OM_R(30.0), OM_R(0.03),         \
         OM_R(0.3), OM_R(1.0), OM_R(2.0), OM_R(0.2), OM_R(0.5)                              \
     }
 
@@ -98,9 +101,8 @@ typedef struct om_cgo {
     uint32_t t_prev_us;        /* timestamp of the last propagated sample */
     om_real mag_ref_h;         /* learned reference field: horizontal component, uT */
     om_real mag_ref_v;         /* ... vertical (down) component, uT */
-    om_real acc_rej_s;         /* time since the last usable accelerometer reading, s */
     om_real rest_s;            /* time at rest so far, s */
-    om_real spare;             /* reserved (keeps the layout stable for the Q31 twin) */
+    om_real acc_n, acc_e;      /* low-passed horizontal specific force, earth frame, m/s^2 */
     om_cgo_stats stats;
     uint8_t mode;              /* private mode bits */
     uint8_t flags;             /* OM_CGO_* of the last update */
