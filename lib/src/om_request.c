@@ -311,8 +311,8 @@ om_status om_quest_solve(const om_vec3 *b, const om_vec3 *r, const om_real *w, i
 static int config_ok(const om_request_config *c)
 {
     return (c->frame == OM_FRAME_NED || c->frame == OM_FRAME_ENU) && (c->use_mag == 0 || c->use_mag == 1) &&
-           c->memory_s > OM_R(0.0) && c->memory_s < OM_R(1e4) && c->weight_acc > OM_R(0.0) &&
-           c->weight_mag > OM_R(0.0) && c->weight_hold > OM_R(0.0) && c->acc_lp_tau_s >= OM_R(0.0) && c->acc_gate_m_s2 > OM_R(0.0) &&
+           c->memory_s > OM_R(0.0) && c->memory_s < OM_R(1e4) && c->weight_acc > OM_R(0.0) && c->weight_acc <= OM_R(1.0) &&
+           c->weight_mag > OM_R(0.0) && c->weight_mag <= OM_R(1.0) && c->acc_lp_tau_s >= OM_R(0.0) && c->acc_gate_m_s2 > OM_R(0.0) &&
            c->mag_gate_rel > OM_R(0.0) && c->mag_dip_gate_rad > OM_R(0.0) && c->field_tau_s > OM_R(0.0) &&
            (c->estimate_bias == 0 || c->estimate_bias == 1) && c->rest_gyro_rad_s > OM_R(0.0) &&
            c->rest_acc_m_s2 > OM_R(0.0) && c->rest_time_s >= OM_R(0.0) && c->bias_tau_s > OM_R(0.0) &&
@@ -446,8 +446,9 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
             count(&f->stats.acc_rejected);
             partial = 1;
         } else {
+            /* with the earth-frame low-pass the gate applies to the low-passed vector below */
             an = om_v3_norm(s->acc_m_s2);
-            if (om_fabs(an - OM_GRAVITY_M_S2) > c->acc_gate_m_s2) {
+            if (c->acc_lp_tau_s <= OM_R(0.0) && om_fabs(an - OM_GRAVITY_M_S2) > c->acc_gate_m_s2) {
                 flags |= OM_REQUEST_GATE_ACC;
                 count(&f->stats.acc_gated);
                 partial = 1;
@@ -545,6 +546,13 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
         om_real k = dt / (c->acc_lp_tau_s + dt);
         om_vec3 d;
         f->acc_e = om_v3_add(f->acc_e, om_v3_scale(om_v3_sub(ae, f->acc_e), k));
+        if (acc_ok && om_fabs(om_v3_norm(f->acc_e) - OM_GRAVITY_M_S2) > c->acc_gate_m_s2) {
+            /* sustained acceleration survives the low-pass: do not take it for gravity */
+            acc_ok = 0;
+            flags |= OM_REQUEST_GATE_ACC;
+            count(&f->stats.acc_gated);
+            partial = 1;
+        }
         if (acc_ok && om_v3_normalize(om_quat_rotate_inv(f->q, om_v3_scale(f->acc_e, OM_R(-1.0))), OM_R(1e-3), &d) == OM_OK) {
             acc_down = d;
         }
@@ -558,7 +566,15 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
         om_vec3 down_est = om_quat_rotate_inv(f->q, om_v3(OM_R(0.0), OM_R(0.0), OM_R(1.0)));
         om_vec3 down_b = acc_ok ? acc_down : down_est;
         int heading_added = 0;
-        add_obs(db, &dm, down_b, om_v3(OM_R(0.0), OM_R(0.0), OM_R(1.0)), acc_ok ? c->weight_acc : c->weight_hold);
+        /* tilt: the measured vertical with weight w_acc, the held one with 1 - w_acc, so that
+         * the tilt time constant is memory_s / w_acc */
+        if (acc_ok) {
+            add_obs(db, &dm, acc_down, om_v3(OM_R(0.0), OM_R(0.0), OM_R(1.0)), c->weight_acc);
+        }
+        if (!acc_ok || c->weight_acc < OM_R(1.0)) {
+            add_obs(db, &dm, down_est, om_v3(OM_R(0.0), OM_R(0.0), OM_R(1.0)),
+                    acc_ok ? OM_R(1.0) - c->weight_acc : OM_R(1.0));
+        }
         if (mag_ok) {
             om_real sd = om_v3_dot(mag_u, down_b); /* sin(dip) measured */
             om_real mn = om_v3_norm(s->mag_ut);
@@ -591,11 +607,14 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
                 }
             }
         }
-        if (!heading_added) {
+        /* heading: likewise the measured one with w_mag and the held one with 1 - w_mag
+         * (heading time constant memory_s / w_mag); 6D and rejected fields hold it fully */
+        if (!heading_added || c->weight_mag < OM_R(1.0)) {
             om_vec3 nb_ = om_quat_rotate_inv(f->q, om_v3(OM_R(1.0), OM_R(0.0), OM_R(0.0)));
             om_vec3 h;
             if (om_v3_normalize(om_v3_sub(nb_, om_v3_scale(down_b, om_v3_dot(nb_, down_b))), OM_R(0.1), &h) == OM_OK) {
-                add_obs(db, &dm, h, om_v3(OM_R(1.0), OM_R(0.0), OM_R(0.0)), c->use_mag ? c->weight_mag : c->weight_hold);
+                add_obs(db, &dm, h, om_v3(OM_R(1.0), OM_R(0.0), OM_R(0.0)),
+                        heading_added ? OM_R(1.0) - c->weight_mag : OM_R(1.0));
             }
         }
     }

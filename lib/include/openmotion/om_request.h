@@ -38,13 +38,16 @@ extern "C" {
 typedef struct om_request_config {
     om_frame frame;            /**< earth frame of get_quat/set_quat (default NED) */
     int use_mag;               /**< 1: 9D, 0: 6D (heading held by the gyro) (default 1) */
-    om_real memory_s;          /**< fading-memory time constant tau, s: rho = exp(-dt/tau) (default 1.5) */
-    om_real weight_acc;        /**< weight of a gravity observation (default 1) */
-    om_real weight_mag;        /**< weight of a heading observation (default 0.25) */
-    om_real weight_hold;       /**< 6D: weight of the heading-hold pseudo-observation (default 0.25) */
+    om_real memory_s;          /**< fading-memory time constant tau, s: rho = exp(-dt/tau) (default 1) */
+    om_real weight_acc;        /**< trust in the measured vertical, (0, 1]: the rest of each step's tilt
+                                    observation is the gyro-propagated vertical; tilt time constant
+                                    = memory_s / weight_acc (default 1) */
+    om_real weight_mag;        /**< trust in the measured heading, (0, 1], likewise: heading time
+                                    constant = memory_s / weight_mag (default 0.05: 20 s) */
     om_real acc_lp_tau_s;      /**< low-pass of the specific force in the earth frame, s: linear
-                                    accelerations average out there, gravity does not (0 = raw) (default 1) */
-    om_real acc_gate_m_s2;     /**< gravity used while | |a| - g | <= gate, m/s^2 (default 1.5) */
+                                    accelerations average out there, gravity does not (0 = raw) (default 3) */
+    om_real acc_gate_m_s2;     /**< gravity used while | |a| - g | <= gate, m/s^2, on the low-passed
+                                    vector when acc_lp_tau_s > 0, else on each reading (default 1) */
     om_real mag_gate_rel;      /**< field used while | |m|/B - 1 | <= gate (default 0.15) */
     om_real mag_dip_gate_rad;  /**< ... and |dip - learned dip| <= gate, rad (default 0.14, 8 deg) */
     om_real field_tau_s;       /**< time constant learning |B| and dip, s (default 20) */
@@ -60,7 +63,7 @@ typedef struct om_request_config {
 
 #define OM_REQUEST_CONFIG_DEFAULT                                                          \
     {                                                                                      \
-        OM_FRAME_NED, 1, OM_R(1.5), OM_R(1.0), OM_R(0.25), OM_R(0.25), OM_R(1.0), OM_R(1.5), \
+        OM_FRAME_NED, 1, OM_R(1.0), OM_R(1.0), OM_R(0.05), OM_R(3.0), OM_R(1.0),            \
             OM_R(0.15), OM_R(0.14), OM_R(20.0), 1, OM_R(0.035), OM_R(0.25), OM_R(0.5),     \
             OM_R(2.0), OM_R(0.1), OM_R(0.25), 8                                            \
     }
