@@ -2,6 +2,7 @@
 #include <cstring>
 
 #include "cli/cli.hpp"
+#include "common/calfile.hpp"
 #include "common/log.hpp"
 
 namespace {
@@ -17,6 +18,8 @@ const char *HELP =
     "  --in FILE|-         input log (- = stdin)\n"
     "  --out FILE|-        output (- = stdout, the default)\n"
     "%s"
+    "  --cal CAL.json      apply the calibration (corrected = K (raw - b) per sensor, the\n"
+    "                      format written by `openmotion calibrate`) before the filter\n"
     "  --verbose           print the filter's counters on stderr at the end\n";
 
 int cmd_fuse(int argc, char **argv)
@@ -25,6 +28,7 @@ int cmd_fuse(int argc, char **argv)
     om::FilterCli fc;
     std::string in, out = "-";
     bool verbose = false;
+    std::string cal_path;
     while (a.next()) {
         int r = fc.parse(a);
         if (r < 0) return 2;
@@ -36,6 +40,8 @@ int cmd_fuse(int argc, char **argv)
             if (!a.value(in)) return 2;
         } else if (a.is("--out")) {
             if (!a.value(out)) return 2;
+        } else if (a.is("--cal")) {
+            if (!a.value(cal_path)) return 2;
         } else if (a.is("--verbose")) {
             verbose = true;
         } else {
@@ -51,6 +57,15 @@ int cmd_fuse(int argc, char **argv)
     if (!om::read_log(in, log, err)) {
         std::fprintf(stderr, "openmotion fuse: %s\n", err.c_str());
         return 1;
+    }
+    if (!cal_path.empty()) {
+        om_calib cal;
+        if (!om::load_cal_json(cal_path, cal, err)) {
+            std::fprintf(stderr, "openmotion fuse: %s\n", err.c_str());
+            return 1;
+        }
+        for (auto &s : log.samples)
+            if (om_calib_apply(&cal, &s) != OM_OK) break;  // fails only on NULL
     }
     if (!log.has_mag_cols) fc.opts.use_mag = false;
     auto f = fc.make(err);
