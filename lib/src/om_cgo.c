@@ -42,9 +42,12 @@
  *  6. Rest detection: |Omega_y - b| < rest_gyro and ||a| - g| < rest_acc for rest_min_s
  *     => at rest the true rate is zero, so the gyro reads the bias: b += (dt/rest_tau)
  *     (Omega_y - b), a first-order low-pass of the gyro (fast, exact bias learning).
- *  7. Propagation (eq. 45 integrated over dt with a constant rate): q <- q (x) exp(theta/2),
- *     theta = (Omega_y - b + k_P omega_mes) dt, exp by its 4th-order series (|theta| <= 0.5
- *     rad; exact sin/cos beyond, a rare branch), then renormalisation.
+ *  7. Propagation (eq. 45 integrated over dt with a constant rate), split in two so that
+ *     this sample's readings are compared with the attitude at this sample's time:
+ *     (a, done first) prediction qp = q (x) exp(theta/2), theta = (Omega_y - b) dt, exp by
+ *     its 4th-order series (|theta| <= 0.5 rad; exact sin/cos beyond, a rare branch);
+ *     steps 2-6 then use qp; (b) correction q = qp (x) exp(k_P omega_mes dt / 2) to first
+ *     order, then one renormalisation.
  *
  * Initial convergence: after initialisation or set_quat the gains are multiplied by
  * kp_boost and raw readings are used (no low-pass), until one accelerometer reading agrees
@@ -182,6 +185,7 @@ om_status om_cgo_update(om_cgo *f, const om_imu_sample *s)
     om_real ecorr_x = OM_R(0.0), ecorr_y = OM_R(0.0), ecorr_z = OM_R(0.0);
     int has_g, acc_used = 0;
     uint8_t mode;
+    om_quat qp;
 
     if (f == NULL || s == NULL || f->cfg == NULL) {
         return OM_E_ARG;
@@ -228,8 +232,27 @@ om_status om_cgo_update(om_cgo *f, const om_imu_sample *s)
     kp_a = c->kp_rad_s * ((mode & M_CONV) ? c->kp_boost : OM_R(1.0));
     kp_m = c->kp_rad_s * ((mode & (M_CONV | M_MAGCONV)) ? c->kp_boost : OM_R(1.0));
 
-    /* 2. rows of R(q): north, east, down in the sensor frame */
-    qw = f->q.w; qx = f->q.x; qy = f->q.y; qz = f->q.z;
+    /* 7a. prediction with the gyro first, so that the readings of this sample are compared
+       with the attitude at this sample's time (not one step behind):
+       qp = q (x) exp(theta / 2), theta = (Omega_y - b) dt */
+    qp = f->q;
+    if (has_g) {
+        om_vec3 th = om_v3_scale(om_v3_sub(w, f->bias), dt);
+        om_real t2 = om_v3_dot(th, th);
+        om_quat dq;
+        if (t2 <= OM_R(0.25)) {
+            /* cos(t/2) and sin(t/2)/t by their series: error < t^6/46080 <= 3e-7 */
+            om_real cs = OM_R(1.0) - t2 * (OM_R(0.125) - t2 * (OM_R(1.0) / OM_R(384.0)));
+            om_real sn = OM_R(0.5) - t2 * (OM_R(1.0) / OM_R(48.0) - t2 * (OM_R(1.0) / OM_R(3840.0)));
+            dq = om_q(cs, th.x * sn, th.y * sn, th.z * sn);
+        } else {
+            dq = om_quat_from_rotvec(th);
+        }
+        qp = om_quat_mul(qp, dq); /* unit to ~3e-7; renormalised with the correction below */
+    }
+
+    /* 2. rows of R(qp): north, east, down in the sensor frame */
+    qw = qp.w; qx = qp.x; qy = qp.y; qz = qp.z;
     r1 = om_v3(OM_R(1.0) - OM_R(2.0) * (qy * qy + qz * qz), OM_R(2.0) * (qx * qy - qw * qz),
                OM_R(2.0) * (qx * qz + qw * qy));
     r2 = om_v3(OM_R(2.0) * (qx * qy + qw * qz), OM_R(1.0) - OM_R(2.0) * (qx * qx + qz * qz),
@@ -338,7 +361,8 @@ om_status om_cgo_update(om_cgo *f, const om_imu_sample *s)
                 corr = om_v3_add(corr, om_v3_scale(r3, kp_m * c->k_mag * sn));
                 ecorr_z = kp_m * c->k_mag * sn;
                 if (mode & M_MAGCONV) {
-                    if (mn > OM_R(0.0) && om_fabs(sn) < OM_R(0.1)) {
+                    /* heading converged (1 deg), judged only once the vertical is right */
+                    if (!(mode & M_CONV) && mn > OM_R(0.0) && om_fabs(sn) < OM_R(0.0175)) {
                         mode = (uint8_t)(mode & ~M_MAGCONV);
                     }
                 } else if (!(mode & M_CONV)) {
@@ -379,22 +403,14 @@ om_status om_cgo_update(om_cgo *f, const om_imu_sample *s)
         f->bias = b;
     }
 
-    /* 7. propagation: q <- q (x) exp(theta / 2) */
+    /* 7b. correction: q <- q (x) exp(k_P omega_mes dt / 2), first order (|k_P omega_mes dt|
+       is small), then renormalisation */
     {
-        om_vec3 th = om_v3_scale(has_g ? om_v3_add(om_v3_sub(w, f->bias), corr) : corr, dt);
-        om_real t2 = om_v3_dot(th, th);
-        om_quat dq, qn;
-        om_real n2;
-        if (t2 <= OM_R(0.25)) {
-            /* cos(t/2) and sin(t/2)/t by their series: error < t^6/46080 <= 3e-7 */
-            om_real cs = OM_R(1.0) - t2 * (OM_R(0.125) - t2 * (OM_R(1.0) / OM_R(384.0)));
-            om_real sn = OM_R(0.5) - t2 * (OM_R(1.0) / OM_R(48.0) - t2 * (OM_R(1.0) / OM_R(3840.0)));
-            dq = om_q(cs, th.x * sn, th.y * sn, th.z * sn);
-        } else {
-            dq = om_quat_from_rotvec(th);
-        }
-        qn = om_quat_mul(f->q, dq);
-        n2 = om_quat_dot(qn, qn);
+        om_vec3 h = om_v3_scale(corr, OM_R(0.5) * dt);
+        om_quat p = qp;
+        om_quat qn = om_q(p.w - p.x * h.x - p.y * h.y - p.z * h.z, p.x + p.w * h.x + p.y * h.z - p.z * h.y,
+                          p.y + p.w * h.y - p.x * h.z + p.z * h.x, p.z + p.w * h.z + p.x * h.y - p.y * h.x);
+        om_real n2 = om_quat_dot(qn, qn);
         if (om_isfinite(n2) && n2 > OM_R(1e-12)) {
             om_real k = OM_R(1.0) / om_sqrt(n2);
             f->q = om_q(qn.w * k, qn.x * k, qn.y * k, qn.z * k);

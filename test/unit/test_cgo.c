@@ -1,0 +1,404 @@
+/* test_cgo.c - om_cgo: config validation, initialisation, bad input, convergence from
+ * 180 deg, heading-only magnetometer, rest bias learning, multi-rate input, frames.
+ * Synthetic noise-free sensor readings from a known attitude (NED, field 50 uT, dip 60 deg). */
+#include "om_test.h"
+#include "openmotion/om_cgo.h"
+#include "openmotion/om_math.h"
+
+#define DEG (OM_PI / OM_R(180.0))
+/* float: the filter's per-step rounding (~1e-7 rad) accumulates over ~1e4 steps as a random
+   walk, well below 1e-4 rad; the tolerances below are far above that and far below the
+   effects they pin */
+
+static om_vec3 acc_of(om_quat q) { return om_quat_rotate_inv(q, om_v3(OM_R(0.0), OM_R(0.0), -OM_GRAVITY_M_S2)); }
+static om_vec3 mag_of(om_quat q)
+{
+    return om_quat_rotate_inv(q, om_v3(OM_R(25.0), OM_R(0.0), OM_R(43.30127)));
+}
+static om_imu_sample sample_of(om_quat q, om_vec3 gyro, uint32_t t_us)
+{
+    om_imu_sample s;
+    s.t_us = t_us;
+    s.has = OM_HAS_GYRO | OM_HAS_ACC | OM_HAS_MAG;
+    s.gyro_rad_s = gyro;
+    s.acc_m_s2 = acc_of(q);
+    s.mag_ut = mag_of(q);
+    return s;
+}
+static double deg(om_quat a, om_quat b) { return (double)(om_quat_angle(a, b) * OM_RAD2DEG); }
+/* inclination of an attitude: angle between its down axis (in the sensor frame) and another's */
+static double incl_deg(om_quat a, om_quat b)
+{
+    om_vec3 da = om_quat_rotate_inv(a, om_v3(OM_R(0.0), OM_R(0.0), OM_R(1.0)));
+    om_vec3 db = om_quat_rotate_inv(b, om_v3(OM_R(0.0), OM_R(0.0), OM_R(1.0)));
+    om_real c = om_v3_norm(om_v3_cross(da, db)), d = om_v3_dot(da, db);
+    return (double)(om_atan2(c, d) * OM_RAD2DEG);
+}
+static int quat_ok(om_quat q)
+{
+    return om_quat_isfinite(q) && om_fabs(om_quat_norm(q) - OM_R(1.0)) < OM_R(1e-5);
+}
+
+static om_cgo_config g_cfg = OM_CGO_CONFIG_DEFAULT;
+
+/* update whose status this test does not need (checked elsewhere) */
+static void upd(om_cgo *f, const om_imu_sample *s)
+{
+    om_status st = om_cgo_update(f, s);
+    (void)st;
+}
+
+static void test_cgo_init_validates_config(void)
+{
+    om_cgo f;
+    om_cgo_config c = OM_CGO_CONFIG_DEFAULT;
+    OM_CHECK(om_cgo_init(&f, &c) == OM_OK);
+    OM_CHECK(om_cgo_init(NULL, &c) == OM_E_ARG);
+    OM_CHECK(om_cgo_init(&f, NULL) == OM_E_ARG);
+    c.kp_rad_s = OM_R(-1.0);
+    OM_CHECK(om_cgo_init(&f, &c) == OM_E_ARG);
+    c = g_cfg;
+    c.ki_rad_s2 = (om_real)NAN;
+    OM_CHECK(om_cgo_init(&f, &c) == OM_E_ARG);
+    c = g_cfg;
+    c.kp_boost = OM_R(0.5);
+    OM_CHECK(om_cgo_init(&f, &c) == OM_E_ARG);
+    c = g_cfg;
+    c.max_dt_s = OM_R(0.0);
+    OM_CHECK(om_cgo_init(&f, &c) == OM_E_ARG);
+    c = g_cfg;
+    c.mag_tau_s = (om_real)INFINITY;
+    OM_CHECK(om_cgo_init(&f, &c) == OM_E_ARG);
+    c = g_cfg;
+    c.frame = (om_frame)7;
+    OM_CHECK(om_cgo_init(&f, &c) == OM_E_ARG);
+    c = g_cfg;
+    c.use_mag = 2;
+    OM_CHECK(om_cgo_init(&f, &c) == OM_E_ARG);
+    c = g_cfg;
+    c.acc_tau_s = OM_R(0.0); /* 0 is valid: the paper's raw-reading filter */
+    OM_CHECK(om_cgo_init(&f, &c) == OM_OK);
+}
+
+static void test_cgo_first_sample_initialises_attitude(void)
+{
+    om_cgo f;
+    om_quat qt = om_quat_from_euler(OM_R(20.0) * DEG, OM_R(-35.0) * DEG, OM_R(120.0) * DEG);
+    om_imu_sample s = sample_of(qt, om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0)), 1000u);
+    OM_CHECK(om_cgo_init(&f, &g_cfg) == OM_OK);
+    OM_CHECK(!om_cgo_is_initialised(&f));
+    OM_CHECK(om_cgo_update(&f, &s) == OM_OK);
+    OM_CHECK(om_cgo_is_initialised(&f));
+    OM_CHECK((om_cgo_get_flags(&f) & OM_CGO_INITIALISED) != 0u);
+    OM_CHECK_LE(deg(om_cgo_get_quat(&f), qt), 0.01); /* TRIAD on exact readings */
+}
+
+/* Runs n samples of a constant-rate rotation; bad samples are inserted where `inject`
+   says so. Returns the final attitude. */
+enum { INJ_NONE, INJ_NAN_GYRO, INJ_INF_GYRO, INJ_DUP_TIME };
+static om_quat run_rotation(int inject, int n, om_status *worst)
+{
+    om_cgo f;
+    om_quat qt = om_quat_from_euler(OM_R(10.0) * DEG, OM_R(5.0) * DEG, OM_R(30.0) * DEG);
+    om_vec3 w = om_v3(OM_R(0.3), OM_R(-0.2), OM_R(0.5));
+    uint32_t t = 0u;
+    int i;
+    *worst = OM_OK;
+    if (om_cgo_init(&f, &g_cfg) != OM_OK) {
+        return om_quat_identity();
+    }
+    for (i = 0; i < n; i++) {
+        om_imu_sample s;
+        om_status st;
+        if (i > 0) {
+            qt = om_quat_integrate(qt, w, OM_R(0.01));
+            t += 10000u;
+        }
+        s = sample_of(qt, w, t);
+        if (inject != INJ_NONE && i % 7 == 3) {
+            om_imu_sample b = s;
+            if (inject == INJ_NAN_GYRO) {
+                b.gyro_rad_s.y = (om_real)NAN;
+            } else if (inject == INJ_INF_GYRO) {
+                b.gyro_rad_s.z = -(om_real)INFINITY;
+            } else {
+                b.t_us = t - 10000u; /* same time as the previous sample: dt == 0 */
+                b.gyro_rad_s = om_v3(OM_R(9.0), OM_R(9.0), OM_R(9.0));
+            }
+            st = om_cgo_update(&f, &b);
+            if (st < *worst) {
+                *worst = st;
+            }
+            if (!quat_ok(om_cgo_get_quat(&f))) {
+                *worst = OM_E_NUMERIC;
+            }
+        }
+        upd(&f, &s);
+    }
+    return om_cgo_get_quat(&f);
+}
+
+static void test_cgo_rejected_samples_leave_no_trace(void)
+{
+    om_status st;
+    om_quat ref = run_rotation(INJ_NONE, 500, &st);
+    om_quat q;
+    q = run_rotation(INJ_NAN_GYRO, 500, &st);
+    OM_CHECK(st == OM_E_INPUT);
+    OM_CHECK_LE(deg(q, ref), 1e-9); /* identical computation: bit-exact */
+    q = run_rotation(INJ_INF_GYRO, 500, &st);
+    OM_CHECK(st == OM_E_INPUT);
+    OM_CHECK_LE(deg(q, ref), 1e-9);
+    q = run_rotation(INJ_DUP_TIME, 500, &st);
+    OM_CHECK(st == OM_E_INPUT);
+    OM_CHECK_LE(deg(q, ref), 1e-9);
+}
+
+/* A bad acc or mag reading is dropped, the rest of the sample used: the same as a sample
+   without that sensor. */
+static void test_cgo_bad_acc_or_mag_equals_missing_reading(void)
+{
+    int which;
+    for (which = 0; which < 6; which++) {
+        om_cgo a, b;
+        om_quat qt = om_quat_from_euler(OM_R(10.0) * DEG, OM_R(5.0) * DEG, OM_R(30.0) * DEG);
+        om_vec3 w = om_v3(OM_R(0.3), OM_R(-0.2), OM_R(0.5));
+        uint32_t t = 0u;
+        int i, partial = 0;
+        OM_CHECK(om_cgo_init(&a, &g_cfg) == OM_OK);
+        OM_CHECK(om_cgo_init(&b, &g_cfg) == OM_OK);
+        for (i = 0; i < 400; i++) {
+            om_imu_sample s = sample_of(qt, w, t), sb = s, sa = s;
+            if (i > 5 && i % 5 == 0) {
+                switch (which) {
+                case 0: sb.acc_m_s2.x = (om_real)NAN; sa.has = OM_HAS_GYRO | OM_HAS_MAG; break;
+                case 1: sb.acc_m_s2 = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0)); sa.has = OM_HAS_GYRO | OM_HAS_MAG; break;
+                case 2: sb.acc_m_s2.z = (om_real)INFINITY; sa.has = OM_HAS_GYRO | OM_HAS_MAG; break;
+                case 3: sb.mag_ut.y = (om_real)NAN; sa.has = OM_HAS_GYRO | OM_HAS_ACC; break;
+                case 4: sb.mag_ut = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0)); sa.has = OM_HAS_GYRO | OM_HAS_ACC; break;
+                default: sb.mag_ut.x = -(om_real)INFINITY; sa.has = OM_HAS_GYRO | OM_HAS_ACC; break;
+                }
+                if (om_cgo_update(&b, &sb) == OM_PARTIAL) {
+                    partial++;
+                }
+                OM_CHECK((om_cgo_get_flags(&b) & (which < 3 ? OM_CGO_ACC_BAD : OM_CGO_MAG_BAD)) != 0u);
+                upd(&a, &sa);
+            } else {
+                upd(&a, &sa);
+                upd(&b, &sb);
+            }
+            qt = om_quat_integrate(qt, w, OM_R(0.01));
+            t += 10000u;
+        }
+        OM_CHECK(partial == 78); /* i = 10, 15, ..., 395 */
+        OM_CHECK(quat_ok(om_cgo_get_quat(&b)));
+        OM_CHECK_LE(deg(om_cgo_get_quat(&a), om_cgo_get_quat(&b)), 1e-9);
+        OM_CHECK(which < 3 ? om_cgo_get_stats(&b).acc_rejected == 78u : om_cgo_get_stats(&b).mag_rejected == 78u);
+    }
+}
+
+static void test_cgo_bad_time_steps_are_refused(void)
+{
+    om_cgo f;
+    om_quat qt = om_quat_identity();
+    om_imu_sample s = sample_of(qt, om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0)), 5000000u);
+    om_quat q0;
+    OM_CHECK(om_cgo_init(&f, &g_cfg) == OM_OK);
+    OM_CHECK(om_cgo_update(&f, &s) == OM_OK);
+    q0 = om_cgo_get_quat(&f);
+    s.gyro_rad_s = om_v3(OM_R(5.0), OM_R(0.0), OM_R(0.0)); /* would rotate if integrated */
+    OM_CHECK(om_cgo_update(&f, &s) == OM_E_INPUT);          /* dt == 0 */
+    s.t_us = 4990000u;                                       /* backwards: wraps to ~71 min */
+    OM_CHECK(om_cgo_update(&f, &s) == OM_E_INPUT);
+    s.t_us = 4990000u + 2000000u;                            /* 2 s > max_dt 0.5 s */
+    OM_CHECK(om_cgo_update(&f, &s) == OM_E_INPUT);
+    OM_CHECK((om_cgo_get_flags(&f) & OM_CGO_INPUT_REJECTED) != 0u);
+    OM_CHECK_LE(deg(om_cgo_get_quat(&f), q0), 1e-9);
+    OM_CHECK(om_cgo_get_stats(&f).input_rejected == 3u);
+    /* timing restarted at the last refused sample: the next one 10 ms later is fine */
+    s.t_us += 10000u;
+    s.gyro_rad_s = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
+    OM_CHECK(om_cgo_update(&f, &s) == OM_OK);
+    /* absurd but finite values: the state stays finite and unit */
+    s.t_us += 10000u;
+    s.gyro_rad_s = om_v3(OM_R(3e5), OM_R(-2e5), OM_R(1e5));
+    s.acc_m_s2 = om_v3(OM_R(1e30), OM_R(1e30), OM_R(-1e30));
+    s.mag_ut = om_v3(OM_R(1e-30), OM_R(0.0), OM_R(0.0));
+    upd(&f, &s);
+    OM_CHECK(quat_ok(om_cgo_get_quat(&f)));
+    OM_CHECK(om_v3_isfinite(om_cgo_get_bias(&f)));
+    OM_CHECK(om_cgo_update(NULL, &s) == OM_E_ARG);
+    OM_CHECK(om_cgo_update(&f, NULL) == OM_E_ARG);
+}
+
+/* Converges from a caller-given attitude 180 deg off, both about a horizontal axis (tilt,
+   where the cross-product correction vanishes) and about the vertical (heading). */
+static void test_cgo_converges_from_180deg_error(void)
+{
+    int axis;
+    for (axis = 0; axis < 2; axis++) {
+        om_cgo f;
+        om_quat qt = om_quat_from_euler(OM_R(5.0) * DEG, OM_R(-10.0) * DEG, OM_R(40.0) * DEG);
+        om_quat err = axis == 0 ? om_q(OM_R(0.0), OM_R(1.0), OM_R(0.0), OM_R(0.0))
+                                : om_q(OM_R(0.0), OM_R(0.0), OM_R(0.0), OM_R(1.0));
+        uint32_t t = 0u;
+        int i;
+        OM_CHECK(om_cgo_init(&f, &g_cfg) == OM_OK);
+        OM_CHECK(om_cgo_set_quat(&f, om_quat_mul(err, qt)) == OM_OK);
+        OM_CHECK_NEAR(deg(om_cgo_get_quat(&f), qt), 180.0, 1e-3);
+        /* boosted gain kp*boost = 5 rad/s: ~0.3 s to 90 deg at unit-length correction, then
+           exponential; heading at 0.5 rad/s boosted. 30 s leave a wide margin. */
+        for (i = 0; i < 3000; i++) {
+            om_imu_sample s = sample_of(qt, om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0)), t);
+            upd(&f, &s);
+            t += 10000u;
+        }
+        OM_CHECK_LE(deg(om_cgo_get_quat(&f), qt), 0.5);
+    }
+}
+
+/* A magnetometer reading alone cannot change the inclination, however wrong it is. */
+static void test_cgo_mag_corrects_heading_only(void)
+{
+    om_cgo f;
+    om_quat qt = om_quat_from_euler(OM_R(25.0) * DEG, OM_R(15.0) * DEG, OM_R(0.0));
+    om_quat wrong = om_quat_from_euler(OM_R(-40.0) * DEG, OM_R(30.0) * DEG, OM_R(100.0) * DEG);
+    om_imu_sample s = sample_of(qt, om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0)), 0u);
+    om_quat q0, q1;
+    double yaw_change;
+    int i;
+    om_cgo_config c = g_cfg;
+    c.mag_gate = OM_R(100.0); /* let the wrong field in: only its heading effect is tested */
+    OM_CHECK(om_cgo_init(&f, &c) == OM_OK);
+    OM_CHECK(om_cgo_update(&f, &s) == OM_OK);
+    for (i = 1; i < 50; i++) { /* settle (leave the converging phase) */
+        s.t_us += 10000u;
+        upd(&f, &s);
+    }
+    q0 = om_cgo_get_quat(&f);
+    s.has = OM_HAS_GYRO | OM_HAS_MAG;
+    s.mag_ut = mag_of(wrong); /* field of a very different attitude */
+    for (i = 0; i < 500; i++) {
+        s.t_us += 10000u;
+        upd(&f, &s);
+    }
+    q1 = om_cgo_get_quat(&f);
+    yaw_change = deg(q0, q1);
+    OM_CHECK_LE(incl_deg(q0, q1), 1e-3); /* float rounding over 500 steps */
+    OM_CHECK(yaw_change > 5.0);         /* but the heading did move */
+}
+
+/* At rest the gyro bias is learned directly (rest detection), on all three axes. */
+static void test_cgo_learns_bias_at_rest(void)
+{
+    om_cgo f;
+    om_quat qt = om_quat_from_euler(OM_R(3.0) * DEG, OM_R(-4.0) * DEG, OM_R(50.0) * DEG);
+    om_vec3 b = om_v3(OM_R(0.01), OM_R(-0.02), OM_R(0.015));
+    om_vec3 e;
+    uint32_t t = 0u;
+    int i;
+    OM_CHECK(om_cgo_init(&f, &g_cfg) == OM_OK);
+    for (i = 0; i < 1500; i++) { /* 15 s: rest after 1 s, then tau 2 s: e^-7 of the bias left */
+        om_imu_sample s = sample_of(qt, b, t);
+        upd(&f, &s);
+        t += 10000u;
+    }
+    OM_CHECK((om_cgo_get_flags(&f) & OM_CGO_REST) != 0u);
+    e = om_v3_sub(om_cgo_get_bias(&f), b);
+    OM_CHECK_LE(om_v3_norm(e), 1e-4);
+    /* the drift before the bias is learned (|b| 1.5 deg/s for ~1 s plus ~2 s of rest_tau) is
+       corrected afterwards: tilt at kp 0.5/s through the 2 s low-pass (< 0.2 deg left after
+       12 s), heading at kp k_mag = 0.05/s (~2.6 deg of drift, about half left after 12 s) */
+    OM_CHECK_LE(incl_deg(om_cgo_get_quat(&f), qt), 0.2);
+    OM_CHECK_LE(deg(om_cgo_get_quat(&f), qt), 3.0);
+}
+
+/* Multi-rate input: gyro at 200 Hz, acc at 100 Hz, mag at 50 Hz, plus samples carrying acc
+   only (no gyro: correction without propagation). The estimate tracks a rotation. */
+static void test_cgo_multirate_input_tracks(void)
+{
+    om_cgo f;
+    om_quat qt = om_quat_from_euler(OM_R(10.0) * DEG, OM_R(5.0) * DEG, OM_R(30.0) * DEG);
+    om_vec3 w = om_v3(OM_R(0.4), OM_R(0.3), OM_R(-0.6));
+    uint32_t t = 0u;
+    int i;
+    double worst = 0.0;
+    OM_CHECK(om_cgo_init(&f, &g_cfg) == OM_OK);
+    for (i = 0; i < 4000; i++) {
+        om_imu_sample s = sample_of(qt, w, t);
+        s.has = (uint8_t)(OM_HAS_GYRO | (i % 2 == 0 ? OM_HAS_ACC : 0u) | (i % 4 == 0 ? OM_HAS_MAG : 0u));
+        if (i % 2 == 1) {
+            s.acc_m_s2 = om_v3((om_real)NAN, (om_real)NAN, (om_real)NAN); /* ignored: bit clear */
+        }
+        OM_CHECK(om_cgo_update(&f, &s) >= OM_OK || i == 0);
+        if (i % 10 == 5) {
+            om_imu_sample a = sample_of(qt, w, t);
+            a.has = OM_HAS_ACC;
+            OM_CHECK(om_cgo_update(&f, &a) == OM_OK);
+        }
+        if (i > 400) {
+            double d = deg(om_cgo_get_quat(&f), qt);
+            worst = d > worst ? d : worst;
+        }
+        qt = om_quat_integrate(qt, w, OM_R(0.005));
+        t += 5000u;
+    }
+    /* noise-free, exact gyro: only float rounding remains */
+    OM_CHECK_LE(worst, 0.01);
+}
+
+/* ENU output is the NED estimate re-expressed, and set_quat takes cfg.frame. */
+static void test_cgo_enu_frame_matches_ned(void)
+{
+    om_cgo n, e;
+    om_cgo_config ce = g_cfg;
+    om_quat qt = om_quat_from_euler(OM_R(10.0) * DEG, OM_R(-20.0) * DEG, OM_R(75.0) * DEG);
+    om_vec3 w = om_v3(OM_R(0.1), OM_R(0.2), OM_R(0.3));
+    uint32_t t = 0u;
+    int i;
+    ce.frame = OM_FRAME_ENU;
+    OM_CHECK(om_cgo_init(&n, &g_cfg) == OM_OK);
+    OM_CHECK(om_cgo_init(&e, &ce) == OM_OK);
+    for (i = 0; i < 300; i++) {
+        om_imu_sample s = sample_of(qt, w, t);
+        upd(&n, &s);
+        upd(&e, &s);
+        qt = om_quat_integrate(qt, w, OM_R(0.01));
+        t += 10000u;
+    }
+    OM_CHECK_LE(deg(om_cgo_get_quat(&e), om_quat_from_ned(om_cgo_get_quat(&n), OM_FRAME_ENU)), 1e-4); /* float rounding of the frame turn */
+    OM_CHECK(om_cgo_set_quat(&e, om_quat_from_ned(qt, OM_FRAME_ENU)) == OM_OK);
+    OM_CHECK_LE(deg(om_quat_to_ned(om_cgo_get_quat(&e), OM_FRAME_ENU), qt), 1e-4);
+    OM_CHECK(om_cgo_set_quat(&e, om_q(OM_R(0.0), OM_R(0.0), OM_R(0.0), OM_R(0.0))) == OM_E_ARG);
+    OM_CHECK(om_cgo_set_quat(&e, om_q((om_real)NAN, OM_R(0.0), OM_R(0.0), OM_R(1.0))) == OM_E_ARG);
+}
+
+static void test_cgo_reset_forgets_state_keeps_config(void)
+{
+    om_cgo f;
+    om_quat qt = om_quat_from_euler(OM_R(30.0) * DEG, OM_R(0.0), OM_R(0.0));
+    om_imu_sample s = sample_of(qt, om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0)), 0u);
+    OM_CHECK(om_cgo_init(&f, &g_cfg) == OM_OK);
+    OM_CHECK(om_cgo_update(&f, &s) == OM_OK);
+    om_cgo_reset(&f);
+    OM_CHECK(!om_cgo_is_initialised(&f));
+    OM_CHECK_LE(deg(om_cgo_get_quat(&f), om_quat_identity()), 1e-9);
+    OM_CHECK(om_cgo_update(&f, &s) == OM_OK); /* re-initialises with the same config */
+    OM_CHECK_LE(deg(om_cgo_get_quat(&f), qt), 0.01);
+}
+
+int main(void)
+{
+    OM_RUN(test_cgo_init_validates_config);
+    OM_RUN(test_cgo_first_sample_initialises_attitude);
+    OM_RUN(test_cgo_rejected_samples_leave_no_trace);
+    OM_RUN(test_cgo_bad_acc_or_mag_equals_missing_reading);
+    OM_RUN(test_cgo_bad_time_steps_are_refused);
+    OM_RUN(test_cgo_converges_from_180deg_error);
+    OM_RUN(test_cgo_mag_corrects_heading_only);
+    OM_RUN(test_cgo_learns_bias_at_rest);
+    OM_RUN(test_cgo_multirate_input_tracks);
+    OM_RUN(test_cgo_enu_frame_matches_ned);
+    OM_RUN(test_cgo_reset_forgets_state_keeps_config);
+    OM_TEST_END("test_cgo");
+}
