@@ -204,68 +204,86 @@ static om_quat unrotate(om_quat qp, int axis)
 }
 
 /* Largest-eigenvalue quaternion of K(B), B with weights summing to ~1.
- * rc: 0 ok, 1 ok via fallback, -1 degenerate. */
-static int quest_solve_b(om_real b[3][3], om_real lam0, int max_iter, om_quat *q_out, om_real *lam_out,
-                         int *rotated)
+ * *axis (in/out): the earth-frame 180 deg turn the solution is computed in (-1 none, 0..2 about
+ * x, y, z). Shuster's method of sequential rotations: near 180 deg gamma -> 0 and x -> 0
+ * together, so the problem is solved in a frame turned 180 deg about the axis that makes
+ * gamma largest. A recursive filter keeps the turn while it works (one solve per step) and
+ * re-chooses it only when the attitude in the turned frame approaches 180 deg again.
+ * rc: 0 ok, 1 ok via the Jacobi fallback (lambda only), -1 degenerate; *switched = 1 when
+ * the turn changed. */
+static int quest_solve_b(om_real b[3][3], om_real lam0, int max_iter, om_quat *q_out, om_real *lam_out, int *axis,
+                         int *switched)
 {
     quest_terms t;
     om_real lam;
     om_quat v;
-    om_real n2, best_ratio;
-    int axis, best_axis = -1, fallback = 0;
-    /* below this the eigenvector is not determined: (lambda1 - lambda2)... products of the
-     * eigen-gaps; float rounding of x and gamma is ~1e-7 of O(1) terms */
+    om_real n2, ratio;
+    om_real br[3][3];
+    int fallback = 0;
+    /* below this the eigenvector is not determined: |(gamma, x)| is a product of eigen-gaps;
+     * float rounding of x and gamma is ~1e-7 of O(1) terms */
     const om_real degen = OM_REAL_IS_DOUBLE ? OM_R(1e-12) : OM_R(1e-4);
 
+    *switched = 0;
+    /* lambda is the same in every turned frame (K' = T K T^T is similar to K) */
     terms_from_b(b, &t);
     if (quest_newton(&t, lam0, max_iter, &lam) != 0) {
         om_real k[4][4];
         k_from_b(b, k);
-        v = jacobi_top(k, &lam);
-        if (!om_quat_isfinite(v) || !om_isfinite(lam)) {
+        (void)jacobi_top(k, &lam);
+        if (!om_isfinite(lam)) {
             return -1;
         }
         fallback = 1;
-        /* the Jacobi eigenvector is usable as is, but keep Shuster's degeneracy test below */
+    }
+    if (*axis >= 0) {
+        rotate_b(b, *axis, br);
+        terms_from_b(br, &t);
     }
     v = quest_vector(&t, lam);
     n2 = om_quat_dot(v, v);
-    best_ratio = n2 > OM_R(0.0) ? v.w * v.w / n2 : OM_R(0.0);
-    *rotated = 0;
-    /* near 180 deg gamma -> 0 and x -> 0 together: Shuster's method of sequential rotations,
-     * solving in an earth frame turned 180 deg about the axis that makes gamma largest */
-    if (best_ratio < OM_R(0.01) || n2 < degen * degen) {
+    ratio = n2 > OM_R(0.0) ? v.w * v.w / n2 : OM_R(0.0);
+    /* w^2 < 0.1: more than ~140 deg from the frame in use: pick the best of the four frames */
+    if (ratio < OM_R(0.1) || n2 < degen * degen) {
+        int a, best_axis = *axis;
         om_quat best = v;
-        om_real best_n2 = n2;
-        for (axis = 0; axis < 3; axis++) {
-            om_real br[3][3];
+        om_real best_n2 = n2, best_ratio = ratio;
+        for (a = -1; a < 3; a++) {
             quest_terms tr;
             om_quat vr;
-            om_real nr2, ratio;
-            rotate_b(b, axis, br);
-            terms_from_b(br, &tr);
-            vr = quest_vector(&tr, lam); /* K' is similar to K: same lambda */
+            om_real nr2, rr;
+            if (a == *axis) {
+                continue;
+            }
+            if (a >= 0) {
+                rotate_b(b, a, br);
+                terms_from_b(br, &tr);
+            } else {
+                terms_from_b(b, &tr);
+            }
+            vr = quest_vector(&tr, lam);
             nr2 = om_quat_dot(vr, vr);
-            ratio = nr2 > OM_R(0.0) ? vr.w * vr.w / nr2 : OM_R(0.0);
-            if (nr2 > degen * degen && (ratio > best_ratio || best_n2 < degen * degen)) {
-                best_ratio = ratio;
-                best_axis = axis;
+            rr = nr2 > OM_R(0.0) ? vr.w * vr.w / nr2 : OM_R(0.0);
+            if (nr2 > degen * degen && (rr > best_ratio || best_n2 < degen * degen)) {
+                best_ratio = rr;
+                best_axis = a;
                 best = vr;
                 best_n2 = nr2;
             }
         }
+        if (best_axis != *axis) {
+            *switched = 1;
+            *axis = best_axis;
+        }
         v = best;
         n2 = best_n2;
-        if (best_axis >= 0) {
-            *rotated = 1;
-        }
     }
     if (!(n2 >= degen * degen) || !om_isfinite(n2)) {
         return -1;
     }
     v = om_quat_normalize(v);
-    if (best_axis >= 0) {
-        v = unrotate(v, best_axis);
+    if (*axis >= 0) {
+        v = unrotate(v, *axis);
     }
     *q_out = om_quat_canonical(v);
     *lam_out = lam;
@@ -276,7 +294,7 @@ om_status om_quest_solve(const om_vec3 *b, const om_vec3 *r, const om_real *w, i
 {
     om_real bm[3][3] = {{OM_R(0.0)}};
     om_real wsum = OM_R(0.0), lam;
-    int i, rot, rc;
+    int i, axis = -1, sw, rc;
     if (b == NULL || r == NULL || w == NULL || q == NULL || n < 1 || n > NMAX_QUEST) {
         return OM_E_ARG;
     }
@@ -296,7 +314,7 @@ om_status om_quest_solve(const om_vec3 *b, const om_vec3 *r, const om_real *w, i
         bm[1][0] += a * bu.y * ru.x; bm[1][1] += a * bu.y * ru.y; bm[1][2] += a * bu.y * ru.z;
         bm[2][0] += a * bu.z * ru.x; bm[2][1] += a * bu.z * ru.y; bm[2][2] += a * bu.z * ru.z;
     }
-    rc = quest_solve_b(bm, OM_R(1.0), 20, q, &lam, &rot);
+    rc = quest_solve_b(bm, OM_R(1.0), 20, q, &lam, &axis, &sw);
     if (rc < 0) {
         return OM_E_DEGENERATE;
     }
@@ -346,7 +364,7 @@ void om_request_reset(om_request *f)
     f->initialised = 0u;
     f->have_t = 0u;
     f->have_field = 0u;
-    f->pad = 0u;
+    f->axis = -1;
     f->flags = 0u;
     f->stats.updates = f->stats.rejected_samples = f->stats.acc_rejected = f->stats.acc_gated = 0u;
     f->stats.mag_rejected = f->stats.mag_gated = f->stats.fallbacks = f->stats.rotations = 0u;
@@ -629,7 +647,7 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
         om_real save[3][3];
         om_quat qn;
         om_real lam;
-        int i, j, rot = 0, rc;
+        int i, j, rot = 0, rc, axis = f->axis;
         for (i = 0; i < 3; i++) {
             for (j = 0; j < 3; j++) {
                 save[i][j] = f->b[i][j];
@@ -638,7 +656,8 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
         }
         /* start at the upper bound sum(a_i) = 1: Newton then descends monotonically onto the
          * largest root (Shuster); a warm start below it could land on a smaller root */
-        rc = quest_solve_b(f->b, OM_R(1.0), c->newton_max_iter, &qn, &lam, &rot);
+        rc = quest_solve_b(f->b, OM_R(1.0), c->newton_max_iter, &qn, &lam, &axis, &rot);
+        f->axis = (int8_t)axis;
         if (rc < 0) {
             /* degenerate K (cannot happen with gravity + heading): keep the propagated state */
             for (i = 0; i < 3; i++) {

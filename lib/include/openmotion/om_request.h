@@ -77,7 +77,7 @@ typedef struct om_request_stats {
     uint32_t mag_rejected;
     uint32_t mag_gated;
     uint32_t fallbacks;         /**< Jacobi fallback used */
-    uint32_t rotations;         /**< Shuster sequential rotation used */
+    uint32_t rotations;         /**< Shuster sequential rotation: changes of the turned frame */
 } om_request_stats;
 
 /** REQUEST state: caller-owned, members private. */
@@ -96,7 +96,7 @@ typedef struct om_request {
     uint8_t initialised;
     uint8_t have_t;
     uint8_t have_field;
-    uint8_t pad;
+    int8_t axis;          /* earth-frame 180 deg turn QUEST solves in (-1: none) */
     uint32_t flags;
     om_request_stats stats;
 } om_request;
