@@ -1,0 +1,188 @@
+/**
+ * @file om_mekf.h
+ * @brief Multiplicative extended Kalman filter (Markley 2003, "Attitude error
+ *        representations for Kalman filtering", JGCD 26(2)) for attitude + gyro bias.
+ *
+ * Model (the usual "gyro as model replacement"):
+ *  - state: reference quaternion q (sensor-to-NED) and gyro bias b (rad/s);
+ *  - error state (6): x = [a; db], a = 2 x Gibbs vector of the body-frame error quaternion
+ *    dq = q_ref^-1 (x) q_true (Markley 2003 Sec. III: a = 2 dq_v / dq_w, which equals the
+ *    rotation vector to second order), db = b_true - b;
+ *  - gyro: w_meas = w + b + n_v (angle random walk sigma_v, rad/s/sqrt(Hz) = rad/sqrt(s)),
+ *    b' = n_u (rate random walk sigma_u, rad/s^2/sqrt(Hz) = rad/s^(3/2)).
+ *
+ * Propagation over the actual dt (w = w_meas - b, theta = |w| dt, W = [w x]):
+ *   q <- q (x) exp(w dt / 2)
+ *   Phi = [[exp(-W dt), Phi12], [0, I]],
+ *   Phi12 = -(I dt - W (1 - cos theta)/|w|^2 + W^2 (theta - sin theta)/|w|^3)
+ *   Q = [[(sv^2 dt + su^2 dt^3/3) I, -(su^2 dt^2/2) I], [-(su^2 dt^2/2) I, su^2 dt I]]
+ *   (the closed form of Farrenkopf 1978 as given in Crassidis & Junkins, "Optimal
+ *   Estimation of Dynamic Systems", Sec. 7.2), P <- Phi P Phi^T + Q.
+ *   A MEMS gyro's scale-factor and misalignment errors add a rate error proportional to
+ *   the rate: sv^2 is replaced by sv^2 + (sigma_rel |w|)^2 (sigma_rel = 0 gives the paper's
+ *   model).
+ *
+ * Measurements (om_attobs.h), processed as sequential scalar updates (exact for the
+ * independent, isotropic noises used here, with each row linearised at the same reference
+ * and the innovation corrected by the error already estimated in this step):
+ *  - accelerometer: the reading is first low-passed (time constant acc_tau_s) in the sensor
+ *    frame while the low-pass state is rotated with the gyro increments, l <- exp(-W dt) l
+ *    + alpha (a - exp(-W dt) l): gravity, fixed in an inertial frame, passes unchanged, the
+ *    linear acceleration (zero mean over any back-and-forth motion) is averaged out (the
+ *    idea of VQF, Laidig & Seel 2023, in the sensor frame); its variance is scaled by the
+ *    number of correlated samples, 2 tau / dt. Then the two components of u = l/|l|
+ *    orthogonal to the predicted up v,
+ *    H = [(e_i x v)^T, 0], variance from om_attobs_acc (adaptive R); gated on ||a| - g| and a
+ *    2-dof chi-square NIS test;
+ *  - magnetometer: heading only (om_attobs_mag_heading); the attitude and the bias parts of
+ *    the gain are both restricted to the earth vertical (om_attobs_project_vertical) so a
+ *    disturbed or miscalibrated field can neither tilt the estimate nor bend the bias of
+ *    the horizontal axes;
+ *    gated on the learned field magnitude and dip, a hold-off after any disturbance, and a
+ *    1-dof NIS test;
+ *  - at rest (|w - b| and accelerometer change small for rest_time_s): the mean gyro over
+ *    each 0.1 s of rest is a direct bias measurement (zero-rate update), var sv^2 / T.
+ * Every scalar update uses the Joseph form P = (I-KH) P (I-KH)^T + K r K^T (valid for the
+ * projected, non-optimal magnetometer gain too), evaluated on the upper triangle only so
+ * P stays exactly symmetric; variances are kept between floors and ceilings (a variance
+ * above its ceiling scales its row and column, one below its floor is raised: both keep P
+ * positive definite). An innovation variance smaller than the measurement variance means P
+ * is no longer positive semi-definite: the update is skipped, P reset to its initial value
+ * and the reset counted.
+ * After each sample's updates the error is folded into the reference (multiplicative
+ * reset): q <- q (x) [a/2; 1]/sqrt(1 + |a|^2/4), b <- b + db, a <- 0 (P unchanged to first
+ * order, Markley 2003 Sec. III).
+ *
+ * Large errors: when the measured and predicted up directions stay more than relevel_rad
+ * apart for relevel_time_s with a plausible |a|, the tilt is re-initialised from the
+ * accelerometer (the linearised update cannot turn an upside-down estimate); a heading that
+ * keeps failing its NIS test with a clean field for relevel_time_s is re-initialised from
+ * the magnetometer. Both are counted.
+ *
+ * Multi-rate: a sensor whose OM_HAS_* bit is clear is skipped; without a new gyro reading
+ * the last one is held for propagation.
+ */
+#ifndef OM_MEKF_H
+#define OM_MEKF_H
+
+#include "om_types.h"
+#include "om_attobs.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* ---- flags of the last update (om_mekf_get_flags) -------------------------- */
+#define OM_MEKF_ACC_REJECTED 0x0001u  /**< accelerometer reading non-finite or zero */
+#define OM_MEKF_ACC_GATED    0x0002u  /**< ||a| - g| gate: linear acceleration */
+#define OM_MEKF_ACC_NIS      0x0004u  /**< accelerometer innovation failed chi-square */
+#define OM_MEKF_MAG_REJECTED 0x0008u  /**< magnetometer reading non-finite or zero */
+#define OM_MEKF_MAG_DISTURB  0x0010u  /**< |m| / dip gate or disturbance hold-off */
+#define OM_MEKF_MAG_NIS      0x0020u  /**< heading innovation failed chi-square */
+#define OM_MEKF_COV_RESET    0x0040u  /**< covariance found bad and reset */
+#define OM_MEKF_RELEVEL      0x0080u  /**< tilt or heading re-initialised (large error) */
+#define OM_MEKF_REST         0x0100u  /**< rest detected (zero-rate bias updates) */
+#define OM_MEKF_INIT         0x0200u  /**< this sample initialised the filter */
+#define OM_MEKF_ACC_USED     0x0400u  /**< accelerometer update applied */
+#define OM_MEKF_MAG_USED     0x0800u  /**< heading update applied */
+#define OM_MEKF_MAG_DEGEN    0x1000u  /**< horizontal field too weak for a heading */
+
+/** Configuration; units in the names. Copied at init, validated (OM_E_ARG). */
+typedef struct om_mekf_config {
+    om_frame frame;            /**< earth frame of get_quat/set_quat (default NED) */
+    int use_mag;               /**< 1: 9D (magnetometer heading), 0: 6D */
+    om_real sigma_v_rad_s;     /**< gyro angle random walk, rad/s/sqrt(Hz) (> 0) */
+    om_real sigma_u_rad_s2;    /**< gyro rate random walk, rad/s^2/sqrt(Hz) (> 0) */
+    om_real sigma_rel_sqrt_s;  /**< rate-proportional gyro noise (scale/misalignment), 1/sqrt(Hz) (>= 0) */
+    om_attobs_config obs;      /**< measurement model, gates, noise (om_attobs.h) */
+    om_real acc_tau_s;         /**< time constant of the gyro-rotated accelerometer low-pass, s (>= 0; 0 = raw) */
+    om_real nis_acc;           /**< chi-square (2 dof) threshold of the acc innovation; 0 = off */
+    om_real nis_mag;           /**< chi-square (1 dof) threshold of the heading innovation; 0 = off */
+    om_real p0_att_rad;        /**< initial attitude std per axis, rad (> 0) */
+    om_real p0_bias_rad_s;     /**< initial bias std per axis, rad/s (> 0) */
+    om_real max_dt_s;          /**< largest accepted time step, s (> 0) */
+    om_real mag_holdoff_s;     /**< after a magnetic disturbance, the field must be clean this long, s (>= 0) */
+    om_real field_relearn_s;   /**< a disturbance lasting longer is the new field, s; 0 = never */
+    om_real rest_gyro_rad_s;   /**< rest: |w - b| below this, rad/s (>= 0; 0 disables rest detection) */
+    om_real rest_acc_m_s2;     /**< rest: |a - lowpass(a)| below this, m/s^2 (> 0) */
+    om_real rest_time_s;       /**< rest: both hold for this long, s (> 0) */
+    om_real relevel_rad;       /**< large-error re-initialisation threshold, rad (0, pi] */
+    om_real relevel_time_s;    /**< ... persisting this long, s (> 0) */
+} om_mekf_config;
+
+/** Defaults tuned once for a consumer MEMS IMU (the BROAD trials, 286 Hz); the noise
+ *  figures are effective ones: sigma_acc is the per-sample noise of the low-passed reading,
+ *  sigma_mag includes the residual calibration error of the field seen as heading noise. */
+#define OM_MEKF_OBS_DEFAULT                                                                  \
+    {                                                                                        \
+        OM_GRAVITY_M_S2, OM_R(0.05), OM_R(1.0), OM_R(2.0), OM_R(10.0), OM_R(0.10), OM_R(0.15), \
+            OM_R(20.0), OM_R(2.0)                                                            \
+    }
+#define OM_MEKF_CONFIG_DEFAULT                                                            \
+    {                                                                                     \
+        OM_FRAME_NED, 1, OM_R(2e-4), OM_R(1e-4), OM_R(0.01), OM_MEKF_OBS_DEFAULT, OM_R(3.0), \
+            OM_CHI2_2DOF_999, OM_CHI2_1DOF_999, OM_R(0.2), OM_R(0.01), OM_R(0.5),         \
+            OM_R(1.0), OM_R(0.0), OM_R(0.035), OM_R(0.5), OM_R(1.5), OM_R(0.7854),         \
+            OM_R(0.5)                                                                     \
+    }
+
+/** Counters (saturating), since init. */
+typedef struct om_mekf_stats {
+    om_attobs_counters obs;    /**< per-reading rejections (invalid, gates, NIS) */
+    uint32_t input_rejected;   /**< whole samples refused (bad dt, non-finite gyro) */
+    uint32_t cov_resets;       /**< covariance resets (innovation variance < R) */
+    uint32_t relevels;         /**< large-error tilt/heading re-initialisations */
+    uint32_t rest_updates;     /**< zero-rate bias updates */
+} om_mekf_stats;
+
+/** Filter state: caller-owned; all members private. */
+typedef struct om_mekf {
+    om_mekf_config cfg;
+    om_quat q;               /* reference, sensor-to-NED */
+    om_vec3 b;               /* gyro bias, rad/s */
+    om_real P[21];           /* covariance of [a; db], packed upper triangle, row-major */
+    om_vec3 gyro;            /* last gyro reading (held when a sample has none) */
+    om_vec3 acc_lp;          /* accelerometer low-pass, sensor frame, rotated with the gyro */
+    om_vec3 rest_sum;        /* rest: sum of gyro readings x dt in the current window */
+    om_real rest_s, rest_win_s, mag_dt_s, mag_clean_s, big_acc_s, big_mag_s;
+    om_attobs_field field;
+    om_mekf_stats stats;
+    uint32_t t_prev;
+    uint16_t flags;
+    uint8_t state;           /* bit0 initialised, bit1 have time, bit2 heading set, bit3 have gyro, bit4 user q */
+    uint8_t pad_;
+} om_mekf;
+
+/** Validate and copy cfg, reset the state. @return OM_OK or OM_E_ARG. */
+om_status om_mekf_init(om_mekf *f, const om_mekf_config *cfg) OM_WARN_UNUSED;
+/** Back to uninitialised (next valid sample initialises), keeps the config. */
+void om_mekf_reset(om_mekf *f);
+/** Caller-given attitude (in cfg.frame); covariance reset to the configured P0; the heading
+ *  is taken as set. @return OM_OK, OM_E_ARG (NULL or non-finite/zero q). */
+om_status om_mekf_set_quat(om_mekf *f, om_quat q) OM_WARN_UNUSED;
+/** Caller-given diagonal covariance: attitude std (rad) and bias std (rad/s) per axis.
+ *  @return OM_OK or OM_E_ARG (not finite / not > 0). */
+om_status om_mekf_set_cov(om_mekf *f, om_real att_std_rad, om_real bias_std_rad_s) OM_WARN_UNUSED;
+/** Caller-given gyro bias, rad/s. @return OM_OK or OM_E_ARG. */
+om_status om_mekf_set_bias(om_mekf *f, om_vec3 bias_rad_s) OM_WARN_UNUSED;
+/** One sample. @return OM_OK, OM_PARTIAL (a reading rejected or gated: see flags),
+ *  OM_E_INPUT (whole sample refused: bad dt or non-finite gyro; state untouched),
+ *  OM_E_NODATA (not initialised yet: no valid accelerometer so far), OM_E_ARG (NULL). */
+om_status om_mekf_update(om_mekf *f, const om_imu_sample *s) OM_WARN_UNUSED;
+/** Attitude, sensor-to-earth in cfg.frame (identity before init). */
+om_quat om_mekf_get_quat(const om_mekf *f);
+/** Gyro bias estimate, rad/s. */
+om_vec3 om_mekf_get_bias(const om_mekf *f);
+/** OM_MEKF_* flags of the last update. */
+uint32_t om_mekf_get_flags(const om_mekf *f);
+/** Counters since init. */
+om_mekf_stats om_mekf_get_stats(const om_mekf *f);
+/** Full 6x6 covariance of [attitude error (rad, body frame); bias error (rad/s)], row-major. */
+void om_mekf_get_cov(const om_mekf *f, om_real p[36]);
+/** 1 once initialised. */
+int om_mekf_initialized(const om_mekf *f);
+
+#ifdef __cplusplus
+}
+#endif
+#endif /* OM_MEKF_H */

@@ -1,0 +1,731 @@
+/* om_mekf.c - multiplicative EKF (Markley 2003); model and equations in om_mekf.h. */
+#include "openmotion/om_mekf.h"
+
+#define ST_INIT 0x01u
+#define ST_TIME 0x02u
+#define ST_HEAD 0x04u
+#define ST_GYRO 0x08u
+
+/* Variance floors and ceilings: numerics, not tuning. The floors stay far above float
+ * underflow and below any physical steady state (1e-7 rad, 1e-10 rad/s std); the
+ * ceilings are a ~3 rad attitude std and 1 rad/s bias std. */
+#define VAR_ATT_MIN OM_R(1e-14)
+#define VAR_ATT_MAX OM_R(10.0)
+#define VAR_BIAS_MIN OM_R(1e-20)
+#define VAR_BIAS_MAX OM_R(1.0)
+/* rest detection: time constant of the accelerometer low-pass, s; zero-rate update window, s */
+#define REST_WIN_S OM_R(0.1)
+
+typedef om_real mat6[6][6];
+
+/* packed upper-triangle index of (i, j), i <= j */
+#define PIDX(i, j) ((i) * (11 - (i)) / 2 + (j))
+
+static void unpack(const om_real p[21], mat6 m)
+{
+    int i, j;
+    for (i = 0; i < 6; i++) {
+        for (j = i; j < 6; j++) {
+            m[i][j] = p[PIDX(i, j)];
+            m[j][i] = m[i][j];
+        }
+    }
+}
+
+static void pack(mat6 m, om_real p[21])
+{
+    int i, j;
+    for (i = 0; i < 6; i++) {
+        for (j = i; j < 6; j++) {
+            p[PIDX(i, j)] = m[i][j];
+        }
+    }
+}
+
+static void mirror(mat6 m)
+{
+    int i, j;
+    for (i = 1; i < 6; i++) {
+        for (j = 0; j < i; j++) {
+            m[i][j] = m[j][i];
+        }
+    }
+}
+
+static void cov_init(const om_mekf_config *c, mat6 m)
+{
+    int i, j;
+    om_real va = c->p0_att_rad * c->p0_att_rad, vb = c->p0_bias_rad_s * c->p0_bias_rad_s;
+    for (i = 0; i < 6; i++) {
+        for (j = 0; j < 6; j++) {
+            m[i][j] = OM_R(0.0);
+        }
+        m[i][i] = i < 3 ? va : vb;
+    }
+}
+
+/* Floors/ceilings on the diagonal, PD-preserving; 0 if P is not finite (caller resets). */
+static int condition(mat6 m)
+{
+    int i, k;
+    for (i = 0; i < 6; i++) {
+        om_real lo = i < 3 ? VAR_ATT_MIN : VAR_BIAS_MIN;
+        om_real hi = i < 3 ? VAR_ATT_MAX : VAR_BIAS_MAX;
+        om_real d = m[i][i];
+        if (!om_isfinite(d)) {
+            return 0;
+        }
+        if (d > hi) {
+            /* congruence with diag(1..s..1): P_ii -> hi, PD kept */
+            om_real s = om_sqrt(hi / d);
+            for (k = 0; k < 6; k++) {
+                m[i][k] *= s;
+                m[k][i] *= s;
+            }
+        } else if (d < lo) {
+            m[i][i] = lo; /* adds a PSD term */
+        }
+    }
+    for (i = 0; i < 6; i++) {
+        for (k = i + 1; k < 6; k++) {
+            if (!om_isfinite(m[i][k])) {
+                return 0;
+            }
+        }
+    }
+    return 1;
+}
+
+static void cov_reset(om_mekf *f, mat6 m)
+{
+    cov_init(&f->cfg, m);
+    if (f->stats.cov_resets != 0xFFFFFFFFu) {
+        f->stats.cov_resets++;
+    }
+    f->flags |= OM_MEKF_COV_RESET;
+}
+
+/*
+ * One scalar update z = h . x[off..off+2] + v, var r, innovation y (already corrected by
+ * the error estimated so far, dx). proj != NULL: the attitude part of the gain is restricted
+ * to that unit direction (heading-only magnetometer). Joseph form for any gain K:
+ *   P+ = (I-KH) P (I-KH)^T + K r K^T = P - K b^T - b K^T + s K K^T,  b = P H^T, s = H P H^T + r
+ * evaluated on the upper triangle. proj restricts both the attitude and the bias gain.
+ * Returns 0 when s < r (P no longer PSD along H) or s is
+ * not finite: nothing changed, caller resets P.
+ */
+static int scalar_update(mat6 m, int off, om_vec3 h, om_real r, om_real y, const om_vec3 *proj, om_real dx[6])
+{
+    om_real b[6], k[6], s, is;
+    int i, j;
+    for (i = 0; i < 6; i++) {
+        b[i] = m[i][off] * h.x + m[i][off + 1] * h.y + m[i][off + 2] * h.z;
+    }
+    s = b[off] * h.x + b[off + 1] * h.y + b[off + 2] * h.z + r;
+    if (!(s >= r) || !om_isfinite(s)) {
+        return 0;
+    }
+    is = OM_R(1.0) / s;
+    for (i = 0; i < 6; i++) {
+        k[i] = b[i] * is;
+    }
+    if (proj != NULL) {
+        om_real a = k[0] * proj->x + k[1] * proj->y + k[2] * proj->z;
+        om_real c = k[3] * proj->x + k[4] * proj->y + k[5] * proj->z;
+        k[0] = a * proj->x;
+        k[1] = a * proj->y;
+        k[2] = a * proj->z;
+        k[3] = c * proj->x;
+        k[4] = c * proj->y;
+        k[5] = c * proj->z;
+    }
+    for (i = 0; i < 6; i++) {
+        for (j = i; j < 6; j++) {
+            m[i][j] += s * k[i] * k[j] - k[i] * b[j] - b[i] * k[j];
+        }
+        dx[i] += k[i] * y;
+    }
+    mirror(m);
+    return 1;
+}
+
+/* q <- q (x) [a/2; 1]/sqrt(1+|a|^2/4) (2 x Gibbs reset, Markley 2003), b <- b + db */
+static void fold(om_mekf *f, om_real dx[6])
+{
+    om_quat d = om_q(OM_R(1.0), OM_R(0.5) * dx[0], OM_R(0.5) * dx[1], OM_R(0.5) * dx[2]);
+    om_vec3 nb = om_v3(f->b.x + dx[3], f->b.y + dx[4], f->b.z + dx[5]);
+    om_quat nq = om_quat_normalize(om_quat_mul(f->q, d));
+    int i;
+    if (om_quat_isfinite(nq) && om_v3_isfinite(nb)) {
+        f->q = nq;
+        f->b = nb;
+    }
+    for (i = 0; i < 6; i++) {
+        dx[i] = OM_R(0.0);
+    }
+}
+
+static om_real pos(om_real x) { return x > OM_R(0.0) ? x : OM_R(0.0); }
+
+static int cfg_ok(const om_mekf_config *c)
+{
+#define POSF(x) (om_isfinite(x) && (x) > OM_R(0.0))
+#define NNEG(x) (om_isfinite(x) && (x) >= OM_R(0.0))
+    if (c->frame != OM_FRAME_NED && c->frame != OM_FRAME_ENU) {
+        return 0;
+    }
+    if (c->use_mag != 0 && c->use_mag != 1) {
+        return 0;
+    }
+    if (!POSF(c->sigma_v_rad_s) || !POSF(c->sigma_u_rad_s2) || !NNEG(c->sigma_rel_sqrt_s) || !NNEG(c->nis_acc) || !NNEG(c->nis_mag) ||
+        !NNEG(c->acc_tau_s) || !POSF(c->p0_att_rad) || !POSF(c->p0_bias_rad_s) || !POSF(c->max_dt_s) || !NNEG(c->mag_holdoff_s) ||
+        !NNEG(c->field_relearn_s) || !NNEG(c->rest_gyro_rad_s) || !POSF(c->rest_acc_m_s2) ||
+        !POSF(c->rest_time_s) || !POSF(c->relevel_rad) || !(c->relevel_rad <= OM_PI) || !POSF(c->relevel_time_s)) {
+        return 0;
+    }
+    /* variances must be representable above the floors */
+    if (c->p0_att_rad * c->p0_att_rad > VAR_ATT_MAX || c->p0_bias_rad_s * c->p0_bias_rad_s > VAR_BIAS_MAX) {
+        return 0;
+    }
+    return om_attobs_config_check(&c->obs) == OM_OK;
+#undef POSF
+#undef NNEG
+}
+
+om_status om_mekf_init(om_mekf *f, const om_mekf_config *cfg)
+{
+    if (f == NULL || cfg == NULL || !cfg_ok(cfg)) {
+        return OM_E_ARG;
+    }
+    f->cfg = *cfg;
+    om_mekf_reset(f);
+    return OM_OK;
+}
+
+void om_mekf_reset(om_mekf *f)
+{
+    mat6 m;
+    om_attobs_counters z = {0, 0, 0, 0, 0, 0, 0, 0};
+    if (f == NULL) {
+        return;
+    }
+    f->q = om_quat_identity();
+    f->b = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
+    cov_init(&f->cfg, m);
+    pack(m, f->P);
+    f->gyro = f->b;
+    f->acc_lp = f->b;
+    f->rest_sum = f->b;
+    f->rest_s = f->rest_win_s = f->mag_dt_s = f->big_acc_s = f->big_mag_s = OM_R(0.0);
+    f->mag_clean_s = f->cfg.mag_holdoff_s;
+    om_attobs_field_reset(&f->field);
+    f->stats.obs = z;
+    f->stats.input_rejected = f->stats.cov_resets = f->stats.relevels = f->stats.rest_updates = 0u;
+    f->t_prev = 0u;
+    f->flags = 0u;
+    f->state = 0u;
+    f->pad_ = 0u;
+}
+
+om_status om_mekf_set_quat(om_mekf *f, om_quat q)
+{
+    mat6 m;
+    om_real n;
+    if (f == NULL || !om_quat_isfinite(q)) {
+        return OM_E_ARG;
+    }
+    n = om_quat_norm(q);
+    if (!(n > OM_R(1e-6)) || !om_isfinite(n)) {
+        return OM_E_ARG;
+    }
+    f->q = om_quat_normalize(om_quat_to_ned(om_quat_normalize(q), f->cfg.frame));
+    cov_init(&f->cfg, m);
+    pack(m, f->P);
+    f->state |= ST_INIT | ST_HEAD;
+    return OM_OK;
+}
+
+om_status om_mekf_set_cov(om_mekf *f, om_real att_std_rad, om_real bias_std_rad_s)
+{
+    mat6 m;
+    int i, j;
+    if (f == NULL || !om_isfinite(att_std_rad) || !om_isfinite(bias_std_rad_s) || !(att_std_rad > OM_R(0.0)) ||
+        !(bias_std_rad_s > OM_R(0.0))) {
+        return OM_E_ARG;
+    }
+    for (i = 0; i < 6; i++) {
+        for (j = 0; j < 6; j++) {
+            m[i][j] = OM_R(0.0);
+        }
+        m[i][i] = i < 3 ? att_std_rad * att_std_rad : bias_std_rad_s * bias_std_rad_s;
+    }
+    (void)condition(m);
+    pack(m, f->P);
+    return OM_OK;
+}
+
+om_status om_mekf_set_bias(om_mekf *f, om_vec3 bias)
+{
+    if (f == NULL || !om_v3_isfinite(bias)) {
+        return OM_E_ARG;
+    }
+    f->b = bias;
+    return OM_OK;
+}
+
+/* P <- Phi P Phi^T + Q with Phi = [[A, B], [0, I]] (block form, upper triangle) */
+static void propagate(om_mekf *f, mat6 m, om_vec3 w, om_real dt)
+{
+    om_quat dq = om_quat_from_rotvec(om_v3_scale(w, dt));
+    om_mat3 rd = om_quat_to_mat(dq); /* exp(W dt); A = rd^T */
+    om_real A[3][3], B[3][3], T[3][3], U[3][3];
+    om_real w2 = om_v3_dot(w, w), th = om_sqrt(w2) * dt, c1, c2;
+    om_real wv[3] = {w.x, w.y, w.z};
+    om_real sv2 = f->cfg.sigma_v_rad_s * f->cfg.sigma_v_rad_s, su2 = f->cfg.sigma_u_rad_s2 * f->cfg.sigma_u_rad_s2;
+    om_real sr2 = f->cfg.sigma_rel_sqrt_s * f->cfg.sigma_rel_sqrt_s * w2;
+    om_real q11 = (sv2 + sr2) * dt + su2 * dt * dt * dt / OM_R(3.0), q12 = -su2 * dt * dt * OM_R(0.5), q22 = su2 * dt;
+    int i, j, k;
+    f->q = om_quat_normalize(om_quat_mul(f->q, dq));
+    /* the accelerometer low-pass is a vector fixed in inertial space: R(dq)^T l */
+    f->acc_lp = om_v3(rd.m[0][0] * f->acc_lp.x + rd.m[1][0] * f->acc_lp.y + rd.m[2][0] * f->acc_lp.z,
+                      rd.m[0][1] * f->acc_lp.x + rd.m[1][1] * f->acc_lp.y + rd.m[2][1] * f->acc_lp.z,
+                      rd.m[0][2] * f->acc_lp.x + rd.m[1][2] * f->acc_lp.y + rd.m[2][2] * f->acc_lp.z);
+    /* Phi12 = -(I dt - W c1 + W^2 c2), c1 = (1-cos th)/|w|^2, c2 = (th - sin th)/|w|^3 */
+    if (th < OM_R(1e-2)) {
+        om_real d2 = dt * dt;
+        c1 = d2 * (OM_R(0.5) - th * th / OM_R(24.0));
+        c2 = d2 * dt * (OM_R(1.0) / OM_R(6.0) - th * th / OM_R(120.0));
+    } else {
+        om_real wn = om_sqrt(w2);
+        c1 = (OM_R(1.0) - om_cos(th)) / w2;
+        c2 = (th - om_sin(th)) / (w2 * wn);
+    }
+    for (i = 0; i < 3; i++) {
+        for (j = 0; j < 3; j++) {
+            /* W_ij = -eps_ijk w_k ; (W^2)_ij = w_i w_j - |w|^2 d_ij */
+            om_real wij = (i == j) ? OM_R(0.0) : (((j - i + 3) % 3 == 1) ? -wv[3 - i - j] : wv[3 - i - j]);
+            om_real w2ij = wv[i] * wv[j] - (i == j ? w2 : OM_R(0.0));
+            A[i][j] = rd.m[j][i];
+            B[i][j] = -((i == j ? dt : OM_R(0.0)) - wij * c1 + w2ij * c2);
+        }
+    }
+    /* T = A Paa + B Pba, U = A Pab + B Pbb */
+    for (i = 0; i < 3; i++) {
+        for (j = 0; j < 3; j++) {
+            om_real t = OM_R(0.0), u = OM_R(0.0);
+            for (k = 0; k < 3; k++) {
+                t += A[i][k] * m[k][j] + B[i][k] * m[3 + k][j];
+                u += A[i][k] * m[k][3 + j] + B[i][k] * m[3 + k][3 + j];
+            }
+            T[i][j] = t;
+            U[i][j] = u;
+        }
+    }
+    /* Paa = T A^T + U B^T + Q11 (upper), Pab = U + Q12, Pbb += Q22 */
+    for (i = 0; i < 3; i++) {
+        for (j = i; j < 3; j++) {
+            om_real s = OM_R(0.0);
+            for (k = 0; k < 3; k++) {
+                s += T[i][k] * A[j][k] + U[i][k] * B[j][k];
+            }
+            m[i][j] = s + (i == j ? q11 : OM_R(0.0));
+        }
+        for (j = 0; j < 3; j++) {
+            m[i][3 + j] = U[i][j] + (i == j ? q12 : OM_R(0.0));
+        }
+        m[3 + i][3 + i] += q22;
+    }
+    mirror(m);
+}
+
+static void inc(uint32_t *c)
+{
+    if (*c != 0xFFFFFFFFu) {
+        (*c)++;
+    }
+}
+
+/* Tilt re-initialisation: rotate so that the predicted up v becomes the measured u. */
+static void relevel(om_mekf *f, mat6 m, om_vec3 u, om_vec3 v)
+{
+    om_vec3 ax = om_v3_cross(u, v);
+    om_real sn = om_v3_norm(ax), cs = om_v3_dot(u, v);
+    om_real ang = om_atan2(sn, cs);
+    om_vec3 d;
+    om_real va = f->cfg.p0_att_rad * f->cfg.p0_att_rad;
+    int i, j;
+    if (sn > OM_R(1e-6)) {
+        d = om_v3_scale(ax, ang / sn);
+    } else {
+        /* exactly opposite: any horizontal axis, here the body axis most orthogonal to v */
+        om_vec3 e1;
+        om_attobs_acc_basis(v, &e1, NULL);
+        d = om_v3_scale(e1, ang);
+    }
+    f->q = om_quat_normalize(om_quat_mul(f->q, om_quat_from_rotvec(d)));
+    for (i = 0; i < 3; i++) {
+        for (j = 0; j < 6; j++) {
+            m[i][j] = OM_R(0.0);
+            m[j][i] = OM_R(0.0);
+        }
+        m[i][i] = va;
+    }
+    inc(&f->stats.relevels);
+    f->flags |= OM_MEKF_RELEVEL;
+}
+
+/* returns 1 if the reading was used */
+static int acc_update(om_mekf *f, mat6 m, om_vec3 acc, om_real dt, uint32_t *fl)
+{
+    om_attobs_vec u;
+    uint32_t g = om_attobs_acc(&f->cfg.obs, acc, &u) & OM_ATTOBS_INVALID;
+    if (g == 0u) {
+        om_real al = f->cfg.acc_tau_s > OM_R(0.0) ? dt / (f->cfg.acc_tau_s + dt) : OM_R(1.0);
+        f->acc_lp = om_v3_add(f->acc_lp, om_v3_scale(om_v3_sub(acc, f->acc_lp), al));
+        g = om_attobs_acc(&f->cfg.obs, f->acc_lp, &u);
+        if (f->cfg.acc_tau_s > OM_R(0.0) && dt > OM_R(0.0)) {
+            /* ~2 tau/dt successive low-pass outputs share the same noise */
+            om_real nc = OM_R(2.0) * f->cfg.acc_tau_s / dt;
+            u.var *= nc > OM_R(1.0) ? nc : OM_R(1.0);
+        }
+    }
+    om_vec3 v, e1, e2, h1, h2;
+    om_real z1, z2, s11, s12, s22, dx[6] = {0, 0, 0, 0, 0, 0};
+    int bad = 0;
+    if (g != 0u) {
+        om_attobs_count(&f->stats.obs, 0, g);
+        *fl |= (g & OM_ATTOBS_INVALID) ? OM_MEKF_ACC_REJECTED : OM_MEKF_ACC_GATED;
+        if (g & OM_ATTOBS_INVALID) {
+            return 0;
+        }
+        f->big_acc_s = OM_R(0.0);
+        return 0;
+    }
+    v = om_attobs_up(f->q);
+    om_attobs_acc_basis(v, &e1, &e2);
+    h1 = om_v3_cross(e1, v);
+    h2 = om_v3_cross(e2, v);
+    z1 = om_v3_dot(e1, u.u);
+    z2 = om_v3_dot(e2, u.u);
+    /* 2-dof NIS with S = H Paa H^T + r I */
+    {
+        om_vec3 p1 = om_v3(m[0][0] * h1.x + m[0][1] * h1.y + m[0][2] * h1.z,
+                           m[1][0] * h1.x + m[1][1] * h1.y + m[1][2] * h1.z,
+                           m[2][0] * h1.x + m[2][1] * h1.y + m[2][2] * h1.z);
+        om_vec3 p2 = om_v3(m[0][0] * h2.x + m[0][1] * h2.y + m[0][2] * h2.z,
+                           m[1][0] * h2.x + m[1][1] * h2.y + m[1][2] * h2.z,
+                           m[2][0] * h2.x + m[2][1] * h2.y + m[2][2] * h2.z);
+        s11 = om_v3_dot(h1, p1) + u.var;
+        s12 = om_v3_dot(h1, p2);
+        s22 = om_v3_dot(h2, p2) + u.var;
+    }
+    if (f->cfg.nis_acc > OM_R(0.0) || om_v3_dot(u.u, v) < om_cos(f->cfg.relevel_rad)) {
+        om_real nis = om_attobs_nis2(z1, z2, s11, s12, s22);
+        int big = om_v3_dot(u.u, v) < om_cos(f->cfg.relevel_rad);
+        if (big || om_attobs_nis_gate(nis, f->cfg.nis_acc) != 0u) {
+            om_attobs_count(&f->stats.obs, 0, big ? 0u : OM_ATTOBS_NIS);
+            *fl |= OM_MEKF_ACC_NIS;
+            f->big_acc_s += dt;
+            if (f->big_acc_s > f->cfg.relevel_time_s) {
+                f->big_acc_s = OM_R(0.0);
+                if (big) {
+                    relevel(f, m, u.u, v);
+                } else {
+                    /* persistent inconsistency below the re-level angle: widen the attitude
+                     * covariance by the observed misalignment so the next readings are used */
+                    om_real e2v = z1 * z1 + z2 * z2;
+                    m[0][0] += e2v;
+                    m[1][1] += e2v;
+                    m[2][2] += e2v;
+                    inc(&f->stats.relevels);
+                    *fl |= OM_MEKF_RELEVEL;
+                }
+            }
+            return 0;
+        }
+    }
+    f->big_acc_s = OM_R(0.0);
+    if (!scalar_update(m, 0, h1, u.var, z1, NULL, dx)) {
+        bad = 1;
+    } else if (!scalar_update(m, 0, h2, u.var, z2 - (h2.x * dx[0] + h2.y * dx[1] + h2.z * dx[2]), NULL, dx)) {
+        bad = 1;
+    }
+    if (bad) {
+        cov_reset(f, m);
+        return 0;
+    }
+    fold(f, dx);
+    *fl |= OM_MEKF_ACC_USED;
+    return 1;
+}
+
+static void mag_update(om_mekf *f, mat6 m, om_vec3 mag, uint32_t *fl)
+{
+    om_attobs_vec mv;
+    om_attobs_heading hd;
+    om_real dip, dtm = f->mag_dt_s, tilt, ph, dx[6] = {0, 0, 0, 0, 0, 0};
+    uint32_t g = om_attobs_mag(&f->cfg.obs, &f->field, mag, om_attobs_up(f->q), &mv, &dip);
+    f->mag_dt_s = OM_R(0.0);
+    if (g & OM_ATTOBS_INVALID) {
+        om_attobs_count(&f->stats.obs, 1, g);
+        *fl |= OM_MEKF_MAG_REJECTED;
+        return;
+    }
+    om_attobs_field_learn(&f->field, &f->cfg.obs, g, mv.norm, dip, dtm, f->cfg.field_relearn_s);
+    if (g != 0u) {
+        om_attobs_count(&f->stats.obs, 1, g);
+        f->mag_clean_s = OM_R(0.0);
+        *fl |= OM_MEKF_MAG_DISTURB;
+        return;
+    }
+    f->mag_clean_s += dtm;
+    if (f->mag_clean_s < f->cfg.mag_holdoff_s) {
+        *fl |= OM_MEKF_MAG_DISTURB;
+        return;
+    }
+    f->mag_clean_s = f->cfg.mag_holdoff_s; /* saturate */
+    tilt = pos(OM_R(0.5) * (m[0][0] + m[1][1] + m[2][2]));
+    if (om_attobs_mag_heading(&f->cfg.obs, f->q, mag, OM_R(0.0), &hd) != OM_OK) {
+        om_attobs_count(&f->stats.obs, 1, OM_ATTOBS_DEGEN);
+        *fl |= OM_MEKF_MAG_DEGEN;
+        return;
+    }
+    if (!(f->state & ST_HEAD)) {
+        /* first heading: set it directly (an earth-frame yaw), no filtering */
+        f->q = om_quat_normalize(om_quat_mul(
+            om_q(om_cos(OM_R(0.5) * hd.y_rad), OM_R(0.0), OM_R(0.0), om_sin(OM_R(0.5) * hd.y_rad)), f->q));
+        f->state |= ST_HEAD;
+        *fl |= OM_MEKF_MAG_USED;
+        return;
+    }
+    ph = hd.h.x * (m[0][0] * hd.h.x + m[0][1] * hd.h.y + m[0][2] * hd.h.z) +
+         hd.h.y * (m[1][0] * hd.h.x + m[1][1] * hd.h.y + m[1][2] * hd.h.z) +
+         hd.h.z * (m[2][0] * hd.h.x + m[2][1] * hd.h.y + m[2][2] * hd.h.z);
+    /* tilt uncertainty (horizontal part of Paa) leaks into the levelled heading */
+    tilt = pos(tilt - OM_R(0.5) * ph);
+    if (om_attobs_mag_heading(&f->cfg.obs, f->q, mag, tilt, &hd) != OM_OK) {
+        return; /* cannot happen: same reading, same attitude */
+    }
+    if (f->cfg.nis_mag > OM_R(0.0) &&
+        om_attobs_nis_gate(om_attobs_nis_scalar(hd.y_rad, ph + hd.var_rad2), f->cfg.nis_mag) != 0u) {
+        om_attobs_count(&f->stats.obs, 1, OM_ATTOBS_NIS);
+        *fl |= OM_MEKF_MAG_NIS;
+        f->big_mag_s += dtm;
+        if (f->big_mag_s > f->cfg.relevel_time_s) {
+            /* a clean field that keeps disagreeing: widen the heading variance by it */
+            om_real e = hd.y_rad * hd.y_rad;
+            int i, j;
+            for (i = 0; i < 3; i++) {
+                om_real hi = i == 0 ? hd.h.x : (i == 1 ? hd.h.y : hd.h.z);
+                for (j = 0; j < 3; j++) {
+                    om_real hj = j == 0 ? hd.h.x : (j == 1 ? hd.h.y : hd.h.z);
+                    m[i][j] += e * hi * hj;
+                }
+            }
+            f->big_mag_s = OM_R(0.0);
+            inc(&f->stats.relevels);
+            *fl |= OM_MEKF_RELEVEL;
+        }
+        return;
+    }
+    f->big_mag_s = OM_R(0.0);
+    if (!scalar_update(m, 0, hd.h, hd.var_rad2, hd.y_rad, &hd.h, dx)) {
+        cov_reset(f, m);
+        return;
+    }
+    fold(f, dx);
+    *fl |= OM_MEKF_MAG_USED;
+}
+
+/* zero-rate update: mean gyro over a rest window measures the bias directly */
+static void rest_update(om_mekf *f, mat6 m, om_vec3 w_meas, om_vec3 acc, int acc_ok, om_real dt, uint32_t *fl)
+{
+    om_vec3 wc = om_v3_sub(w_meas, f->b);
+    int still;
+    if (f->cfg.rest_gyro_rad_s <= OM_R(0.0)) {
+        return;
+    }
+    still = om_v3_norm(wc) < f->cfg.rest_gyro_rad_s;
+    if (acc_ok) {
+        still = still && om_v3_norm(om_v3_sub(acc, f->acc_lp)) < f->cfg.rest_acc_m_s2;
+    }
+    if (!still) {
+        f->rest_s = OM_R(0.0);
+        f->rest_win_s = OM_R(0.0);
+        f->rest_sum = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
+        return;
+    }
+    f->rest_s += dt;
+    if (f->rest_s < f->cfg.rest_time_s) {
+        return;
+    }
+    f->rest_s = f->cfg.rest_time_s; /* saturate */
+    *fl |= OM_MEKF_REST;
+    f->rest_sum = om_v3_add(f->rest_sum, om_v3_scale(w_meas, dt));
+    f->rest_win_s += dt;
+    if (f->rest_win_s >= REST_WIN_S) {
+        om_real T = f->rest_win_s;
+        om_vec3 z = om_v3_scale(f->rest_sum, OM_R(1.0) / T);
+        om_real r = f->cfg.sigma_v_rad_s * f->cfg.sigma_v_rad_s / T;
+        om_real dx[6] = {0, 0, 0, 0, 0, 0};
+        om_vec3 e;
+        int j, ok = 1;
+        for (j = 0; j < 3 && ok; j++) {
+            om_real zj = j == 0 ? z.x : (j == 1 ? z.y : z.z);
+            om_real bj = j == 0 ? f->b.x : (j == 1 ? f->b.y : f->b.z);
+            e = om_v3(j == 0 ? OM_R(1.0) : OM_R(0.0), j == 1 ? OM_R(1.0) : OM_R(0.0), j == 2 ? OM_R(1.0) : OM_R(0.0));
+            ok = scalar_update(m, 3, e, r, zj - bj - dx[3 + j], NULL, dx);
+        }
+        if (!ok) {
+            cov_reset(f, m);
+        } else {
+            fold(f, dx);
+            inc(&f->stats.rest_updates);
+        }
+        f->rest_win_s = OM_R(0.0);
+        f->rest_sum = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
+    }
+}
+
+static int try_init(om_mekf *f, const om_imu_sample *s, uint32_t *fl)
+{
+    om_attobs_vec a, mv;
+    om_vec3 up;
+    om_quat q;
+    om_status st;
+    int mag_ok;
+    if (!(s->has & OM_HAS_ACC) || om_attobs_acc(&f->cfg.obs, s->acc_m_s2, &a) == OM_ATTOBS_INVALID) {
+        return 0;
+    }
+    mag_ok = f->cfg.use_mag && (s->has & OM_HAS_MAG) && om_attobs_mag(&f->cfg.obs, &f->field, s->mag_ut,
+                                                                       om_v3_scale(a.u, OM_R(1.0)), &mv, NULL) == 0u;
+    st = om_quat_from_acc_mag(s->acc_m_s2, mag_ok ? &s->mag_ut : NULL, &q);
+    if (st == OM_E_DEGENERATE || !om_quat_isfinite(q)) {
+        return 0;
+    }
+    f->q = om_quat_normalize(q);
+    f->state |= ST_INIT;
+    if (mag_ok && st == OM_OK) {
+        f->state |= ST_HEAD;
+        up = om_attobs_up(f->q);
+        om_attobs_field_learn(&f->field, &f->cfg.obs, 0u, mv.norm, om_attobs_dip(s->mag_ut, up), OM_R(0.0),
+                              OM_R(0.0));
+    }
+    f->acc_lp = s->acc_m_s2;
+    *fl |= OM_MEKF_INIT;
+    return 1;
+}
+
+om_status om_mekf_update(om_mekf *f, const om_imu_sample *s)
+{
+    mat6 m;
+    uint32_t fl = 0u;
+    om_real dt = OM_R(0.0);
+    om_vec3 w;
+    int has_g, has_a, has_m, acc_valid = 0;
+    if (f == NULL || s == NULL) {
+        return OM_E_ARG;
+    }
+    has_g = (s->has & OM_HAS_GYRO) != 0u;
+    has_a = (s->has & OM_HAS_ACC) != 0u;
+    has_m = f->cfg.use_mag && (s->has & OM_HAS_MAG) != 0u;
+    if (has_g && !om_v3_isfinite(s->gyro_rad_s)) {
+        inc(&f->stats.input_rejected);
+        f->flags = 0u;
+        return OM_E_INPUT;
+    }
+    if (f->state & ST_TIME) {
+        dt = (om_real)(uint32_t)(s->t_us - f->t_prev) * OM_R(1e-6);
+        if (!(dt > OM_R(0.0)) || dt > f->cfg.max_dt_s) {
+            f->t_prev = s->t_us;
+            inc(&f->stats.input_rejected);
+            f->flags = 0u;
+            return OM_E_INPUT;
+        }
+    }
+    f->t_prev = s->t_us;
+    f->state |= ST_TIME;
+    if (has_g) {
+        f->gyro = s->gyro_rad_s;
+        f->state |= ST_GYRO;
+    }
+    if (!(f->state & ST_INIT)) {
+        f->flags = 0u;
+        if (!try_init(f, s, &fl)) {
+            f->flags = (uint16_t)fl;
+            return OM_E_NODATA;
+        }
+        f->flags = (uint16_t)fl;
+        return OM_OK;
+    }
+    f->flags = 0u; /* cov_reset() marks it during this update */
+    unpack(f->P, m);
+    if (dt > OM_R(0.0) && (f->state & ST_GYRO)) {
+        w = om_v3_sub(f->gyro, f->b);
+        propagate(f, m, w, dt);
+        f->mag_dt_s += dt;
+    }
+    if (has_a) {
+        (void)acc_update(f, m, s->acc_m_s2, dt, &fl);
+        acc_valid = !(fl & OM_MEKF_ACC_REJECTED);
+    }
+    if (has_m) {
+        mag_update(f, m, s->mag_ut, &fl);
+    }
+    if (has_g && dt > OM_R(0.0)) {
+        rest_update(f, m, s->gyro_rad_s, s->acc_m_s2, acc_valid, dt, &fl);
+    }
+    if (!condition(m)) {
+        cov_reset(f, m);
+    }
+    pack(m, f->P);
+    fl |= f->flags;
+    f->flags = (uint16_t)fl;
+    if (fl & (OM_MEKF_ACC_REJECTED | OM_MEKF_ACC_GATED | OM_MEKF_ACC_NIS | OM_MEKF_MAG_REJECTED |
+              OM_MEKF_MAG_DISTURB | OM_MEKF_MAG_NIS | OM_MEKF_MAG_DEGEN)) {
+        return OM_PARTIAL;
+    }
+    return OM_OK;
+}
+
+om_quat om_mekf_get_quat(const om_mekf *f)
+{
+    if (f == NULL) {
+        return om_quat_identity();
+    }
+    return om_quat_from_ned(f->q, f->cfg.frame);
+}
+
+om_vec3 om_mekf_get_bias(const om_mekf *f)
+{
+    return f == NULL ? om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0)) : f->b;
+}
+
+uint32_t om_mekf_get_flags(const om_mekf *f) { return f == NULL ? 0u : f->flags; }
+
+om_mekf_stats om_mekf_get_stats(const om_mekf *f)
+{
+    om_mekf_stats z;
+    if (f == NULL) {
+        om_attobs_counters c = {0, 0, 0, 0, 0, 0, 0, 0};
+        z.obs = c;
+        z.input_rejected = z.cov_resets = z.relevels = z.rest_updates = 0u;
+        return z;
+    }
+    return f->stats;
+}
+
+void om_mekf_get_cov(const om_mekf *f, om_real p[36])
+{
+    int i, j;
+    if (f == NULL || p == NULL) {
+        return;
+    }
+    for (i = 0; i < 6; i++) {
+        for (j = 0; j < 6; j++) {
+            p[i * 6 + j] = f->P[i <= j ? PIDX(i, j) : PIDX(j, i)];
+        }
+    }
+}
+
+int om_mekf_initialized(const om_mekf *f) { return f != NULL && (f->state & ST_INIT) != 0u; }
