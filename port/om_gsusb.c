@@ -85,7 +85,12 @@ om_status om_gs_bittiming_calc(const om_gs_bt_const *c, uint32_t bitrate, om_gs_
     uint32_t brp, inc, best_err = 0xFFFFFFFFu;
     om_gs_bittiming best = {0, 0, 0, 0, 0};
     if (!c || !out || bitrate == 0 || c->fclk_can == 0 || c->brp_min == 0) return OM_E_ARG;
+    /* a device reply is input: limits must be sane before they enter any arithmetic */
+    if (c->tseg1_min > c->tseg1_max || c->tseg2_min > c->tseg2_max || c->tseg1_max > 1024u ||
+        c->tseg2_max > 1024u || c->brp_min > c->brp_max)
+        return OM_E_ARG;
     inc = c->brp_inc ? c->brp_inc : 1u;
+    if (inc > 1024u) inc = 1024u; /* brp stays <= 2048: no wrap to 0 */
     /* every prescaler that divides exactly; keep the one whose sample point is closest to
      * 87.5 % (CiA 301), the smallest prescaler (most quanta) on ties */
     for (brp = c->brp_min; brp <= c->brp_max && brp <= 1024u; brp += inc) {
@@ -93,7 +98,7 @@ om_status om_gs_bittiming_calc(const om_gs_bt_const *c, uint32_t bitrate, om_gs_
         uint32_t nq, tseg1, tseg2, sp, err;
         if (c->fclk_can % div != 0) continue;
         nq = (uint32_t)(c->fclk_can / div); /* time quanta per bit = 1 (sync) + tseg1 + tseg2 */
-        if (nq < 1u + c->tseg1_min + c->tseg2_min || nq > 1u + c->tseg1_max + c->tseg2_max) continue;
+        if (nq < 4u || nq < 1u + c->tseg1_min + c->tseg2_min || nq > 1u + c->tseg1_max + c->tseg2_max) continue;
         tseg1 = (nq * 7u + 4u) / 8u - 1u;
         if (tseg1 < c->tseg1_min) tseg1 = c->tseg1_min;
         if (tseg1 > c->tseg1_max) tseg1 = c->tseg1_max;

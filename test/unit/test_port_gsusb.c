@@ -106,6 +106,26 @@ static void test_gs_frame_encode_round_trip(void)
     OM_CHECK(om_gs_frame_encode(&f, 5, 0, b, sizeof b) == 0);
 }
 
+/* found by fuzz_gsusb: a hostile BT_CONST (prescaler step that wraps, segment limits that
+ * overflow) must be refused, not divide by zero */
+static void test_gs_bittiming_rejects_insane_limits(void)
+{
+    om_gs_bt_const b;
+    om_gs_bittiming t;
+    OM_CHECK(om_gs_parse_bt_const(BT_CONST_REPLY, sizeof BT_CONST_REPLY, &b) == OM_OK);
+    b.brp_inc = 0xFFFFFFFFu;
+    b.brp_max = 0xFFFFFFFFu;
+    OM_CHECK(om_gs_bittiming_calc(&b, 500000, &t) == OM_OK && t.brp == 1); /* only brp 1 is visited */
+    OM_CHECK(om_gs_parse_bt_const(BT_CONST_REPLY, sizeof BT_CONST_REPLY, &b) == OM_OK);
+    b.tseg1_min = 0xFFFFFFFFu;
+    OM_CHECK(om_gs_bittiming_calc(&b, 500000, &t) == OM_E_ARG);
+    OM_CHECK(om_gs_parse_bt_const(BT_CONST_REPLY, sizeof BT_CONST_REPLY, &b) == OM_OK);
+    b.tseg1_min = 0;
+    b.tseg2_min = 0;
+    b.fclk_can = 3000000;
+    OM_CHECK(om_gs_bittiming_calc(&b, 1000000, &t) == OM_E_RANGE); /* 3 quanta per bit: too few */
+}
+
 int main(void)
 {
     OM_RUN(test_gs_setup_requests_match_linux_driver);
@@ -113,5 +133,6 @@ int main(void)
     OM_RUN(test_gs_bittiming_exact_rates);
     OM_RUN(test_gs_frame_decode_device_layout);
     OM_RUN(test_gs_frame_encode_round_trip);
+    OM_RUN(test_gs_bittiming_rejects_insane_limits);
     OM_TEST_END("test_port_gsusb");
 }
