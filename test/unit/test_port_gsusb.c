@@ -115,7 +115,8 @@ static void test_gs_bittiming_rejects_insane_limits(void)
     OM_CHECK(om_gs_parse_bt_const(BT_CONST_REPLY, sizeof BT_CONST_REPLY, &b) == OM_OK);
     b.brp_inc = 0xFFFFFFFFu;
     b.brp_max = 0xFFFFFFFFu;
-    OM_CHECK(om_gs_bittiming_calc(&b, 500000, &t) == OM_OK && t.brp == 1); /* only brp 1 is visited */
+    /* only brp 1 is visited (96 quanta at 500 kbit/s: more than the 25 allowed) */
+    OM_CHECK(om_gs_bittiming_calc(&b, 500000, &t) == OM_E_RANGE);
     OM_CHECK(om_gs_parse_bt_const(BT_CONST_REPLY, sizeof BT_CONST_REPLY, &b) == OM_OK);
     b.tseg1_min = 0xFFFFFFFFu;
     OM_CHECK(om_gs_bittiming_calc(&b, 500000, &t) == OM_E_ARG);
