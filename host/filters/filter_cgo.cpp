@@ -13,7 +13,8 @@ std::vector<om::ParamDef> cgo_params(om_cgo_config &c)
 {
     return {
         om::param_real("kp", &c.kp_rad_s, "proportional gain k_P, rad/s"),
-        om::param_real("ki", &c.ki_rad_s2, "bias integral gain k_I, rad/s^2"),
+        om::param_real("ki", &c.ki_rad_s2, "bias integral gain k_I before any rest, rad/s^2"),
+        om::param_real("ki_rest", &c.ki_rest_rad_s2, "k_I once the bias was measured at rest, rad/s^2"),
         om::param_real("k_acc", &c.k_acc, "weight of the gravity direction in omega_mes"),
         om::param_real("k_mag", &c.k_mag, "weight of the horizontal magnetic direction"),
         om::param_real("kp_boost", &c.kp_boost, "gain factor while converging"),
@@ -25,6 +26,7 @@ std::vector<om::ParamDef> cgo_params(om_cgo_config &c)
         om::param_real("rest_acc", &c.rest_acc_m_s2, "rest: ||a| - g| below, m/s^2"),
         om::param_real("rest_min", &c.rest_min_s, "rest declared after, s"),
         om::param_real("rest_tau", &c.rest_tau_s, "bias learning time constant at rest, s"),
+        om::param_real("bias_gate", &c.bias_gate_m_s2, "integrator learns below this implied linear acc, m/s^2"),
         om::param_real("bias_max", &c.bias_max_rad_s, "bias clamp per axis, rad/s"),
         om::param_real("max_dt", &c.max_dt_s, "largest accepted time step, s"),
         om::param_real("acc_tau", &c.acc_tau_s, "earth-frame low-pass of the specific force, s (0: raw)"),

@@ -37,8 +37,9 @@
  *     (ref_h, ref_v); the reference is learned with time constant mag_tau_s from readings
  *     used while the accelerometer is also trusted (the field's dip needs a good vertical).
  *  5. omega_mes = k_acc e1 + k_mag e2; bias integrator db = -k_I omega_mes dt (eq. 32),
- *     fed only by trusted readings (not while converging nor while the accelerometer is
- *     gated: anti-windup), then clamped to +-bias_max.
+ *     k_I = ki until a rest has measured the bias, ki_rest afterwards (only drift is left),
+ *     fed only by trusted readings (not while converging, nor from samples whose implied
+ *     linear acceleration |a + g r3| exceeds bias_gate: anti-windup), clamped to +-bias_max.
  *  6. Rest detection: |Omega_y - b| < rest_gyro and ||a| - g| < rest_acc for rest_min_s
  *     => at rest the true rate is zero, so the gyro reads the bias: b += (dt/rest_tau)
  *     (Omega_y - b), a first-order low-pass of the gyro (fast, exact bias learning).
@@ -68,6 +69,7 @@
 #define M_CONV     0x04u /* converging: boosted gains, acc norm test only */
 #define M_MAGREF   0x10u /* mag_ref_h/v valid */
 #define M_MAGCONV  0x20u /* heading converging: boosted heading gain */
+#define M_RESTED   0x40u /* the bias has been measured at rest at least once */
 
 /* converging ends when the accelerometer direction agrees within this chord (~3 deg) */
 #define CONV_DONE_CHORD OM_R(0.05)
@@ -96,7 +98,7 @@ om_status om_cgo_init(om_cgo *f, const om_cgo_config *cfg)
         !pos_finite(cfg->gravity_m_s2) || !pos_finite(cfg->acc_gate_m_s2) ||
         !pos_finite(cfg->mag_gate) || !pos_finite(cfg->mag_tau_s) || !nonneg_finite(cfg->rest_gyro_rad_s) ||
         !nonneg_finite(cfg->rest_acc_m_s2) || !pos_finite(cfg->rest_min_s) || !pos_finite(cfg->rest_tau_s) ||
-        !pos_finite(cfg->bias_max_rad_s) || !pos_finite(cfg->max_dt_s) || !nonneg_finite(cfg->acc_tau_s)) {
+        !pos_finite(cfg->bias_max_rad_s) || !pos_finite(cfg->max_dt_s) || !nonneg_finite(cfg->ki_rest_rad_s2) || !pos_finite(cfg->bias_gate_m_s2) || !nonneg_finite(cfg->acc_tau_s)) {
         return OM_E_ARG;
     }
     f->cfg = cfg;
@@ -318,7 +320,10 @@ om_status om_cgo_update(om_cgo *f, const om_imu_sample *s)
             {
                 om_vec3 e = om_v3_add(om_v3_scale(r1, ex), om_v3_scale(r2, ey)); /* R^T e_earth */
                 corr = om_v3_scale(e, kp_a * c->k_acc);
-                if (use && !(mode & M_CONV) && !(f->mode & M_CONV)) {
+                /* implied linear acceleration a - g vhat1 = a + g r3 (sensor frame) */
+                om_vec3 lin = om_v3_add(a, om_v3_scale(r3, g));
+                if (use && !(mode & M_CONV) && !(f->mode & M_CONV) &&
+                    om_v3_dot(lin, lin) < c->bias_gate_m_s2 * c->bias_gate_m_s2) {
                     integ = om_v3_scale(e, c->k_acc);
                     acc_used = 1;
                 }
@@ -384,17 +389,25 @@ om_status om_cgo_update(om_cgo *f, const om_imu_sample *s)
     /* 5. bias integrator, eq. (32): db/dt = -k_I omega_mes, clamped (anti-windup) */
     {
         om_real bm = c->bias_max_rad_s;
-        om_vec3 b = om_v3_sub(f->bias, om_v3_scale(integ, c->ki_rad_s2 * dt));
+        om_real ki = (mode & M_RESTED) ? c->ki_rest_rad_s2 : c->ki_rad_s2;
+        om_vec3 b = om_v3_sub(f->bias, om_v3_scale(integ, ki * dt));
         /* 6. rest: the gyro reads the bias */
         if (has_g) {
             om_vec3 u = om_v3_sub(w, f->bias);
             int still = om_v3_dot(u, u) < c->rest_gyro_rad_s * c->rest_gyro_rad_s &&
                         (acc_dev < OM_R(0.0) || acc_dev < c->rest_acc_m_s2);
-            f->rest_s = still ? om_clamp(f->rest_s + dt, OM_R(0.0), c->rest_min_s) : OM_R(0.0);
+            /* the bias counts as measured after 3 rest_tau of learning (95 %) */
+            om_real full = c->rest_min_s + OM_R(3.0) * c->rest_tau_s;
+            /* a single outlier (noise spike) costs a quarter of rest_min_s instead of the
+               whole rest; real motion fails every sample and empties the timer at once */
+            f->rest_s = om_clamp(still ? f->rest_s + dt : f->rest_s - OM_R(0.25) * c->rest_min_s, OM_R(0.0), full);
             if (still && f->rest_s >= c->rest_min_s) {
                 om_real al = om_clamp(dt / c->rest_tau_s, OM_R(0.0), OM_R(1.0));
                 b = om_v3_add(b, om_v3_scale(u, al));
                 f->flags |= OM_CGO_REST;
+                if (f->rest_s >= full) {
+                    mode = (uint8_t)(mode | M_RESTED);
+                }
             }
         }
         b.x = om_clamp(b.x, -bm, bm);

@@ -43,7 +43,8 @@ typedef struct om_cgo_config {
     int use_mag;               /**< 1: 9D (heading from the magnetometer), 0: 6D. Default 1 */
     om_real kp_rad_s;          /**< proportional gain k_P of the paper's eq. (32), rad/s per unit
                                     error (1/kp is the tilt time constant, s). Default 0.5 */
-    om_real ki_rad_s2;         /**< bias integral gain k_I, rad/s^2 per unit error. Default 0.001 */
+    om_real ki_rad_s2;         /**< bias integral gain k_I, rad/s^2 per unit error, until the bias
+                                    has been measured at rest once. Default 0.05 */
     om_real k_acc;             /**< weight k_1 of the gravity direction in omega_mes. Default 1 */
     om_real k_mag;             /**< weight k_2 of the horizontal magnetic direction (heading time
                                     constant 1/(kp k_mag), s). Default 0.1 */
@@ -56,7 +57,7 @@ typedef struct om_cgo_config {
                                     m/s^2. Default 50 (~5 g) */
     om_real acc_tau_s;         /**< low-pass time constant of the specific force expressed in the
                                     estimated earth frame, where linear accelerations average
-                                    out (0: raw readings, the paper's filter), s. Default 2 */
+                                    out (0: raw readings, the paper's filter), s. Default 1 */
     om_real mag_gate;          /**< max distance of the measured (horizontal, vertical) field
                                     from the learned reference, relative to |reference|. Default 0.2 */
     om_real mag_tau_s;         /**< time constant of the reference-field learning, s. Default 30 */
@@ -66,14 +67,20 @@ typedef struct om_cgo_config {
     om_real rest_tau_s;        /**< time constant of the bias learning at rest, s. Default 2 */
     om_real bias_max_rad_s;    /**< bias estimate clamped to +-this per axis, rad/s. Default 0.2 */
     om_real max_dt_s;          /**< larger time steps are rejected (timing restarts), s. Default 0.5 */
+    om_real ki_rest_rad_s2;    /**< k_I once a rest has measured the bias: only slow drift is
+                                    left to track, and a large k_I would let linear acceleration
+                                    and magnetic errors leak into the bias. Default 0.001 */
+    om_real bias_gate_m_s2;    /**< the bias integrator only learns from samples whose implied
+                                    linear acceleration |a - g vhat| is below this, m/s^2.
+                                    Default 1.0 */
 } om_cgo_config;
 
 /** Default configuration (one parameter set for all data). */
 #define OM_CGO_CONFIG_DEFAULT                                                              \
     {                                                                                      \
-        OM_FRAME_NED, 1, OM_R(0.5), OM_R(0.001), OM_R(1.0), OM_R(0.1), OM_R(10.0),         \
-        OM_GRAVITY_M_S2, OM_R(50.0), OM_R(2.0), OM_R(0.2), OM_R(30.0), OM_R(0.03),         \
-        OM_R(0.3), OM_R(1.0), OM_R(2.0), OM_R(0.2), OM_R(0.5)                              \
+        OM_FRAME_NED, 1, OM_R(0.5), OM_R(0.05), OM_R(1.0), OM_R(0.1), OM_R(10.0),          \
+        OM_GRAVITY_M_S2, OM_R(50.0), OM_R(1.0), OM_R(0.2), OM_R(30.0), OM_R(0.03),         \
+        OM_R(0.3), OM_R(1.0), OM_R(2.0), OM_R(0.2), OM_R(0.5), OM_R(0.001), OM_R(1.0)      \
     }
 
 /* om_cgo_get_flags() bits: what happened in the last om_cgo_update(). */
