@@ -3,13 +3,17 @@
 
 om_status om_v3_normalize(om_vec3 a, om_real min_norm, om_vec3 *out)
 {
-    om_real n;
-    if (out == NULL || !om_v3_isfinite(a)) {
+    om_real n2, n;
+    if (out == NULL) {
         return OM_E_DEGENERATE;
     }
-    n = om_v3_norm(a);
-    /* n > 0 is required even for min_norm = 0; a non-finite norm (overflow) is refused */
-    if (!om_isfinite(n) || !(n > min_norm) || !(n > OM_R(0.0))) {
+    /* any NaN/Inf component makes n2 NaN/Inf, and so does overflow: one test covers all */
+    n2 = om_v3_dot(a, a);
+    if (!om_isfinite(n2) || !(n2 > OM_R(0.0))) {
+        return OM_E_DEGENERATE;
+    }
+    n = om_sqrt(n2);
+    if (!(n > min_norm)) {
         return OM_E_DEGENERATE;
     }
     *out = om_v3_scale(a, OM_R(1.0) / n);
@@ -43,13 +47,17 @@ om_real om_quat_angle(om_quat a, om_quat b)
 om_quat om_quat_from_rotvec(om_vec3 rv)
 {
     om_real th2 = om_v3_dot(rv, rv);
-    om_real th = om_sqrt(th2);
+    om_real th;
     om_real c, s;
-    if (th < OM_R(1e-4)) {
-        /* sin(th/2)/th and cos(th/2) by their series: exact to float/double here */
-        s = OM_R(0.5) - th2 / OM_R(48.0);
-        c = OM_R(1.0) - th2 / OM_R(8.0);
+    /* float: below 0.1 rad; double: below 1e-3 rad, where the omitted terms are < 1e-23 */
+    if (th2 < (OM_REAL_IS_DOUBLE ? OM_R(1e-6) : OM_R(0.01))) {
+        /* |th| < 0.1 rad (every gyro step at sane rates): sin(th/2)/th and cos(th/2) by their
+         * series to th^4; the first omitted terms are th^6/46080 < 3e-11 (below float's
+         * resolution), and no sin/cos call on the hot path */
+        s = OM_R(0.5) - th2 * (OM_R(1.0) / OM_R(48.0) - th2 / OM_R(3840.0));
+        c = OM_R(1.0) - th2 * (OM_R(0.125) - th2 / OM_R(384.0));
     } else {
+        th = om_sqrt(th2);
         s = om_sin(OM_R(0.5) * th) / th;
         c = om_cos(OM_R(0.5) * th);
     }

@@ -225,8 +225,14 @@ static int quest_solve_b(om_real b[3][3], om_real lam0, int max_iter, om_quat *q
     const om_real degen = OM_REAL_IS_DOUBLE ? OM_R(1e-12) : OM_R(1e-4);
 
     *switched = 0;
-    /* lambda is the same in every turned frame (K' = T K T^T is similar to K) */
-    terms_from_b(b, &t);
+    /* lambda is the same in every turned frame (K' = T K T^T is similar to K): solve for it in
+     * the frame in use, whose terms also give the eigenvector */
+    if (*axis >= 0) {
+        rotate_b(b, *axis, br);
+        terms_from_b(br, &t);
+    } else {
+        terms_from_b(b, &t);
+    }
     if (quest_newton(&t, lam0, max_iter, &lam) != 0) {
         om_real k[4][4];
         k_from_b(b, k);
@@ -235,10 +241,6 @@ static int quest_solve_b(om_real b[3][3], om_real lam0, int max_iter, om_quat *q
             return -1;
         }
         fallback = 1;
-    }
-    if (*axis >= 0) {
-        rotate_b(b, *axis, br);
-        terms_from_b(br, &t);
     }
     v = quest_vector(&t, lam);
     n2 = om_quat_dot(v, v);
@@ -325,6 +327,25 @@ om_status om_quest_solve(const om_vec3 *b, const om_vec3 *r, const om_real *w, i
 }
 
 /* ---- REQUEST filter -------------------------------------------------------------------- */
+
+/* rotation matrix of a quaternion already unit to rounding (no renormalisation) */
+static om_mat3 mat_of_unit(om_quat q)
+{
+    om_mat3 r;
+    om_real xx = q.x * q.x, yy = q.y * q.y, zz = q.z * q.z;
+    om_real xy = q.x * q.y, xz = q.x * q.z, yz = q.y * q.z;
+    om_real wx = q.w * q.x, wy = q.w * q.y, wz = q.w * q.z;
+    r.m[0][0] = OM_R(1.0) - OM_R(2.0) * (yy + zz);
+    r.m[0][1] = OM_R(2.0) * (xy - wz);
+    r.m[0][2] = OM_R(2.0) * (xz + wy);
+    r.m[1][0] = OM_R(2.0) * (xy + wz);
+    r.m[1][1] = OM_R(1.0) - OM_R(2.0) * (xx + zz);
+    r.m[1][2] = OM_R(2.0) * (yz - wx);
+    r.m[2][0] = OM_R(2.0) * (xz - wy);
+    r.m[2][1] = OM_R(2.0) * (yz + wx);
+    r.m[2][2] = OM_R(1.0) - OM_R(2.0) * (xx + yy);
+    return r;
+}
 
 static int config_ok(const om_request_config *c)
 {
@@ -429,6 +450,7 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
     om_real db[3][3] = {{OM_R(0.0)}};
     om_real dm = OM_R(0.0);
     om_vec3 acc_down, mag_u;
+    om_mat3 rq;
     int acc_ok = 0, mag_ok = 0, partial = 0;
     uint32_t flags = 0u;
 
@@ -518,7 +540,7 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
     if ((s->has & OM_HAS_GYRO) != 0u && dt > OM_R(0.0)) {
         om_vec3 w = om_v3_sub(s->gyro_rad_s, f->bias);
         om_quat dq = om_quat_from_rotvec(om_v3_scale(w, dt));
-        om_mat3 rd = om_quat_to_mat(dq);
+        om_mat3 rd = mat_of_unit(dq); /* |dq| = 1 to rounding by construction */
         om_real nb[3][3];
         int i, j;
         for (i = 0; i < 3; i++) {
@@ -557,10 +579,13 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
         }
     }
 
+    /* the propagated attitude as a matrix: its rows are the earth axes in the sensor frame */
+    rq = mat_of_unit(f->q); /* f->q is normalised wherever it is written */
+
     /* ---- gravity in the earth frame: low-pass R a there, where the linear acceleration of a
      * device that does not travel far averages out and gravity stays (as VQF does) */
     if ((s->has & OM_HAS_ACC) != 0u && !(flags & OM_REQUEST_REJECT_ACC) && c->acc_lp_tau_s > OM_R(0.0)) {
-        om_vec3 ae = om_quat_rotate(f->q, s->acc_m_s2);
+        om_vec3 ae = om_mat3_mul_vec(&rq, s->acc_m_s2);
         om_real k = dt / (c->acc_lp_tau_s + dt);
         om_vec3 d;
         f->acc_e = om_v3_add(f->acc_e, om_v3_scale(om_v3_sub(ae, f->acc_e), k));
@@ -571,7 +596,11 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
             count(&f->stats.acc_gated);
             partial = 1;
         }
-        if (acc_ok && om_v3_normalize(om_quat_rotate_inv(f->q, om_v3_scale(f->acc_e, OM_R(-1.0))), OM_R(1e-3), &d) == OM_OK) {
+        /* down in the sensor frame = R^T (-acc_e) / |acc_e| */
+        om_vec3 dn = om_v3(-(rq.m[0][0] * f->acc_e.x + rq.m[1][0] * f->acc_e.y + rq.m[2][0] * f->acc_e.z),
+                           -(rq.m[0][1] * f->acc_e.x + rq.m[1][1] * f->acc_e.y + rq.m[2][1] * f->acc_e.z),
+                           -(rq.m[0][2] * f->acc_e.x + rq.m[1][2] * f->acc_e.y + rq.m[2][2] * f->acc_e.z));
+        if (acc_ok && om_v3_normalize(dn, OM_R(1e-3), &d) == OM_OK) {
             acc_down = d;
         }
     }
@@ -581,7 +610,7 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
      * (a "hold" pseudo-observation), so the memory never decays onto a single direction and
      * K stays well conditioned. */
     {
-        om_vec3 down_est = om_quat_rotate_inv(f->q, om_v3(OM_R(0.0), OM_R(0.0), OM_R(1.0)));
+        om_vec3 down_est = om_v3(rq.m[2][0], rq.m[2][1], rq.m[2][2]);
         om_vec3 down_b = acc_ok ? acc_down : down_est;
         int heading_added = 0;
         /* tilt: the measured vertical with weight w_acc, the held one with 1 - w_acc, so that
@@ -628,7 +657,7 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
         /* heading: likewise the measured one with w_mag and the held one with 1 - w_mag
          * (heading time constant memory_s / w_mag); 6D and rejected fields hold it fully */
         if (!heading_added || c->weight_mag < OM_R(1.0)) {
-            om_vec3 nb_ = om_quat_rotate_inv(f->q, om_v3(OM_R(1.0), OM_R(0.0), OM_R(0.0)));
+            om_vec3 nb_ = om_v3(rq.m[0][0], rq.m[0][1], rq.m[0][2]);
             om_vec3 h;
             if (om_v3_normalize(om_v3_sub(nb_, om_v3_scale(down_b, om_v3_dot(nb_, down_b))), OM_R(0.1), &h) == OM_OK) {
                 add_obs(db, &dm, h, om_v3(OM_R(1.0), OM_R(0.0), OM_R(0.0)),
