@@ -25,7 +25,9 @@ const char *HELP_HEAD =
     "  --frame enu|ned   earth frame of the ref columns (default enu)\n"
     "  --no-errors       no scale/cross-axis/misalignment/hard-iron errors (bias + noise only)\n"
     "  --field-ut B      earth field magnitude, uT (default 50)\n"
-    "  --dip-deg D       field inclination, deg, > 0 pointing down (default 60)\n\n";
+    "  --dip-deg D       field inclination, deg, > 0 pointing down (default 60)\n"
+    "  --acc-every N     multi-rate: accelerometer reading every N-th row only (others empty)\n"
+    "  --mag-every N     multi-rate: magnetometer reading every N-th row only (others empty)\n\n";
 
 void print_help()
 {
@@ -92,6 +94,15 @@ int cmd_sim(int argc, char **argv)
             if (!a.value_double(field)) return 2;
         } else if (a.is("--dip-deg")) {
             if (!a.value_double(dip)) return 2;
+        } else if (a.is("--acc-every") || a.is("--mag-every")) {
+            bool is_acc = a.is("--acc-every");
+            long v;
+            if (!a.value_long(v)) return 2;
+            if (v < 1 || v > 1000000) {
+                std::fprintf(stderr, "openmotion sim: --acc-every/--mag-every must be >= 1\n");
+                return 2;
+            }
+            (is_acc ? cfg.acc_every : cfg.mag_every) = static_cast<int>(v);
         } else {
             return a.fail_unknown();
         }

@@ -344,6 +344,10 @@ bool simulate(const Config &cfg, Output &o, std::string &errmsg)
         errmsg = "need 0 < rate <= 100000 Hz, seconds > 0 and at most 1e8 samples";
         return false;
     }
+    if (cfg.acc_every < 1 || cfg.mag_every < 1) {
+        errmsg = "acc_every and mag_every must be >= 1";
+        return false;
+    }
     const size_t n = static_cast<size_t>(std::llround(cfg.seconds * cfg.rate_hz));
     if (n < 1) {
         errmsg = "fewer than one sample: raise --seconds or --rate";
@@ -534,7 +538,8 @@ bool simulate(const Config &cfg, Output &o, std::string &errmsg)
         o.t[k] = t;
         om_imu_sample &s = o.samples[k];
         s.t_us = t_to_us(t);
-        s.has = static_cast<uint8_t>(OM_HAS_GYRO | OM_HAS_ACC | OM_HAS_MAG);
+        s.has = static_cast<uint8_t>(OM_HAS_GYRO | (k % static_cast<size_t>(cfg.acc_every) == 0 ? OM_HAS_ACC : 0u) |
+                                     (k % static_cast<size_t>(cfg.mag_every) == 0 ? OM_HAS_MAG : 0u));
         s.gyro_rad_s = to_v(gyro);
         s.acc_m_s2 = to_v(acc);
         s.mag_ut = to_v(mag);
@@ -580,9 +585,14 @@ bool write_log_csv(const Output &o, om_frame ref_frame, const std::string &path,
         om_quat r = om_quat_from_ned(o.truth_ned[i], ref_frame);
         auto d = [](om_real v) { return static_cast<double>(v); };
         // t to the microsecond (the resolution of t_us), everything else 9 significant digits
-        std::fprintf(f, "%.6f,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%d\n", o.t[i],
-                     d(s.gyro_rad_s.x), d(s.gyro_rad_s.y), d(s.gyro_rad_s.z), d(s.acc_m_s2.x), d(s.acc_m_s2.y),
-                     d(s.acc_m_s2.z), d(s.mag_ut.x), d(s.mag_ut.y), d(s.mag_ut.z), d(r.w), d(r.x), d(r.y), d(r.z),
+        // a sensor without a new reading in this row (multi-rate) gets empty fields
+        char acc[64] = ",,", mag[64] = ",,";
+        if (s.has & OM_HAS_ACC)
+            std::snprintf(acc, sizeof acc, "%.9g,%.9g,%.9g", d(s.acc_m_s2.x), d(s.acc_m_s2.y), d(s.acc_m_s2.z));
+        if (s.has & OM_HAS_MAG)
+            std::snprintf(mag, sizeof mag, "%.9g,%.9g,%.9g", d(s.mag_ut.x), d(s.mag_ut.y), d(s.mag_ut.z));
+        std::fprintf(f, "%.6f,%.9g,%.9g,%.9g,%s,%s,%.9g,%.9g,%.9g,%.9g,%d\n", o.t[i], d(s.gyro_rad_s.x),
+                     d(s.gyro_rad_s.y), d(s.gyro_rad_s.z), acc, mag, d(r.w), d(r.x), d(r.y), d(r.z),
                      static_cast<int>(o.moving[i]));
     }
     bool ok = !std::ferror(f);

@@ -49,6 +49,9 @@ struct Config {
     bool apply_sensor_errors = true;  // scale/misalignment/hard-iron per Spec (false: bias+noise only)
     bool override_spec = false;       // use `spec` below instead of the preset
     Spec spec;
+    // (addition) multi-rate output: the accelerometer / magnetometer has a new reading only
+    // every N-th sample (OM_HAS_ACC / OM_HAS_MAG clear in the others; CSV fields empty)
+    int acc_every = 1, mag_every = 1;
 };
 
 struct Output {

@@ -412,6 +412,36 @@ void test_sim_log_round_trip()
     }
 }
 
+// Multi-rate output: mag every 4th, acc every 2nd sample; the has bits survive the CSV
+// (empty fields) and read_log gives them back.
+void test_sim_multirate_round_trip()
+{
+    Config c = quiet_spec("smooth", 5, 100);
+    c.mag_every = 4;
+    c.acc_every = 2;
+    Output o = run(c);
+    if (o.samples.empty()) return;
+    long bad = 0;
+    for (size_t k = 0; k < o.samples.size(); k++) {
+        unsigned want = OM_HAS_GYRO | (k % 2 == 0 ? OM_HAS_ACC : 0u) | (k % 4 == 0 ? OM_HAS_MAG : 0u);
+        bad += o.samples[k].has != want;
+    }
+    OM_CHECK(bad == 0);
+    std::string path = "/tmp/om_test_sim_mr_" + std::to_string(static_cast<long>(std::rand())) + ".csv", err;
+    OM_CHECK(om::sim::write_log_csv(o, OM_FRAME_ENU, path, err));
+    om::Log l;
+    bool ok = om::read_log(path, l, err);
+    if (!ok) std::printf("  read_log: %s\n", err.c_str());
+    std::remove(path.c_str());
+    OM_CHECK(ok && l.size() == o.samples.size());
+    if (!ok || l.size() != o.samples.size()) return;
+    long bad_has = 0;
+    for (size_t k = 0; k < l.size(); k++) bad_has += l.samples[k].has != o.samples[k].has;
+    OM_CHECK(bad_has == 0);
+    c.mag_every = 0;
+    OM_CHECK(!om::sim::simulate(c, o, err));
+}
+
 // The CLI writes what simulate() produces (ENU ref by default), when the binary is known.
 void test_sim_cli_matches_library()
 {
@@ -513,6 +543,7 @@ int main()
     OM_RUN(test_sim_deterministic_by_seed);
     OM_RUN(test_sim_error_model_recovers_ideal_reading);
     OM_RUN(test_sim_log_round_trip);
+    OM_RUN(test_sim_multirate_round_trip);
     OM_RUN(test_sim_cli_matches_library);
     OM_RUN(test_sim_moving_flag_follows_motion);
     OM_RUN(test_sim_rejects_bad_config);
