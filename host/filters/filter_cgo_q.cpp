@@ -9,7 +9,8 @@
 //         (identity calibration, scales folded in) makes the Q sample: the raw-register path.
 //         Re-quantising already-calibrated float data adds its own error (about 0.1-0.4 deg
 //         of difference from cgo on BROAD, whose readings are K (counts - b) floats).
-// --param values are the float CGO's (same names and units) converted to fixed point once.
+// --param values are the float CGO's (same names, units and defaults: OM_CGO_CONFIG_DEFAULT)
+// converted to fixed point once, by om_cgo_q31_config_from_real().
 #include <cmath>
 #include <cstdio>
 #include <memory>
@@ -17,68 +18,49 @@
 #include "filters/filter.hpp"
 extern "C" {
 #include "openmotion/om_calib_q31.h"
+#include "openmotion/om_cgo.h"      // first: enables om_cgo_q31_config_from_real()
 #include "openmotion/om_cgo_q31.h"
 }
 
 namespace {
 
 
-struct RealCfg {  // the float CGO's parameters, as its --param names
-    om_real kp = OM_R(0.4), ki = OM_R(0.004), k_acc = OM_R(1.0), k_mag = OM_R(1.0), kp_boost = OM_R(10.0);
-    om_real gravity = OM_R(9.80665), acc_gate = OM_R(1.0), acc_recover = OM_R(5.0), mag_gate = OM_R(0.15);
-    om_real mag_tau = OM_R(30.0), rest_gyro = OM_R(0.03), rest_acc = OM_R(0.3), rest_min = OM_R(1.0);
-    om_real rest_tau = OM_R(2.0), bias_max = OM_R(0.2), max_dt = OM_R(0.5);
+struct RealCfg {
+    om_cgo_config c = OM_CGO_CONFIG_DEFAULT;          // the float CGO's parameters and defaults
     int counts = 0;
     om_real gyro_lsb_dps = OM_R(0.061);               // +-2000 dps class (16.4 LSB per deg/s)
     om_real acc_lsb = OM_R(4.78840332e-3);            // +-16 g: 16 g / 32768
     om_real mag_lsb = OM_R(0.15);                     // AK8963/AK09916 class, uT
 };
 
-std::vector<om::ParamDef> params(RealCfg &c)
+// the float CGO's --param list (same names, units, defaults), plus the input-path options
+std::vector<om::ParamDef> params(RealCfg &r)
 {
+    om_cgo_config &c = r.c;
     return {
-        om::param_real("kp", &c.kp, "proportional gain k_P, rad/s"),
-        om::param_real("ki", &c.ki, "bias integral gain k_I, rad/s^2"),
+        om::param_real("kp", &c.kp_rad_s, "proportional gain k_P, rad/s"),
+        om::param_real("ki", &c.ki_rad_s2, "bias integral gain k_I before any rest, rad/s^2"),
+        om::param_real("ki_rest", &c.ki_rest_rad_s2, "k_I once the bias was measured at rest, rad/s^2"),
         om::param_real("k_acc", &c.k_acc, "weight of the gravity direction in omega_mes"),
         om::param_real("k_mag", &c.k_mag, "weight of the horizontal magnetic direction"),
         om::param_real("kp_boost", &c.kp_boost, "gain factor while converging"),
-        om::param_real("gravity", &c.gravity, "gravity magnitude, m/s^2"),
-        om::param_real("acc_gate", &c.acc_gate, "max implied linear acceleration, m/s^2"),
-        om::param_real("acc_recover", &c.acc_recover, "drop the acc direction test after this long gated, s"),
+        om::param_real("gravity", &c.gravity_m_s2, "gravity magnitude, m/s^2"),
+        om::param_real("acc_gate", &c.acc_gate_m_s2, "readings with ||a| - g| above are not used, m/s^2"),
+        om::param_real("bias_gate", &c.bias_gate_m_s2, "integrator learns below this implied linear acc, m/s^2"),
         om::param_real("mag_gate", &c.mag_gate, "max field deviation from the reference, relative"),
-        om::param_real("mag_tau", &c.mag_tau, "reference field learning time constant, s"),
-        om::param_real("rest_gyro", &c.rest_gyro, "rest: |gyro - bias| below, rad/s"),
-        om::param_real("rest_acc", &c.rest_acc, "rest: ||a| - g| below, m/s^2"),
-        om::param_real("rest_min", &c.rest_min, "rest declared after, s"),
-        om::param_real("rest_tau", &c.rest_tau, "bias learning time constant at rest, s"),
-        om::param_real("bias_max", &c.bias_max, "bias clamp per axis, rad/s (<= 1)"),
-        om::param_real("max_dt", &c.max_dt, "largest accepted time step, s (<= 1)"),
-        om::param_bool("counts", &c.counts, "1: feed int16 sensor counts through om_calib_q31 (raw path)"),
-        om::param_real("gyro_lsb_dps", &c.gyro_lsb_dps, "counts=1: gyro count size, deg/s"),
-        om::param_real("acc_lsb", &c.acc_lsb, "counts=1: accelerometer count size, m/s^2"),
-        om::param_real("mag_lsb", &c.mag_lsb, "counts=1: magnetometer count size, uT"),
+        om::param_real("mag_tau", &c.mag_tau_s, "reference field learning time constant, s"),
+        om::param_real("rest_gyro", &c.rest_gyro_rad_s, "rest: |gyro - bias| below, rad/s"),
+        om::param_real("rest_acc", &c.rest_acc_m_s2, "rest: ||a| - g| below, m/s^2"),
+        om::param_real("rest_min", &c.rest_min_s, "rest declared after, s"),
+        om::param_real("rest_tau", &c.rest_tau_s, "bias learning time constant at rest, s"),
+        om::param_real("bias_max", &c.bias_max_rad_s, "bias clamp per axis, rad/s (< 1)"),
+        om::param_real("max_dt", &c.max_dt_s, "largest accepted time step, s (<= 1)"),
+        om::param_real("acc_tau", &c.acc_tau_s, "earth-frame low-pass of the specific force, s (0: raw)"),
+        om::param_bool("counts", &r.counts, "1: feed int16 sensor counts through om_calib_q31 (raw path)"),
+        om::param_real("gyro_lsb_dps", &r.gyro_lsb_dps, "counts=1: gyro count size, deg/s"),
+        om::param_real("acc_lsb", &r.acc_lsb, "counts=1: accelerometer count size, m/s^2"),
+        om::param_real("mag_lsb", &r.mag_lsb, "counts=1: magnetometer count size, uT"),
     };
-}
-
-bool qv(double v, int frac, double lo, double hi, int32_t &out)
-{
-    if (!std::isfinite(v) || v < lo || v > hi) return false;
-    double s = std::ldexp(v, frac);
-    if (std::fabs(s) >= 2147483647.0) return false;
-    out = static_cast<int32_t>(std::lround(s));
-    return true;
-}
-bool qus(double s, uint32_t &out)
-{
-    if (!std::isfinite(s) || s <= 0 || s > 4000.0) return false;
-    out = static_cast<uint32_t>(std::lround(s * 1e6));
-    return out > 0;
-}
-bool qrate(double tau, int32_t &out)
-{
-    if (!std::isfinite(tau) || !(tau >= 1e-3)) return false;  // rate must fit int32
-    out = static_cast<int32_t>(std::lround(1099511627776.0 / (tau * 1e6)));
-    return out > 0;
 }
 
 int32_t qin(om_real v, double scale)
@@ -177,18 +159,6 @@ public:
     }
 };
 
-bool to_fixed(const RealCfg &r, om_cgo_q31_config &c)
-{
-    return qv(r.kp, 24, 0, 127, c.kp_q24) && qv(r.ki, 24, 0, 127, c.ki_q24) && qv(r.k_acc, 24, 0, 127, c.k_acc_q24) &&
-           qv(r.k_mag, 24, 0, 127, c.k_mag_q24) && qv(r.kp_boost, 16, 1, 32767, c.kp_boost_q16) &&
-           qv(r.gravity, 16, 1e-3, 1000, c.gravity_q16) && qv(r.acc_gate, 16, 1e-3, 1000, c.acc_gate_q16) &&
-           qus(r.acc_recover, c.acc_recover_us) && qv(r.mag_gate, 30, 1e-6, 1.99, c.mag_gate_q30) &&
-           qrate(r.mag_tau, c.mag_rate) && qv(r.rest_gyro, 24, 0, 127, c.rest_gyro_q24) &&
-           qv(r.rest_acc, 16, 0, 1000, c.rest_acc_q16) && qus(r.rest_min, c.rest_min_us) &&
-           qrate(r.rest_tau, c.rest_rate) && qv(r.bias_max, 31, 1e-6, 0.9999, c.bias_max_q31) &&
-           qus(r.max_dt, c.max_dt_us);
-}
-
 std::string help()
 {
     RealCfg c;
@@ -200,10 +170,11 @@ std::unique_ptr<om::Filter> make(const om::FilterOptions &o, std::string &err)
     std::unique_ptr<CgoQFilter> f(new CgoQFilter());
     RealCfg r;
     if (!om::apply_params(o, params(r), err)) return nullptr;
-    f->cfg_.frame = o.frame;
-    f->cfg_.use_mag = o.use_mag ? 1 : 0;
-    if (!to_fixed(r, f->cfg_) || om_cgo_q31_init(&f->f_, &f->cfg_) != OM_OK) {
-        err = "cgo-q: parameter out of the fixed-point range (gains 0..127, kp_boost >= 1, bias_max < 1, max_dt <= 1 s)";
+    r.c.frame = o.frame;
+    r.c.use_mag = o.use_mag ? 1 : 0;
+    if (om_cgo_q31_config_from_real(&r.c, &f->cfg_) != OM_OK || om_cgo_q31_init(&f->f_, &f->cfg_) != OM_OK) {
+        err = "cgo-q: parameter out of the fixed-point range (gains 0..127, kp_boost >= 1, bias_max < 1, "
+              "times 1 ms..4000 s, max_dt <= 1 s)";
         return nullptr;
     }
     if (!(r.gyro_lsb_dps > 0) || !(r.acc_lsb > 0) || !(r.mag_lsb > 0)) {

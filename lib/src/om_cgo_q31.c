@@ -14,12 +14,13 @@
 #define M_INIT     0x01u
 #define M_TIME     0x02u
 #define M_CONV     0x04u
-#define M_RECOVER  0x08u
 #define M_MAGREF   0x10u
 #define M_MAGCONV  0x20u
+#define M_RESTED   0x40u
 
 #define ONE OM_Q30_ONE
-/* magnetometer inputs are clamped to +-8192 units (Q16) so the gate's squares fit */
+/* accelerometer and magnetometer inputs are clamped to +-8192 units (Q16) so that the
+ * squared norms and gate products fit their 64-bit accumulators */
 #define MAG_CLAMP (1 << 29)
 
 static void count(uint16_t *c)
@@ -74,14 +75,23 @@ static void frame_turn(const om_quat_q30 *in, om_frame frame, om_quat_q30 *out)
     }
 }
 
+/* rate == OM_CGO_Q31_RATE(tau) within rounding: |rate tau - 2^40| <= tau (no division) */
+static int rate_ok(uint32_t tau_us, int32_t rate)
+{
+    int64_t e = (int64_t)rate * tau_us - (1LL << 40);
+    return tau_us > 0u && rate > 0 && (e < 0 ? -e : e) <= (int64_t)tau_us;
+}
+
 om_status om_cgo_q31_init(om_cgo_q31 *f, const om_cgo_q31_config *c)
 {
     if (f == NULL || c == NULL) return OM_E_ARG;
     if ((c->frame != OM_FRAME_NED && c->frame != OM_FRAME_ENU) || (c->use_mag != 0 && c->use_mag != 1) ||
-        c->kp_q24 < 0 || c->ki_q24 < 0 || c->k_acc_q24 < 0 || c->k_mag_q24 < 0 || c->kp_boost_q16 < OM_Q16_ONE ||
-        c->gravity_q16 <= 0 || c->acc_gate_q16 <= 0 || c->acc_recover_us == 0u || c->mag_gate_q30 <= 0 ||
-        c->mag_rate <= 0 || c->rest_gyro_q24 < 0 || c->rest_acc_q16 < 0 || c->rest_min_us == 0u ||
-        c->rest_rate <= 0 || c->bias_max_q31 <= 0 || c->max_dt_us == 0u || c->max_dt_us > 1000000u) {
+        c->kp_q24 < 0 || c->ki_q24 < 0 || c->ki_rest_q24 < 0 || c->k_acc_q24 < 0 || c->k_mag_q24 < 0 ||
+        c->kp_boost_q16 < OM_Q16_ONE || c->gravity_q16 < 65 || c->acc_gate_q16 <= 0 || c->bias_gate_q16 <= 0 ||
+        (c->acc_tau_us != 0u && !rate_ok(c->acc_tau_us, c->acc_rate)) || c->mag_gate_q30 <= 0 ||
+        !rate_ok(c->mag_tau_us, c->mag_rate) || c->rest_gyro_q24 < 0 || c->rest_acc_q16 < 0 ||
+        c->rest_min_us == 0u || !rate_ok(c->rest_tau_us, c->rest_rate) || c->rest_tau_us > 100000000u ||
+        c->rest_min_us > 100000000u || c->bias_max_q31 <= 0 || c->max_dt_us == 0u || c->max_dt_us > 1000000u) {
         return OM_E_ARG;
     }
     f->cfg = c;
@@ -96,7 +106,8 @@ void om_cgo_q31_reset(om_cgo_q31 *f)
     f->bias[0] = f->bias[1] = f->bias[2] = 0;
     f->t_prev_us = 0u;
     f->mag_ref_h = f->mag_ref_v = 0;
-    f->acc_rej_us = f->rest_us = 0u;
+    f->rest_us = 0u;
+    f->acc_n = f->acc_e = 0;
     f->stats.input_rejected = f->stats.acc_rejected = f->stats.mag_rejected = 0u;
     f->mode = 0u;
     f->flags = 0u;
@@ -111,8 +122,7 @@ om_status om_cgo_q31_set_quat(om_cgo_q31 *f, const om_quat_q30 *q)
     n.w = q->w; n.x = q->x; n.y = q->y; n.z = q->z;
     om_quat_q30_normalize(&n);
     frame_turn(&n, f->cfg->frame, &f->q);
-    f->mode = (uint8_t)((f->mode | M_INIT | M_CONV | M_MAGCONV) & ~M_RECOVER);
-    f->acc_rej_us = 0u;
+    f->mode = (uint8_t)(f->mode | M_INIT | M_CONV | M_MAGCONV);
     return OM_OK;
 }
 
@@ -178,10 +188,11 @@ om_status om_cgo_q31_update(om_cgo_q31 *f, const om_imu_sample_q31 *s)
     const om_cgo_q31_config *c;
     om_status ret = OM_OK;
     int32_t r1[3], r2[3], r3[3], corr[3] = {0, 0, 0}, integ[3] = {0, 0, 0}, b[3];
-    int32_t kp_a, kp_m, acc_dev = -1;
+    int32_t kp_a, kp_m, acc_dev = -1, ecx = 0, ecy = 0, ecz = 0;
     uint32_t dt_us = 0u, dt_q32;
     int has_g, acc_used = 0, i;
     uint8_t mode;
+    om_quat_q30 qp;
 
     if (f == NULL || s == NULL || f->cfg == NULL) return OM_E_ARG;
     c = f->cfg;
@@ -217,60 +228,96 @@ om_status om_cgo_q31_update(om_cgo_q31 *f, const om_imu_sample_q31 *s)
     kp_a = (mode & M_CONV) ? mulsh(c->kp_q24, c->kp_boost_q16, 16) : c->kp_q24;
     kp_m = (mode & (M_CONV | M_MAGCONV)) ? mulsh(c->kp_q24, c->kp_boost_q16, 16) : c->kp_q24;
 
-    /* 2. rows of R(q) (Q30): 2ab terms as one 64-bit sum shifted by 29 */
+    /* 7a. prediction with the gyro first: qp = q (x) exp(theta/2), theta = (gyro - b) dt */
+    qp.w = f->q.w; qp.x = f->q.x; qp.y = f->q.y; qp.z = f->q.z;
+    if (has_g) {
+        om_vec3_q30 th;
+        om_quat_q30 dq;
+        int32_t w[3];
+        for (i = 0; i < 3; i++) {
+            int32_t wi = om_sat32((int64_t)s->gyro_q24[i] - rsh(f->bias[i], 7));
+            w[i] = rsh((int64_t)wi * dt_q32, 26);              /* Q24 * Q32 -> Q30 rad */
+        }
+        th.x = w[0]; th.y = w[1]; th.z = w[2];
+        om_quat_q30_from_rotvec_small(&th, &dq);
+        om_quat_q30_mul(&qp, &dq, &qp);                          /* unit to 2^-28 */
+    }
+
+    /* 2. rows of R(qp) (Q30): 2ab terms as one 64-bit sum shifted by 29 */
     {
-        const int64_t w = f->q.w, x = f->q.x, y = f->q.y, z = f->q.z;
+        const int64_t w = qp.w, x = qp.x, y = qp.y, z = qp.z;
         r1[0] = ONE - rsh(y * y + z * z, 29); r1[1] = rsh(x * y - w * z, 29); r1[2] = rsh(x * z + w * y, 29);
         r2[0] = rsh(x * y + w * z, 29); r2[1] = ONE - rsh(x * x + z * z, 29); r2[2] = rsh(y * z - w * x, 29);
         r3[0] = rsh(x * z - w * y, 29); r3[1] = rsh(y * z + w * x, 29); r3[2] = ONE - rsh(x * x + y * y, 29);
     }
 
-    /* 3. gravity direction */
+    /* 3. gravity direction, from the low-passed earth-frame specific force */
     if (s->has & OM_HAS_ACC) {
-        const int32_t *a = s->acc_q16;
-        int32_t ah[3];
+        int32_t a[3], ah[3];
+        for (i = 0; i < 3; i++) a[i] = clampi(s->acc_q16[i], -MAG_CLAMP, MAG_CLAMP);
         if (!normalize3(a, ah)) {
             f->flags |= OM_CGO_Q31_ACC_BAD;
             count(&f->stats.acc_rejected);
             ret = OM_PARTIAL;
         } else {
-            int32_t na = dot_r(ah, a), lin[3], e[3];   /* |a| = a . a_hat, Q16 */
-            int agrees, ok;
-            for (i = 0; i < 3; i++) lin[i] = om_sat32((int64_t)a[i] + mulsh(r3[i], c->gravity_q16, 30));
-            agrees = sq(lin[0]) + sq(lin[1]) + sq(lin[2]) < sq(c->acc_gate_q16);
-            acc_dev = absi(om_sat32((int64_t)na - c->gravity_q16));
-            if (mode & (M_CONV | M_RECOVER)) {
-                ok = acc_dev < c->acc_gate_q16;
-                if (agrees) mode = (uint8_t)(mode & ~(M_CONV | M_RECOVER));
-            } else {
-                ok = agrees;
-            }
-            if (ok) {
-                int32_t k;
-                cross_q30(r3, ah, e, 30);    /* (r3 x a)/|a|, eq. (32) */
-                if (dot_r(ah, r3) > 0) {
-                    /* beyond 90 deg: unit length (threshold |e|^2 > 1e-12 as the float) */
-                    if (sq(e[0]) + sq(e[1]) + sq(e[2]) > 1152922u) {
-                        (void)normalize3(e, e);
-                    } else {
-                        e[0] = r1[0]; e[1] = r1[1]; e[2] = r1[2];
-                    }
-                }
-                k = mulsh(kp_a, c->k_acc_q24, 24);
-                for (i = 0; i < 3; i++) corr[i] = mulsh(e[i], k, 30);
-                if (!(f->mode & (M_CONV | M_RECOVER))) {
-                    for (i = 0; i < 3; i++) integ[i] = mulsh(e[i], c->k_acc_q24, 30);
-                    acc_used = 1;
-                }
-                f->acc_rej_us = 0u;
-            } else {
+            const int32_t g = c->gravity_q16;
+            int32_t na = dot_r(ah, a);                            /* |a| = a . a_hat, Q16 */
+            int32_t an = dot_r(r1, a), ae = dot_r(r2, a), ad = dot_r(r3, a);
+            int32_t ex, ey, k, e[3];
+            uint32_t yg;
+            unsigned shg;
+            uint64_t e2;
+            int use;
+            acc_dev = absi(om_sat32((int64_t)na - g));
+            use = acc_dev < c->acc_gate_q16 || (mode & M_CONV);
+            if (!use) {
                 f->flags |= OM_CGO_Q31_ACC_GATED;
                 count(&f->stats.acc_rejected);
                 ret = OM_PARTIAL;
-                f->acc_rej_us += dt_us;
-                if (f->acc_rej_us > c->acc_recover_us) {
-                    mode = (uint8_t)(mode | M_RECOVER);
-                    f->acc_rej_us = c->acc_recover_us;
+            } else if (mode & M_CONV) {
+                /* converged once the reading agrees within a chord of 0.05 (~3 deg) */
+                int64_t dd = (int64_t)ad + na;
+                uint64_t ch = sq(an) + sq(ae) + (uint64_t)(dd * dd);
+                uint64_t n2 = sq(a[0]) + sq(a[1]) + sq(a[2]);
+                f->acc_n = om_sat32((int64_t)an * 256);
+                f->acc_e = om_sat32((int64_t)ae * 256);
+                if (ch < ((n2 >> 12) * 2621u) >> 8) mode = (uint8_t)(mode & ~M_CONV);
+            } else {
+                int32_t al = c->acc_tau_us > 0u ? alpha(dt_us, c->acc_rate) : ONE;
+                f->acc_n = om_q31_add_sat(f->acc_n, mulsh(al, om_q31_sub_sat(om_sat32((int64_t)an * 256), f->acc_n), 30));
+                f->acc_e = om_q31_add_sat(f->acc_e, mulsh(al, om_q31_sub_sat(om_sat32((int64_t)ae * 256), f->acc_e), 30));
+            }
+            /* earth-frame error (-A_e, A_n, 0)/g, Q30: A (Q24) times 1/g = yg 2^-shg (raw Q16) */
+            yg = om_fix_rsqrt64(sq(g), &shg);
+            ex = rsh(-(int64_t)f->acc_e * (int64_t)yg, shg - 22u);
+            ey = rsh((int64_t)f->acc_n * (int64_t)yg, shg - 22u);
+            e2 = sq(ex) + sq(ey);
+            if (((mode & M_CONV) && ad > 0) || e2 > (1ULL << 60)) {
+                /* more than 90 deg off, or saturated: unit-length correction */
+                if (e2 > 1152922u) {                              /* 1e-12 in Q60 */
+                    int32_t v[3], u[3] = {0, 0, 0};
+                    v[0] = ex; v[1] = ey; v[2] = 0;
+                    if (normalize3(v, u)) { /* cannot fail: e2 > 0 */
+                        ex = u[0];
+                        ey = u[1];
+                    }
+                } else {
+                    ex = ONE;
+                }
+            }
+            k = mulsh(kp_a, c->k_acc_q24, 24);                  /* Q24 */
+            ecx = mulsh(ex, k, 30);
+            ecy = mulsh(ey, k, 30);
+            for (i = 0; i < 3; i++) e[i] = rsh((int64_t)r1[i] * ex + (int64_t)r2[i] * ey, 30); /* R^T e */
+            for (i = 0; i < 3; i++) corr[i] = mulsh(e[i], k, 30);
+            {
+                /* implied linear acceleration a - g vhat1 = a + g r3 (sensor frame) */
+                int32_t lin[3];
+                for (i = 0; i < 3; i++) lin[i] = om_sat32((int64_t)a[i] + mulsh(r3[i], g, 30));
+                if (use && !(mode & M_CONV) && !(f->mode & M_CONV) &&
+                    sq(lin[0]) + sq(lin[1]) + sq(lin[2]) < sq(c->bias_gate_q16)) {
+                    for (i = 0; i < 3; i++) integ[i] = mulsh(e[i], c->k_acc_q24, 30);
+                    acc_used = 1;
                 }
             }
         }
@@ -312,10 +359,14 @@ om_status om_cgo_q31_update(om_cgo_q31 *f, const om_imu_sample_q31 *s)
             if (ok) {
                 int32_t k;
                 if (mn < 0) sn = me > 0 ? -ONE : ONE;
-                k = mulsh(mulsh(kp_m, c->k_mag_q24, 24), sn, 30);
+                k = mulsh(mulsh(kp_m, c->k_mag_q24, 24), sn, 30);  /* Q24 */
                 for (i = 0; i < 3; i++) corr[i] = om_q31_add_sat(corr[i], mulsh(r3[i], k, 30));
+                ecz = k;
                 if (mode & M_MAGCONV) {
-                    if (mn > 0 && absi(sn) < OM_FIX_CONST(0.1, 30)) mode = (uint8_t)(mode & ~M_MAGCONV);
+                    /* heading converged (1 deg), judged only once the vertical is right */
+                    if (!(mode & M_CONV) && mn > 0 && absi(sn) < OM_FIX_CONST(0.0175, 30)) {
+                        mode = (uint8_t)(mode & ~M_MAGCONV);
+                    }
                 } else if (!(mode & M_CONV)) {
                     k = mulsh(c->k_mag_q24, sn, 30);
                     for (i = 0; i < 3; i++) integ[i] = om_q31_add_sat(integ[i], mulsh(r3[i], k, 30));
@@ -334,41 +385,56 @@ om_status om_cgo_q31_update(om_cgo_q31 *f, const om_imu_sample_q31 *s)
     }
 
     /* 5. bias integrator, eq. (32): db = -k_I omega_mes dt (Q31 rad/s) */
-    for (i = 0; i < 3; i++) {
-        int32_t rate = rsh((int64_t)c->ki_q24 * integ[i], 17);     /* Q31 rad/s^2 */
-        b[i] = om_sat32((int64_t)f->bias[i] - rsh((int64_t)rate * dt_q32, 32));
+    {
+        int32_t ki = (mode & M_RESTED) ? c->ki_rest_q24 : c->ki_q24;
+        for (i = 0; i < 3; i++) {
+            int32_t rate = rsh((int64_t)ki * integ[i], 17);           /* Q31 rad/s^2 */
+            b[i] = om_sat32((int64_t)f->bias[i] - rsh((int64_t)rate * dt_q32, 32));
+        }
     }
     /* 6. rest: the gyro reads the bias */
     if (has_g) {
         int32_t u[3];
         int still;
+        /* the bias counts as measured after 3 rest_tau of learning; an outlier costs rest_min/4 */
+        uint32_t full = c->rest_min_us + 3u * c->rest_tau_us, dec = c->rest_min_us / 4u;
         for (i = 0; i < 3; i++) u[i] = om_sat32((int64_t)s->gyro_q24[i] - rsh(f->bias[i], 7));
         still = sq(u[0]) + sq(u[1]) + sq(u[2]) < sq(c->rest_gyro_q24) && (acc_dev < 0 || acc_dev < c->rest_acc_q16);
         if (still) {
             uint32_t t = f->rest_us + dt_us;
-            f->rest_us = (t < f->rest_us || t > c->rest_min_us) ? c->rest_min_us : t;
+            f->rest_us = t > full ? full : t;
         } else {
-            f->rest_us = 0u;
+            f->rest_us = f->rest_us > dec ? f->rest_us - dec : 0u;
+            if (f->rest_us > full) f->rest_us = full;
         }
         if (still && f->rest_us >= c->rest_min_us) {
             int32_t al = alpha(dt_us, c->rest_rate);
             for (i = 0; i < 3; i++) b[i] = om_sat32((int64_t)b[i] + rsh((int64_t)u[i] * al, 23));
             f->flags |= OM_CGO_Q31_REST;
+            if (f->rest_us >= full) mode = (uint8_t)(mode | M_RESTED);
         }
     }
     for (i = 0; i < 3; i++) f->bias[i] = clampi(b[i], -c->bias_max_q31, c->bias_max_q31);
 
-    /* 7. propagation: q <- q (x) exp(theta/2), theta = (gyro - b + k_P omega_mes) dt */
+    /* 7b. correction, first order: q = qp + qp (x) (0, h), h = k_P omega_mes dt / 2, then
+       renormalisation */
     {
-        om_vec3_q30 th;
-        int32_t w[3];
-        for (i = 0; i < 3; i++) {
-            int64_t wi = corr[i];
-            if (has_g) wi += (int64_t)s->gyro_q24[i] - rsh(f->bias[i], 7);
-            w[i] = rsh(om_sat32(wi) * (int64_t)dt_q32, 26);          /* Q24 * Q32 -> Q30 rad */
-        }
-        th.x = w[0]; th.y = w[1]; th.z = w[2];
-        om_quat_q30_integrate(&f->q, &th);
+        int32_t h[3];
+        for (i = 0; i < 3; i++) h[i] = rsh((int64_t)corr[i] * dt_q32, 27);   /* Q30 rad / 2 */
+        f->q.w = rsh((int64_t)qp.w * ONE - (int64_t)qp.x * h[0] - (int64_t)qp.y * h[1] - (int64_t)qp.z * h[2], 30);
+        f->q.x = rsh((int64_t)qp.x * ONE + (int64_t)qp.w * h[0] + (int64_t)qp.y * h[2] - (int64_t)qp.z * h[1], 30);
+        f->q.y = rsh((int64_t)qp.y * ONE + (int64_t)qp.w * h[1] - (int64_t)qp.x * h[2] + (int64_t)qp.z * h[0], 30);
+        f->q.z = rsh((int64_t)qp.z * ONE + (int64_t)qp.w * h[2] + (int64_t)qp.x * h[1] - (int64_t)qp.y * h[0], 30);
+        om_quat_q30_normalize(&f->q);
+    }
+    {
+        /* the correction rotated the estimated earth frame by ecorr dt: rotate the stored
+           low-passed specific force A = (acc_n, acc_e, -g) with it (A += w x A) */
+        int32_t an = f->acc_n, ae = f->acc_e;
+        int64_t dn = (int64_t)mulsh(c->gravity_q16, ecy, 16) + mulsh(ecz, ae, 24);   /* Q24 */
+        int64_t de = (int64_t)mulsh(c->gravity_q16, ecx, 16) + mulsh(ecz, an, 24);
+        f->acc_n = om_sat32((int64_t)an - rsh(om_sat32(dn) * (int64_t)dt_q32, 32));
+        f->acc_e = om_sat32((int64_t)ae + rsh(om_sat32(de) * (int64_t)dt_q32, 32));
     }
     if (has_g) f->t_prev_us = s->t_us;
     f->mode = mode;

@@ -16,9 +16,9 @@
 // Twin drift: if om_cgo.c changes and om_cgo_q31.c does not follow, the difference grows
 // far beyond what the arithmetic explains. Arithmetic alone: Q30 attitude (1e-9), Q31 bias,
 // products rounded once; the float CGO itself carries float32 rounding (6e-8 relative per
-// op). Measured: 0.0018 deg mean over the ten trials, 0.057 deg worst sample. The test
+// op). Measured: 0.0006 deg mean over the ten trials, 0.004 deg worst sample. The test
 // asserts the contract (0.1 / 0.5 deg per trial) and, to catch drift, a mean over all
-// trials <= 0.01 deg (5x the measured value: room for float32 noise on other compilers,
+// trials <= 0.01 deg (15x the measured value: room for float32 noise on other compilers,
 // none for an algorithmic change, which moves the mean by >= 0.05 deg).
 #include <cmath>
 #include <cstdio>
