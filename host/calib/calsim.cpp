@@ -250,13 +250,16 @@ bool write_proc_csv(const Proc &p, const std::string &path, std::string &err)
         err = path + ": cannot open for writing";
         return false;
     }
-    std::fputs("t,gx,gy,gz,ax,ay,az,mx,my,mz\n", f);
+    // ref columns: the true attitude, sensor-to-ENU like BROAD (Proc keeps it in NED)
+    std::fputs("t,gx,gy,gz,ax,ay,az,mx,my,mz,ref_qw,ref_qx,ref_qy,ref_qz,moving\n", f);
     for (size_t i = 0; i < p.log.size(); i++) {
         const om_imu_sample &s = p.log.samples[i];
         auto d = [](om_real v) { return static_cast<double>(v); };
-        std::fprintf(f, "%.6f,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n", p.log.t[i], d(s.gyro_rad_s.x),
-                     d(s.gyro_rad_s.y), d(s.gyro_rad_s.z), d(s.acc_m_s2.x), d(s.acc_m_s2.y), d(s.acc_m_s2.z),
-                     d(s.mag_ut.x), d(s.mag_ut.y), d(s.mag_ut.z));
+        om_quat r = om_quat_from_ned(p.log.ref[i], OM_FRAME_ENU);
+        std::fprintf(f, "%.6f,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%d\n", p.log.t[i],
+                     d(s.gyro_rad_s.x), d(s.gyro_rad_s.y), d(s.gyro_rad_s.z), d(s.acc_m_s2.x), d(s.acc_m_s2.y),
+                     d(s.acc_m_s2.z), d(s.mag_ut.x), d(s.mag_ut.y), d(s.mag_ut.z), d(r.w), d(r.x), d(r.y), d(r.z),
+                     static_cast<int>(p.log.moving[i]));
     }
     bool ok = !std::ferror(f);
     ok = (std::fclose(f) == 0) && ok;

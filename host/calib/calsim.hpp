@@ -41,7 +41,7 @@ bool acc_procedure(const sim::Spec &spec, uint64_t seed, int poses, double rate_
 bool gyro_procedure(const sim::Spec &spec, uint64_t seed, double turn_deg, double rate_hz, Proc &p, std::string &err);
 bool mag_procedure(const sim::Spec &spec, uint64_t seed, double seconds, double rate_hz, Proc &p, std::string &err);
 
-// CSV in the project's log format (t,gx..mz); truth columns not written
+// CSV in the project's log format, with the true attitude as ref_q* (sensor-to-ENU) and moving
 bool write_proc_csv(const Proc &p, const std::string &path, std::string &err);
 
 }  // namespace calsim

@@ -1,6 +1,7 @@
 // cmd_calibrate.cpp - `openmotion calibrate acc|gyro|mag`: bench calibration procedures from
 // a log into the CAL.json result format (host/common/calfile.hpp), and `calibrate simulate`
 // to produce such logs with known errors.
+#include <Eigen/Dense>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -118,6 +119,17 @@ int simulate_cmd(int argc, char **argv)
             }
             j.set("b", om::Json::vec3(b));
             j.set("K", om::Json::mat3(K));
+            // the rotation in K's polar decomposition K = R P: what no magnitude-based
+            // calibration (acc, mag) can recover
+            Eigen::Matrix3d Km;
+            for (int r = 0; r < 3; r++)
+                for (int c = 0; c < 3; c++) Km(r, c) = K[r][c];
+            Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(Km.transpose() * Km);
+            Eigen::Matrix3d P = es.eigenvectors() * es.eigenvalues().cwiseSqrt().asDiagonal() *
+                                es.eigenvectors().transpose();
+            Eigen::Matrix3d R = Km * P.inverse();
+            double ca = std::max(-1.0, std::min(1.0, (R.trace() - 1) / 2));
+            j.set("rotation_deg", om::Json::number(std::acos(ca) * 180.0 / M_PI));
             if (!om::update_cal_json(truth, x.n, j, err)) {
                 std::fprintf(stderr, "openmotion calibrate simulate: %s\n", err.c_str());
                 return 1;
