@@ -141,8 +141,15 @@ om_status om_cgo_set_quat(om_cgo *f, om_quat q)
     return OM_OK;
 }
 
+/* |v|^2 = n2 within (g - w, g + w) */
+static inline int in_band(om_real n2, om_real g, om_real w)
+{
+    om_real lo = g - w, hi = g + w;
+    return n2 < hi * hi && (lo <= OM_R(0.0) || n2 > lo * lo);
+}
+
 /* a reading is usable when finite with a finite, non-zero squared norm */
-static int reading_ok(om_vec3 v, om_real *n2)
+static inline int reading_ok(om_vec3 v, om_real *n2)
 {
     if (!om_v3_isfinite(v)) {
         return 0;
@@ -183,7 +190,8 @@ om_status om_cgo_update(om_cgo *f, const om_imu_sample *s)
     const om_cgo_config *c;
     om_status ret = OM_OK;
     om_vec3 r1, r2, r3, w, corr, integ;
-    om_real dt = OM_R(0.0), qw, qx, qy, qz, acc_dev = OM_R(-1.0), kp_a, kp_m;
+    om_real dt = OM_R(0.0), qw, qx, qy, qz, kp_a, kp_m;
+    int acc_still = 1; /* ||a| - g| < rest_acc, or no acc reading in this sample */
     om_real ecorr_x = OM_R(0.0), ecorr_y = OM_R(0.0), ecorr_z = OM_R(0.0);
     int has_g, acc_used = 0;
     uint8_t mode;
@@ -274,8 +282,9 @@ om_status om_cgo_update(om_cgo *f, const om_imu_sample *s)
             ret = OM_PARTIAL;
         } else {
             om_real g = c->gravity_m_s2;
-            acc_dev = om_fabs(om_sqrt(n2) - g);
-            int use = acc_dev < c->acc_gate_m_s2 || (mode & M_CONV);
+            /* ||a| - g| < gate  <=>  (g - gate)^2 < |a|^2 < (g + gate)^2 (no square root) */
+            int use = in_band(n2, g, c->acc_gate_m_s2) || (mode & M_CONV);
+            acc_still = in_band(n2, g, c->rest_acc_m_s2);
             /* specific force in the estimated earth frame (NED; at rest (0, 0, -g)) */
             om_real an = om_v3_dot(r1, a), ae = om_v3_dot(r2, a), ad = om_v3_dot(r3, a);
             om_real ex, ey, e2, k;
@@ -395,7 +404,7 @@ om_status om_cgo_update(om_cgo *f, const om_imu_sample *s)
         if (has_g) {
             om_vec3 u = om_v3_sub(w, f->bias);
             int still = om_v3_dot(u, u) < c->rest_gyro_rad_s * c->rest_gyro_rad_s &&
-                        (acc_dev < OM_R(0.0) || acc_dev < c->rest_acc_m_s2);
+                        acc_still;
             /* the bias counts as measured after 3 rest_tau of learning (95 %) */
             om_real full = c->rest_min_s + OM_R(3.0) * c->rest_tau_s;
             /* a single outlier (noise spike) costs a quarter of rest_min_s instead of the
