@@ -67,8 +67,9 @@ static uint32_t check_vec(om_vec3 v, om_attobs_vec *out)
         return OM_ATTOBS_INVALID;
     }
     n = om_v3_norm(v);
-    /* a norm that overflows or underflows to 0 carries no direction */
-    if (!om_isfinite(n) || !(n > OM_R(1e-6))) {
+    /* a norm that overflows or underflows to 0 carries no direction; beyond 1e6 (1e5 g,
+     * 1 T) no accelerometer or magnetometer reads: a corrupted word, not a measurement */
+    if (!om_isfinite(n) || !(n > OM_R(1e-6)) || !(n < OM_R(1e6))) {
         return OM_ATTOBS_INVALID;
     }
     out->u = om_v3_scale(v, OM_R(1.0) / n);

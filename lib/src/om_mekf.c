@@ -5,6 +5,9 @@
 #define ST_TIME 0x02u
 #define ST_HEAD 0x04u
 #define ST_GYRO 0x08u
+#define ST_LP 0x10u /* accelerometer low-pass holds a reading */
+/* gyro readings beyond this are not physical (MEMS full scale is ~70 rad/s): refused */
+#define MAX_RATE_RAD_S OM_R(1000.0)
 
 /* Variance floors and ceilings: numerics, not tuning. The floors stay far above float
  * underflow and below any physical steady state (1e-7 rad, 1e-10 rad/s std); the
@@ -370,6 +373,9 @@ static void relevel(om_mekf *f, mat6 m, om_vec3 u, om_vec3 v)
         }
         m[i][i] = va;
     }
+    /* the learned field and the heading were referred to a wrong vertical: start again */
+    om_attobs_field_reset(&f->field);
+    f->state &= (uint8_t)~ST_HEAD;
     inc(&f->stats.relevels);
     f->flags |= OM_MEKF_RELEVEL;
 }
@@ -381,6 +387,10 @@ static int acc_update(om_mekf *f, mat6 m, om_vec3 acc, om_real dt, uint32_t *fl)
     uint32_t g = om_attobs_acc(&f->cfg.obs, acc, &u) & OM_ATTOBS_INVALID;
     if (g == 0u) {
         om_real al = f->cfg.acc_tau_s > OM_R(0.0) ? dt / (f->cfg.acc_tau_s + dt) : OM_R(1.0);
+        if (!(f->state & ST_LP)) {
+            al = OM_R(1.0);
+            f->state |= ST_LP;
+        }
         f->acc_lp = om_v3_add(f->acc_lp, om_v3_scale(om_v3_sub(acc, f->acc_lp), al));
         g = om_attobs_acc(&f->cfg.obs, f->acc_lp, &u);
         if (f->cfg.acc_tau_s > OM_R(0.0) && dt > OM_R(0.0)) {
@@ -465,12 +475,13 @@ static void mag_update(om_mekf *f, mat6 m, om_vec3 mag, uint32_t *fl)
     om_attobs_heading hd;
     om_real dip, dtm = f->mag_dt_s, tilt, ph, dx[6] = {0, 0, 0, 0, 0, 0};
     uint32_t g = om_attobs_mag(&f->cfg.obs, &f->field, mag, om_attobs_up(f->q), &mv, &dip);
-    f->mag_dt_s = OM_R(0.0);
     if (g & OM_ATTOBS_INVALID) {
+        /* exactly as if the reading had not been there (mag_dt_s keeps running) */
         om_attobs_count(&f->stats.obs, 1, g);
         *fl |= OM_MEKF_MAG_REJECTED;
         return;
     }
+    f->mag_dt_s = OM_R(0.0);
     om_attobs_field_learn(&f->field, &f->cfg.obs, g, mv.norm, dip, dtm, f->cfg.field_relearn_s);
     if (g != 0u) {
         om_attobs_count(&f->stats.obs, 1, g);
@@ -612,6 +623,7 @@ static int try_init(om_mekf *f, const om_imu_sample *s, uint32_t *fl)
                               OM_R(0.0));
     }
     f->acc_lp = s->acc_m_s2;
+    f->state |= ST_LP;
     *fl |= OM_MEKF_INIT;
     return 1;
 }
@@ -629,7 +641,8 @@ om_status om_mekf_update(om_mekf *f, const om_imu_sample *s)
     has_g = (s->has & OM_HAS_GYRO) != 0u;
     has_a = (s->has & OM_HAS_ACC) != 0u;
     has_m = f->cfg.use_mag && (s->has & OM_HAS_MAG) != 0u;
-    if (has_g && !om_v3_isfinite(s->gyro_rad_s)) {
+    if (has_g && (!om_v3_isfinite(s->gyro_rad_s) || !(om_fabs(s->gyro_rad_s.x) <= MAX_RATE_RAD_S) ||
+                  !(om_fabs(s->gyro_rad_s.y) <= MAX_RATE_RAD_S) || !(om_fabs(s->gyro_rad_s.z) <= MAX_RATE_RAD_S))) {
         inc(&f->stats.input_rejected);
         f->flags = 0u;
         return OM_E_INPUT;
@@ -669,7 +682,10 @@ om_status om_mekf_update(om_mekf *f, const om_imu_sample *s)
         (void)acc_update(f, m, s->acc_m_s2, dt, &fl);
         acc_valid = !(fl & OM_MEKF_ACC_REJECTED);
     }
-    if (has_m) {
+    if (has_m && f->big_acc_s > OM_R(0.0) && om_v3_isfinite(s->mag_ut)) {
+        /* tilt in doubt (accelerometer inconsistent): a levelled heading would be wrong */
+        fl |= OM_MEKF_MAG_DISTURB;
+    } else if (has_m) {
         mag_update(f, m, s->mag_ut, &fl);
     }
     if (has_g && dt > OM_R(0.0)) {

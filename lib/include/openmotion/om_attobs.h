@@ -124,7 +124,7 @@ om_vec3 om_attobs_mag_ref(const om_attobs_field *fld);
 om_real om_attobs_dip(om_vec3 m, om_vec3 up);
 
 /* ---- readings and gates ----------------------------------------------------- */
-/** Check an accelerometer reading (valid = finite with norm > 1e-6). Fills *out when the
+/** Check an accelerometer reading (valid = finite with 1e-6 < norm < 1e6). Fills *out when the
  *  vector is valid (even if gated).
  *  @return 0 (usable) or OM_ATTOBS_INVALID / OM_ATTOBS_ACC_GATE. */
 uint32_t om_attobs_acc(const om_attobs_config *cfg, om_vec3 acc_m_s2, om_attobs_vec *out);

@@ -115,14 +115,14 @@ typedef struct om_mekf_config {
  *  sigma_mag includes the residual calibration error of the field seen as heading noise. */
 #define OM_MEKF_OBS_DEFAULT                                                                  \
     {                                                                                        \
-        OM_GRAVITY_M_S2, OM_R(0.05), OM_R(1.0), OM_R(2.0), OM_R(10.0), OM_R(0.10), OM_R(0.15), \
+        OM_GRAVITY_M_S2, OM_R(0.1), OM_R(1.0), OM_R(2.0), OM_R(50.0), OM_R(0.07), OM_R(0.25), \
             OM_R(20.0), OM_R(2.0)                                                            \
     }
 #define OM_MEKF_CONFIG_DEFAULT                                                            \
     {                                                                                     \
-        OM_FRAME_NED, 1, OM_R(2e-4), OM_R(1e-4), OM_R(0.01), OM_MEKF_OBS_DEFAULT, OM_R(3.0), \
+        OM_FRAME_NED, 1, OM_R(2e-4), OM_R(3e-5), OM_R(0.005), OM_MEKF_OBS_DEFAULT, OM_R(3.0), \
             OM_CHI2_2DOF_999, OM_CHI2_1DOF_999, OM_R(0.2), OM_R(0.01), OM_R(0.5),         \
-            OM_R(1.0), OM_R(0.0), OM_R(0.035), OM_R(0.5), OM_R(1.5), OM_R(0.7854),         \
+            OM_R(0.2), OM_R(0.0), OM_R(0.035), OM_R(0.5), OM_R(1.5), OM_R(0.7854),         \
             OM_R(0.5)                                                                     \
     }
 
@@ -165,7 +165,8 @@ om_status om_mekf_set_quat(om_mekf *f, om_quat q) OM_WARN_UNUSED;
 om_status om_mekf_set_cov(om_mekf *f, om_real att_std_rad, om_real bias_std_rad_s) OM_WARN_UNUSED;
 /** Caller-given gyro bias, rad/s. @return OM_OK or OM_E_ARG. */
 om_status om_mekf_set_bias(om_mekf *f, om_vec3 bias_rad_s) OM_WARN_UNUSED;
-/** One sample. @return OM_OK, OM_PARTIAL (a reading rejected or gated: see flags),
+/** One sample. A gyro reading that is not finite or exceeds 1000 rad/s on an axis refuses
+ *  the whole sample. @return OM_OK, OM_PARTIAL (a reading rejected or gated: see flags),
  *  OM_E_INPUT (whole sample refused: bad dt or non-finite gyro; state untouched),
  *  OM_E_NODATA (not initialised yet: no valid accelerometer so far), OM_E_ARG (NULL). */
 om_status om_mekf_update(om_mekf *f, const om_imu_sample *s) OM_WARN_UNUSED;

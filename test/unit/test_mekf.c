@@ -1,0 +1,552 @@
+/* test_mekf.c - the multiplicative EKF (om_mekf): configuration, initialisation, bad input,
+ * timing, large-error recovery, covariance health, heading-only magnetometer. */
+#include <string.h>
+#include "om_test.h"
+#include "openmotion/om_mekf.h"
+
+#define DT_US 3500u /* 285.7 Hz, the BROAD rate */
+#define G OM_GRAVITY_M_S2
+
+static const om_vec3 FIELD = {OM_R(16.0), OM_R(0.0), OM_R(41.0)}; /* NED, ~69 deg dip */
+
+/* one update whose status the caller does not need (asserted elsewhere) */
+static void step(om_mekf *f, const om_imu_sample *s)
+{
+    om_status st = om_mekf_update(f, s);
+    (void)st;
+}
+
+static om_real deg(om_real rad) { return rad * OM_RAD2DEG; }
+
+/* tiny deterministic generator (no libc rand: same sequence everywhere) */
+static uint32_t rng_state = 12345u;
+static om_real urand(void)
+{
+    rng_state = rng_state * 1664525u + 1013904223u;
+    return (om_real)(rng_state >> 8) * (OM_R(1.0) / OM_R(16777216.0));
+}
+
+/* smooth random-ish motion: a sum of sines per axis */
+static om_vec3 motion_rate(double t)
+{
+    return om_v3((om_real)(0.8 * sin(0.9 * t) + 0.3 * sin(2.3 * t + 1.0)),
+                 (om_real)(-0.6 * cos(0.7 * t) + 0.2 * sin(1.9 * t)),
+                 (om_real)(1.0 * sin(0.4 * t + 1.0) + 0.3 * cos(1.3 * t)));
+}
+
+static om_imu_sample make_sample(uint32_t t_us, om_quat qt, om_vec3 w_meas)
+{
+    om_imu_sample s;
+    s.t_us = t_us;
+    s.has = OM_HAS_GYRO | OM_HAS_ACC | OM_HAS_MAG;
+    s.gyro_rad_s = w_meas;
+    s.acc_m_s2 = om_quat_rotate_inv(qt, om_v3(OM_R(0.0), OM_R(0.0), -G));
+    s.mag_ut = om_quat_rotate_inv(qt, FIELD);
+    return s;
+}
+
+static om_mekf_config cfg_default(void)
+{
+    om_mekf_config c = OM_MEKF_CONFIG_DEFAULT;
+    return c;
+}
+
+/* The paper's model on this file's noise-free synthetic data: raw accelerometer (no
+ * low-pass), no rate-proportional noise, measurement noise at the sensor-spec level. The
+ * defaults are tuned for real MEMS data, where they trade bias observability for
+ * robustness to linear acceleration; the mechanics tested here do not depend on that. */
+static om_mekf_config cfg_textbook(void)
+{
+    om_mekf_config c = OM_MEKF_CONFIG_DEFAULT;
+    c.acc_tau_s = OM_R(0.0);
+    c.sigma_rel_sqrt_s = OM_R(0.0);
+    c.sigma_v_rad_s = OM_R(1e-3);
+    c.obs.sigma_acc_m_s2 = OM_R(0.05);
+    c.obs.sigma_mag_ut = OM_R(1.0);
+    return c;
+}
+
+static om_real up_angle(om_quat a, om_quat b)
+{
+    om_vec3 ua = om_quat_rotate_inv(a, om_v3(OM_R(0.0), OM_R(0.0), OM_R(-1.0)));
+    om_vec3 ub = om_quat_rotate_inv(b, om_v3(OM_R(0.0), OM_R(0.0), OM_R(-1.0)));
+    return om_atan2(om_v3_norm(om_v3_cross(ua, ub)), om_v3_dot(ua, ub));
+}
+
+static int cov_symmetric_pd(const om_mekf *f)
+{
+    om_real p[36], l[36];
+    int i, j, k;
+    om_mekf_get_cov(f, p);
+    for (i = 0; i < 6; i++) {
+        for (j = 0; j < 6; j++) {
+            if (p[i * 6 + j] != p[j * 6 + i] || !om_isfinite(p[i * 6 + j])) {
+                return 0;
+            }
+        }
+    }
+    /* Cholesky in the working precision: every pivot must stay > 0 */
+    for (j = 0; j < 6; j++) {
+        om_real d = p[j * 6 + j];
+        for (k = 0; k < j; k++) {
+            d -= l[j * 6 + k] * l[j * 6 + k];
+        }
+        if (!(d > OM_R(0.0))) {
+            return 0;
+        }
+        l[j * 6 + j] = om_sqrt(d);
+        for (i = j + 1; i < 6; i++) {
+            om_real s = p[i * 6 + j];
+            for (k = 0; k < j; k++) {
+                s -= l[i * 6 + k] * l[j * 6 + k];
+            }
+            l[i * 6 + j] = s / l[j * 6 + j];
+        }
+    }
+    return 1;
+}
+
+/* the filter-owned numbers that define its estimate */
+static int same_estimate(const om_mekf *a, const om_mekf *b)
+{
+    om_real pa[36], pb[36];
+    om_quat qa = om_mekf_get_quat(a), qb = om_mekf_get_quat(b);
+    om_vec3 ba = om_mekf_get_bias(a), bb = om_mekf_get_bias(b);
+    om_mekf_get_cov(a, pa);
+    om_mekf_get_cov(b, pb);
+    return memcmp(&qa, &qb, sizeof qa) == 0 && memcmp(&ba, &bb, sizeof ba) == 0 && memcmp(pa, pb, sizeof pa) == 0;
+}
+
+static void test_mekf_config_validation(void)
+{
+    om_mekf f;
+    om_mekf_config c = cfg_default();
+    OM_CHECK(om_mekf_init(&f, &c) == OM_OK);
+    OM_CHECK(om_mekf_init(NULL, &c) == OM_E_ARG);
+    OM_CHECK(om_mekf_init(&f, NULL) == OM_E_ARG);
+#define BAD(field, val)                                    \
+    do {                                                   \
+        c = cfg_default();                                 \
+        c.field = val;                                     \
+        OM_CHECK(om_mekf_init(&f, &c) == OM_E_ARG);        \
+    } while (0)
+    BAD(sigma_v_rad_s, OM_R(0.0));
+    BAD(sigma_v_rad_s, (om_real)NAN);
+    BAD(sigma_u_rad_s2, OM_R(-1.0));
+    BAD(sigma_rel_sqrt_s, OM_R(-0.1));
+    BAD(acc_tau_s, (om_real)INFINITY);
+    BAD(nis_acc, OM_R(-1.0));
+    BAD(p0_att_rad, OM_R(0.0));
+    BAD(p0_att_rad, OM_R(100.0)); /* variance above the ceiling */
+    BAD(p0_bias_rad_s, (om_real)NAN);
+    BAD(max_dt_s, OM_R(0.0));
+    BAD(rest_time_s, OM_R(0.0));
+    BAD(relevel_rad, OM_R(4.0));
+    BAD(use_mag, 2);
+    BAD(frame, (om_frame)7);
+    BAD(obs.sigma_acc_m_s2, OM_R(0.0));
+    BAD(obs.mag_norm_gate, (om_real)NAN);
+#undef BAD
+}
+
+static void test_mekf_initialises_from_first_acc_mag(void)
+{
+    om_mekf f;
+    om_mekf_config c = cfg_default();
+    om_quat qt = om_quat_from_euler(OM_R(0.4), OM_R(-0.3), OM_R(2.0));
+    om_imu_sample s = make_sample(1000u, qt, om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0)));
+    OM_CHECK(om_mekf_init(&f, &c) == OM_OK);
+    OM_CHECK(!om_mekf_initialized(&f));
+    /* gyro only: nothing to initialise from */
+    s.has = OM_HAS_GYRO;
+    OM_CHECK(om_mekf_update(&f, &s) == OM_E_NODATA);
+    OM_CHECK(om_quat_angle(om_mekf_get_quat(&f), om_quat_identity()) == OM_R(0.0));
+    s.has = OM_HAS_GYRO | OM_HAS_ACC | OM_HAS_MAG;
+    s.t_us += DT_US;
+    OM_CHECK(om_mekf_update(&f, &s) == OM_OK);
+    OM_CHECK(om_mekf_get_flags(&f) & OM_MEKF_INIT);
+    /* exact TRIAD on noise-free vectors: only rounding (a few float eps) remains */
+    OM_CHECK_LE(om_quat_angle(om_mekf_get_quat(&f), qt), 1e-5);
+}
+
+static void test_mekf_enu_frame_is_a_frame_change_only(void)
+{
+    om_mekf a, b;
+    om_mekf_config c = cfg_default();
+    om_quat qt = om_quat_from_euler(OM_R(0.1), OM_R(0.2), OM_R(0.3));
+    om_imu_sample s = make_sample(0u, qt, om_v3(OM_R(0.01), OM_R(0.0), OM_R(0.0)));
+    int k;
+    OM_CHECK(om_mekf_init(&a, &c) == OM_OK);
+    c.frame = OM_FRAME_ENU;
+    OM_CHECK(om_mekf_init(&b, &c) == OM_OK);
+    for (k = 0; k < 50; k++) {
+        s.t_us = (uint32_t)k * DT_US;
+        step(&a, &s);
+        step(&b, &s);
+    }
+    OM_CHECK_LE(om_quat_angle(om_quat_from_ned(om_mekf_get_quat(&a), OM_FRAME_ENU), om_mekf_get_quat(&b)), 1e-6);
+}
+
+/* Runs a synthetic trajectory; returns the final attitude error (rad) and bias error. */
+static om_real run_motion(om_mekf *f, om_quat q0, om_vec3 bias, double seconds, om_real *bias_err)
+{
+    om_quat qt = q0;
+    int n = (int)(seconds / (DT_US * 1e-6)), k;
+    for (k = 0; k < n; k++) {
+        om_vec3 w = motion_rate(k * (DT_US * 1e-6));
+        om_imu_sample s;
+        qt = om_quat_integrate(qt, w, (om_real)(DT_US * 1e-6));
+        s = make_sample((uint32_t)k * DT_US, qt, om_v3_add(w, bias));
+        step(f, &s);
+    }
+    if (bias_err != NULL) {
+        *bias_err = om_v3_norm(om_v3_sub(om_mekf_get_bias(f), bias));
+    }
+    return om_quat_angle(om_mekf_get_quat(f), qt);
+}
+
+static void test_mekf_tracks_rotation_and_learns_bias(void)
+{
+    om_mekf f;
+    om_mekf_config c = cfg_textbook();
+    om_real be, e;
+    OM_CHECK(om_mekf_init(&f, &c) == OM_OK);
+    e = run_motion(&f, om_quat_from_euler(OM_R(0.3), OM_R(-0.2), OM_R(1.0)),
+                   om_v3(OM_R(0.01), OM_R(-0.02), OM_R(0.005)), 60.0, &be);
+    /* noise-free vectors and gyro: the only error left is the filter's lag behind the bias
+     * and float rounding; 0.1 deg / 1e-3 rad/s are an order above what the float build
+     * reaches and far below the 1-2 deg a broken gain or sign would leave. */
+    OM_CHECK_LE(deg(e), 0.1);
+    OM_CHECK_LE(be, 1e-3);
+    OM_CHECK(cov_symmetric_pd(&f));
+}
+
+static void test_mekf_defaults_track_rotation(void)
+{
+    /* the BROAD-tuned defaults on the same motion: the low-passed accelerometer observes
+     * the bias only weakly without rests, so the bound is the 2 deg a consumer AHRS is
+     * expected to hold, not the 0.1 deg of the paper's model; bias 0.3 deg/s per axis, a
+     * MEMS turn-on bias (at 1.1 deg/s and no rest at all the error reaches ~2 deg) */
+    om_mekf f;
+    om_mekf_config c = cfg_default();
+    OM_CHECK(om_mekf_init(&f, &c) == OM_OK);
+    OM_CHECK_LE(deg(run_motion(&f, om_quat_from_euler(OM_R(0.3), OM_R(-0.2), OM_R(1.0)),
+                               om_v3(OM_R(0.005), OM_R(-0.005), OM_R(0.005)), 60.0, NULL)),
+                2.0);
+}
+
+static void test_mekf_rejects_nan_gyro(void)
+{
+    om_mekf f, ref;
+    om_mekf_config c = cfg_default();
+    om_quat qt = om_quat_from_euler(OM_R(0.3), OM_R(0.1), OM_R(0.0));
+    om_imu_sample s = make_sample(0u, qt, om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0)));
+    OM_CHECK(om_mekf_init(&f, &c) == OM_OK);
+    OM_CHECK(om_mekf_update(&f, &s) == OM_OK);
+    ref = f;
+    s.t_us += DT_US;
+    s.gyro_rad_s.y = (om_real)NAN;
+    OM_CHECK(om_mekf_update(&f, &s) == OM_E_INPUT);
+    OM_CHECK(same_estimate(&f, &ref));
+    s.gyro_rad_s.y = (om_real)INFINITY;
+    OM_CHECK(om_mekf_update(&f, &s) == OM_E_INPUT);
+    OM_CHECK(same_estimate(&f, &ref));
+    OM_CHECK(om_mekf_get_stats(&f).input_rejected == 2u);
+}
+
+/* NaN/Inf/zero vectors in any sensor at random steps: each is rejected exactly as if the
+ * reading had not been there (a second filter fed the same samples without those readings
+ * must hold bit-identical state), and the filter keeps tracking. */
+static void test_mekf_bad_readings_equal_skipped_readings(void)
+{
+    om_mekf a, b;
+    om_mekf_config c = cfg_textbook();
+    om_quat qt = om_quat_from_euler(OM_R(0.2), OM_R(0.1), OM_R(-0.5));
+    om_vec3 bias = om_v3(OM_R(0.005), OM_R(0.0), OM_R(-0.004));
+    const om_real bad[5] = {(om_real)NAN, (om_real)INFINITY, -(om_real)INFINITY, OM_R(0.0), OM_R(1e38)};
+    int k, n = 20000, identical = 1, partial = 0, finite = 1;
+    OM_CHECK(om_mekf_init(&a, &c) == OM_OK);
+    OM_CHECK(om_mekf_init(&b, &c) == OM_OK);
+    rng_state = 7u;
+    for (k = 0; k < n; k++) {
+        om_vec3 w = motion_rate(k * (DT_US * 1e-6));
+        om_imu_sample s, sb;
+        om_status sa;
+        qt = om_quat_integrate(qt, w, (om_real)(DT_US * 1e-6));
+        s = make_sample((uint32_t)k * DT_US, qt, om_v3_add(w, bias));
+        sb = s;
+        if (k > 0 && urand() < OM_R(0.1)) {
+            int which = (int)(urand() * OM_R(3.0)), kind = (int)(urand() * OM_R(5.0));
+            om_real v = bad[kind > 4 ? 4 : kind];
+            om_vec3 *vec = which == 0 ? &s.gyro_rad_s : (which == 1 ? &s.acc_m_s2 : &s.mag_ut);
+            if (kind == 3) {
+                *vec = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0)); /* zero vector */
+            } else if (kind == 4) {
+                *vec = om_v3(v, v, v); /* norm overflows to +inf */
+            } else {
+                vec->x = v;
+            }
+            if (which == 1) {
+                sb.has &= (uint8_t)~OM_HAS_ACC;
+            } else if (which == 2) {
+                sb.has &= (uint8_t)~OM_HAS_MAG;
+            }
+            if (which == 0 && kind == 3) {
+                sb = s; /* a zero rate is a valid gyro reading */
+            }
+            sa = om_mekf_update(&a, &s);
+            if (which == 0 && kind != 3) {
+                OM_CHECK(sa == OM_E_INPUT); /* whole sample refused: b skips it */
+            } else {
+                step(&b, &sb);
+                if (which != 0 && sa == OM_PARTIAL) {
+                    partial++;
+                }
+            }
+        } else {
+            step(&a, &s);
+            step(&b, &sb);
+        }
+        if (!same_estimate(&a, &b)) {
+            identical = 0;
+        }
+        if (!om_quat_isfinite(om_mekf_get_quat(&a))) {
+            finite = 0;
+        }
+    }
+    OM_CHECK(identical);
+    OM_CHECK(finite);
+    OM_CHECK(partial > 100);
+    OM_CHECK(om_mekf_get_stats(&a).obs.acc_invalid > 0u && om_mekf_get_stats(&a).obs.mag_invalid > 0u);
+    /* still tracking (the bit-identical comparison above is the real check; this only
+     * guards against a poisoned state, which would be tens of degrees off) */
+    OM_CHECK_LE(deg(om_quat_angle(om_mekf_get_quat(&a), qt)), 1.0);
+    OM_CHECK(cov_symmetric_pd(&a));
+}
+
+static void test_mekf_bad_dt_refused_state_untouched(void)
+{
+    om_mekf f, ref;
+    om_mekf_config c = cfg_default();
+    om_quat qt = om_quat_from_euler(OM_R(0.3), OM_R(0.1), OM_R(0.0));
+    om_imu_sample s = make_sample(1000000u, qt, om_v3(OM_R(0.01), OM_R(0.0), OM_R(0.0)));
+    OM_CHECK(om_mekf_init(&f, &c) == OM_OK);
+    OM_CHECK(om_mekf_update(&f, &s) == OM_OK);
+    s.t_us += DT_US;
+    OM_CHECK(om_mekf_update(&f, &s) == OM_OK);
+    ref = f;
+    OM_CHECK(om_mekf_update(&f, &s) == OM_E_INPUT); /* dt = 0 */
+    OM_CHECK(same_estimate(&f, &ref));
+    s.t_us -= 5000u; /* backwards: wraps to a huge dt */
+    OM_CHECK(om_mekf_update(&f, &s) == OM_E_INPUT);
+    OM_CHECK(same_estimate(&f, &ref));
+    s.t_us += 2000000u; /* 2 s gap > max_dt */
+    OM_CHECK(om_mekf_update(&f, &s) == OM_E_INPUT);
+    OM_CHECK(same_estimate(&f, &ref));
+    /* timing restarted at the refused sample: the next regular step is used */
+    s.t_us += DT_US;
+    OM_CHECK(om_mekf_update(&f, &s) == OM_OK);
+    OM_CHECK(om_mekf_get_stats(&f).input_rejected == 3u);
+    /* the 32-bit timestamp may wrap: a regular step across the wrap is fine */
+    s.t_us = 0xFFFFFFFFu - 1000u;
+    OM_CHECK(om_mekf_update(&f, &s) == OM_E_INPUT);
+    s.t_us += DT_US;
+    OM_CHECK(om_mekf_update(&f, &s) == OM_OK);
+}
+
+static void test_mekf_upside_down_initial_attitude_converges(void)
+{
+    om_mekf f;
+    om_mekf_config c = cfg_textbook();
+    om_quat qt = om_quat_from_euler(OM_R(0.1), OM_R(-0.2), OM_R(0.7));
+    om_real e0, e;
+    OM_CHECK(om_mekf_init(&f, &c) == OM_OK);
+    /* 180 deg about the body x axis: the estimate's up points down */
+    OM_CHECK(om_mekf_set_quat(&f, om_quat_mul(qt, om_q(OM_R(0.0), OM_R(1.0), OM_R(0.0), OM_R(0.0)))) == OM_OK);
+    e0 = om_quat_angle(om_mekf_get_quat(&f), qt);
+    OM_CHECK_NEAR(deg(e0), 180.0, 1e-3);
+    e = run_motion(&f, qt, om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0)), 30.0, NULL);
+    OM_CHECK_LE(deg(e), 0.1); /* the clean-run bound */
+    OM_CHECK(om_mekf_get_stats(&f).relevels >= 1u);
+    OM_CHECK(cov_symmetric_pd(&f));
+}
+
+static void test_mekf_converges_from_large_random_errors(void)
+{
+    /* the paper's initial errors: |dq0| ~ N(20 deg, 50 deg^2), random axes */
+    int trial, ok = 0;
+    rng_state = 99u;
+    for (trial = 0; trial < 10; trial++) {
+        om_mekf f;
+        om_mekf_config c = cfg_textbook();
+        om_quat qt = om_quat_from_euler(urand() * OM_R(6.0) - OM_R(3.0), urand() - OM_R(0.5), urand() * OM_R(6.0));
+        om_real u1 = urand(), u2 = urand();
+        om_real gn = om_sqrt(OM_R(-2.0) * om_log(u1 + OM_R(1e-7))) * om_cos(OM_R(6.2831853) * u2);
+        om_real ang = om_clamp((OM_R(20.0) + OM_R(50.0) * gn) * OM_DEG2RAD, -OM_PI, OM_PI);
+        om_vec3 ax = om_v3(urand() - OM_R(0.5), urand() - OM_R(0.5), urand() - OM_R(0.5)), axn;
+        if (om_v3_normalize(ax, OM_R(1e-3), &axn) != OM_OK) {
+            axn = om_v3(OM_R(1.0), OM_R(0.0), OM_R(0.0));
+        }
+        OM_CHECK(om_mekf_init(&f, &c) == OM_OK);
+        OM_CHECK(om_mekf_set_quat(&f, om_quat_mul(qt, om_quat_from_rotvec(om_v3_scale(axn, ang)))) == OM_OK);
+        if (deg(run_motion(&f, qt, om_v3(OM_R(0.002), OM_R(-0.001), OM_R(0.003)), 30.0, NULL)) <= OM_R(0.1)) {
+            ok++;
+        }
+    }
+    OM_CHECK(ok == 10);
+}
+
+static void test_mekf_disturbed_field_cannot_tilt(void)
+{
+    /* static sensor; the field turns 6 deg about a horizontal axis (within the dip gate
+     * in part) and 40 deg in heading: the tilt must stay where the accelerometer says */
+    om_mekf f;
+    om_mekf_config c = cfg_default();
+    om_quat qt = om_quat_from_euler(OM_R(0.5), OM_R(0.3), OM_R(-1.0));
+    om_imu_sample s = make_sample(0u, qt, om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0)));
+    om_quat qd = om_quat_mul(om_quat_from_euler(OM_R(0.0), OM_R(0.0), OM_R(0.7)),
+                             om_quat_from_euler(OM_R(0.1), OM_R(0.0), OM_R(0.0)));
+    om_real worst = OM_R(0.0);
+    int k;
+    OM_CHECK(om_mekf_init(&f, &c) == OM_OK);
+    for (k = 0; k < 20000; k++) {
+        s.t_us = (uint32_t)k * DT_US;
+        if (k > 2000) {
+            s.mag_ut = om_quat_rotate_inv(qt, om_quat_rotate(qd, FIELD));
+        }
+        step(&f, &s);
+        if (k > 2000) {
+            om_real e = up_angle(om_mekf_get_quat(&f), qt);
+            worst = e > worst ? e : worst;
+        }
+    }
+    /* float rounding of the levelled heading update only: 1e-4 rad is ~100x that and
+     * ~1000x below the 0.1 rad a tilting magnetometer would cause */
+    OM_CHECK_LE(worst, 1e-4);
+}
+
+static void test_mekf_multirate_input(void)
+{
+    /* gyro every step, acc every 2nd, mag every 10th: still converges and tracks */
+    om_mekf f;
+    om_mekf_config c = cfg_textbook();
+    om_quat qt = om_quat_from_euler(OM_R(0.3), OM_R(-0.2), OM_R(1.0));
+    om_vec3 bias = om_v3(OM_R(0.003), OM_R(0.002), OM_R(-0.004));
+    int k, n = (int)(60.0 / (DT_US * 1e-6));
+    OM_CHECK(om_mekf_init(&f, &c) == OM_OK);
+    for (k = 0; k < n; k++) {
+        om_vec3 w = motion_rate(k * (DT_US * 1e-6));
+        om_imu_sample s;
+        om_status st;
+        qt = om_quat_integrate(qt, w, (om_real)(DT_US * 1e-6));
+        s = make_sample((uint32_t)k * DT_US, qt, om_v3_add(w, bias));
+        s.has = (uint8_t)(OM_HAS_GYRO | (k % 2 == 0 ? OM_HAS_ACC : 0u) | (k % 10 == 0 ? OM_HAS_MAG : 0u));
+        if (k % 2) {
+            s.acc_m_s2.x = (om_real)NAN; /* must be ignored: bit clear */
+        }
+        st = om_mekf_update(&f, &s);
+        OM_CHECK(st == OM_OK || k == 0);
+    }
+    OM_CHECK_LE(deg(om_quat_angle(om_mekf_get_quat(&f), qt)), 0.1);
+    OM_CHECK_LE(om_v3_norm(om_v3_sub(om_mekf_get_bias(&f), bias)), 1e-3);
+}
+
+static void test_mekf_linear_acceleration_gated_and_counted(void)
+{
+    om_mekf f;
+    om_mekf_config c = cfg_default();
+    om_quat qt = om_quat_identity();
+    om_imu_sample s = make_sample(0u, qt, om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0)));
+    int k;
+    c.acc_tau_s = OM_R(0.0); /* raw readings: the gate sees each one */
+    OM_CHECK(om_mekf_init(&f, &c) == OM_OK);
+    for (k = 0; k < 100; k++) {
+        om_status st;
+        s.t_us = (uint32_t)k * DT_US;
+        s.acc_m_s2 = om_v3(k > 10 ? OM_R(8.0) : OM_R(0.0), OM_R(0.0), -G); /* 8 m/s^2 push */
+        st = om_mekf_update(&f, &s);
+        if (k > 10) {
+            OM_CHECK(st == OM_PARTIAL);
+            OM_CHECK(om_mekf_get_flags(&f) & OM_MEKF_ACC_GATED);
+        }
+    }
+    OM_CHECK(om_mekf_get_stats(&f).obs.acc_gated == 89u);
+    OM_CHECK_LE(deg(om_quat_angle(om_mekf_get_quat(&f), qt)), 0.01);
+}
+
+static void test_mekf_soak_keeps_unit_quaternion_and_pd_covariance(void)
+{
+    /* random rate steps and noisy vectors, 2e5 steps (the 1e7-step soak is a scenario test) */
+    om_mekf f;
+    om_mekf_config c = cfg_textbook();
+    om_quat qt = om_quat_identity();
+    om_vec3 w = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
+    int k, n = 200000, unit = 1, pd = 1;
+    rng_state = 3u;
+    OM_CHECK(om_mekf_init(&f, &c) == OM_OK);
+    for (k = 0; k < n; k++) {
+        om_imu_sample s;
+        om_quat q;
+        if (k % 500 == 0) {
+            w = om_v3(OM_R(8.0) * (urand() - OM_R(0.5)), OM_R(8.0) * (urand() - OM_R(0.5)),
+                      OM_R(8.0) * (urand() - OM_R(0.5)));
+        }
+        qt = om_quat_integrate(qt, w, (om_real)(DT_US * 1e-6));
+        s = make_sample((uint32_t)k * DT_US, qt, w);
+        s.acc_m_s2 = om_v3_add(s.acc_m_s2, om_v3(OM_R(0.1) * (urand() - OM_R(0.5)), OM_R(0.1) * (urand() - OM_R(0.5)),
+                                                 OM_R(0.1) * (urand() - OM_R(0.5))));
+        step(&f, &s);
+        q = om_mekf_get_quat(&f);
+        /* normalised every step: |q| - 1 is a few float eps */
+        if (!(om_fabs(om_quat_norm(q) - OM_R(1.0)) <= OM_R(1e-6))) {
+            unit = 0;
+        }
+        if (k % 1000 == 999 && !cov_symmetric_pd(&f)) {
+            pd = 0;
+        }
+    }
+    OM_CHECK(unit);
+    OM_CHECK(pd);
+    OM_CHECK(om_mekf_get_stats(&f).cov_resets == 0u);
+}
+
+static void test_mekf_reset_and_set_quat(void)
+{
+    om_mekf f;
+    om_mekf_config c = cfg_default();
+    om_quat q = om_quat_from_euler(OM_R(0.2), OM_R(0.0), OM_R(0.0));
+    OM_CHECK(om_mekf_init(&f, &c) == OM_OK);
+    OM_CHECK(om_mekf_set_quat(&f, om_q(OM_R(0.0), OM_R(0.0), OM_R(0.0), OM_R(0.0))) == OM_E_ARG);
+    OM_CHECK(om_mekf_set_quat(&f, om_q((om_real)NAN, OM_R(0.0), OM_R(0.0), OM_R(0.0))) == OM_E_ARG);
+    OM_CHECK(om_mekf_set_quat(&f, q) == OM_OK);
+    OM_CHECK(om_mekf_initialized(&f));
+    OM_CHECK_LE(om_quat_angle(om_mekf_get_quat(&f), q), 1e-6);
+    OM_CHECK(om_mekf_set_cov(&f, OM_R(0.0), OM_R(0.1)) == OM_E_ARG);
+    OM_CHECK(om_mekf_set_cov(&f, OM_R(0.1), OM_R(0.001)) == OM_OK);
+    OM_CHECK(cov_symmetric_pd(&f));
+    OM_CHECK(om_mekf_set_bias(&f, om_v3((om_real)NAN, OM_R(0.0), OM_R(0.0))) == OM_E_ARG);
+    om_mekf_reset(&f);
+    OM_CHECK(!om_mekf_initialized(&f));
+    OM_CHECK(om_quat_angle(om_mekf_get_quat(&f), om_quat_identity()) == OM_R(0.0));
+    OM_CHECK(om_mekf_update(NULL, NULL) == OM_E_ARG);
+}
+
+int main(void)
+{
+    OM_RUN(test_mekf_config_validation);
+    OM_RUN(test_mekf_initialises_from_first_acc_mag);
+    OM_RUN(test_mekf_enu_frame_is_a_frame_change_only);
+    OM_RUN(test_mekf_tracks_rotation_and_learns_bias);
+    OM_RUN(test_mekf_defaults_track_rotation);
+    OM_RUN(test_mekf_rejects_nan_gyro);
+    OM_RUN(test_mekf_bad_readings_equal_skipped_readings);
+    OM_RUN(test_mekf_bad_dt_refused_state_untouched);
+    OM_RUN(test_mekf_upside_down_initial_attitude_converges);
+    OM_RUN(test_mekf_converges_from_large_random_errors);
+    OM_RUN(test_mekf_disturbed_field_cannot_tilt);
+    OM_RUN(test_mekf_multirate_input);
+    OM_RUN(test_mekf_linear_acceleration_gated_and_counted);
+    OM_RUN(test_mekf_soak_keeps_unit_quaternion_and_pd_covariance);
+    OM_RUN(test_mekf_reset_and_set_quat);
+    OM_TEST_END("test_mekf");
+}
