@@ -140,7 +140,8 @@ static void test_omb_raw_path_keeps_counts_and_scale_frame(void)
     OM_CHECK(r.s[0].raw == (OM_HAS_GYRO | OM_HAS_MAG) && r.s[0].has == (OM_HAS_GYRO | OM_HAS_MAG));
     OM_CHECK(r.s[0].counts[0][0] == -32768 && r.s[0].counts[0][1] == 32767 && r.s[0].counts[0][2] == 5);
     OM_CHECK(r.s[0].counts[2][2] == 32767 && r.s[0].counts[2][1] == -100);
-    OM_CHECK(r.s[0].scale[0] == OM_R(0.001) && r.s[0].scale[2] == OM_R(0.1));
+    /* scales travel as float32 in the scale frame */
+    OM_CHECK(r.s[0].scale[0] == (om_real)(float)OM_R(0.001) && r.s[0].scale[2] == (om_real)(float)OM_R(0.1));
     OM_CHECK(r.s[0].seq == 9 && r.s[0].t_us == 42);
 }
 
