@@ -1,0 +1,715 @@
+/* om_usque.c - USQUE, the UnScented QUaternion Estimator.
+ *
+ * Crassidis, J. L. & Markley, F. L. (2003), "Unscented filtering for spacecraft attitude
+ * estimation", J. Guidance, Control, and Dynamics 26(4), 536-542 ("C&M" below).
+ *
+ * Convention map. C&M write q = [rho; q4], attitude matrix earth-to-body, error quaternion
+ * on the left (q = dq (x) q_hat with their product). In this library q is Hamilton,
+ * scalar first, sensor-to-earth; the same body-frame error is q_true = q_hat (x) dq with the
+ * Hamilton product, and the body rate multiplies on the right, q(t+dt) = q (x) e(omega dt).
+ * Everything below is C&M's algorithm restated in that convention.
+ *
+ * Error state x = [dp; beta] (n = 6): dp the GRPs of dq (C&M Sec. III, the GRP pair
+ *   dp = f rho / (a + q4)  and its inverse
+ *   q4 = (-a |dp|^2 + f sqrt(f^2 + (1 - a^2) |dp|^2)) / (f^2 + |dp|^2),  rho = (a + q4) dp / f),
+ * beta the gyro bias. With f = 2(a + 1), dp equals the rotation vector to first order, so the
+ * covariance is in rad^2.
+ */
+#include "openmotion/om_usque.h"
+
+#include "openmotion/om_math.h"
+
+#define N OM_USQUE_N
+#define NS OM_USQUE_NSIG
+
+/* covariance floors/ceilings: keep P representable in float without changing what it
+ * says where it is healthy (attitude sigma 1e-5 rad .. 2 rad, bias 1e-7 .. 1 rad/s) */
+#define P_ATT_MIN OM_R(1e-10)
+#define P_ATT_MAX OM_R(4.0)
+#define P_BIAS_MIN OM_R(1e-14)
+#define P_BIAS_MAX OM_R(1.0)
+
+static int pos_finite(om_real v) { return om_isfinite(v) && v > OM_R(0.0); }
+
+static int config_ok(const om_usque_config *c)
+{
+    if (c->frame != OM_FRAME_NED && c->frame != OM_FRAME_ENU) return 0;
+    if (c->use_mag != 0 && c->use_mag != 1) return 0;
+    if (!pos_finite(c->sigma_v_rad_s) || !pos_finite(c->sigma_u_rad_s2)) return 0;
+    if (om_attobs_config_check(&c->obs) != OM_OK) return 0;
+    if (!pos_finite(c->nis_acc) || !pos_finite(c->nis_mag)) return 0;
+    if (!om_isfinite(c->grp_a) || c->grp_a < OM_R(0.0) || c->grp_a > OM_R(1.0)) return 0;
+    if (!om_isfinite(c->grp_f) || c->grp_f < OM_R(0.0)) return 0;
+    /* lambda < 0 gives a negative centre weight and can make P^- indefinite */
+    if (!om_isfinite(c->lambda) || c->lambda < OM_R(0.0) || c->lambda > OM_R(100.0)) return 0;
+    if (!pos_finite(c->p0_att_rad) || c->p0_att_rad > OM_R(2.0)) return 0;
+    if (!pos_finite(c->p0_bias_rad_s) || c->p0_bias_rad_s > OM_R(1.0)) return 0;
+    if (!pos_finite(c->max_dt_s) || c->max_dt_s > OM_R(10.0)) return 0;
+    if (!om_isfinite(c->mag_holdoff_s) || c->mag_holdoff_s < OM_R(0.0)) return 0;
+    if (!om_isfinite(c->field_relearn_s) || c->field_relearn_s < OM_R(0.0)) return 0;
+    if (!pos_finite(c->recover_s) || !pos_finite(c->recover_att_rad) || c->recover_att_rad > OM_R(2.0)) return 0;
+    return 1;
+}
+
+static void set_p0(om_usque *f)
+{
+    int i, j;
+    om_real pa = f->cfg.p0_att_rad * f->cfg.p0_att_rad;
+    om_real pb = f->cfg.p0_bias_rad_s * f->cfg.p0_bias_rad_s;
+    for (i = 0; i < N; i++)
+        for (j = 0; j < N; j++) f->P[i][j] = OM_R(0.0);
+    for (i = 0; i < 3; i++) {
+        f->P[i][i] = pa;
+        f->P[i + 3][i + 3] = pb;
+    }
+}
+
+void om_usque_reset(om_usque *f)
+{
+    om_usque_stats z;
+    if (!f) return;
+    z.obs.acc_invalid = z.obs.acc_gated = z.obs.acc_nis = 0;
+    z.obs.mag_invalid = z.obs.mag_norm = z.obs.mag_dip = z.obs.mag_nis = z.obs.mag_degenerate = 0;
+    z.updates = z.input_rejected = z.numeric_fail = z.cov_resets = z.recoveries = 0;
+    f->q = om_quat_identity();
+    f->bias[0] = f->bias[1] = f->bias[2] = OM_R(0.0);
+    set_p0(f);
+    om_attobs_field_reset(&f->field);
+    f->last_gyro = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
+    f->t_prev = 0;
+    f->acc_nis_s = f->mag_nis_s = f->mag_clean_s = f->mag_dt_s = OM_R(0.0);
+    f->flags = 0;
+    f->have_t = f->inited = f->fail_prev = f->pad_ = 0;
+    f->stats = z;
+}
+
+om_status om_usque_init(om_usque *f, const om_usque_config *cfg)
+{
+    if (!f || !cfg) return OM_E_ARG;
+    if (!config_ok(cfg)) return OM_E_ARG;
+    f->cfg = *cfg;
+    f->f_grp = cfg->grp_f > OM_R(0.0) ? cfg->grp_f : OM_R(2.0) * (cfg->grp_a + OM_R(1.0));
+    om_usque_reset(f);
+    return OM_OK;
+}
+
+om_status om_usque_set_quat(om_usque *f, om_quat q)
+{
+    int i, j;
+    om_real n;
+    if (!f || !om_quat_isfinite(q)) return OM_E_ARG;
+    n = om_quat_norm(q);
+    if (!(n > OM_R(1e-6)) || !om_isfinite(n)) return OM_E_ARG;
+    f->q = om_quat_normalize(om_quat_to_ned(q, f->cfg.frame));
+    /* attitude block back to its initial value, its correlations dropped; bias kept */
+    for (i = 0; i < 3; i++)
+        for (j = 0; j < N; j++) f->P[i][j] = f->P[j][i] = OM_R(0.0);
+    for (i = 0; i < 3; i++) f->P[i][i] = f->cfg.p0_att_rad * f->cfg.p0_att_rad;
+    f->inited = 1;
+    om_attobs_field_reset(&f->field); /* the dip is re-learned in the new attitude */
+    return OM_OK;
+}
+
+om_status om_usque_set_covariance(om_usque *f, const om_real p[N * N])
+{
+    int i, j;
+    if (!f || !p) return OM_E_ARG;
+    for (i = 0; i < N; i++) {
+        if (!pos_finite(p[i * N + i])) return OM_E_ARG;
+        for (j = 0; j < N; j++) {
+            if (!om_isfinite(p[i * N + j]) || p[i * N + j] != p[j * N + i]) return OM_E_ARG;
+        }
+    }
+    for (i = 0; i < N; i++)
+        for (j = 0; j < N; j++) f->P[i][j] = p[i * N + j];
+    return OM_OK;
+}
+
+void om_usque_get_covariance(const om_usque *f, om_real p[N * N])
+{
+    int i, j;
+    if (!f || !p) return;
+    for (i = 0; i < N; i++)
+        for (j = 0; j < N; j++) p[i * N + j] = f->P[i][j];
+}
+
+om_quat om_usque_get_quat(const om_usque *f)
+{
+    if (!f) return om_quat_identity();
+    return om_quat_from_ned(f->q, f->cfg.frame);
+}
+
+om_vec3 om_usque_get_bias(const om_usque *f)
+{
+    if (!f) return om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
+    return om_v3(f->bias[0], f->bias[1], f->bias[2]);
+}
+
+uint32_t om_usque_get_flags(const om_usque *f) { return f ? f->flags : 0u; }
+
+void om_usque_get_stats(const om_usque *f, om_usque_stats *st)
+{
+    if (f && st) *st = f->stats;
+}
+
+/* ---- numerics ------------------------------------------------------------- */
+
+/* GRP -> error quaternion (C&M Sec. III, inverse GRP map) */
+static om_quat grp_to_quat(const om_real p[3], om_real a, om_real fg)
+{
+    om_real s = p[0] * p[0] + p[1] * p[1] + p[2] * p[2];
+    om_real c = OM_R(1.0) - a * a;
+    om_real ff = fg * fg;
+    om_real root = c > OM_R(0.0) ? om_sqrt(ff + c * s) : fg;
+    om_real q4 = (-a * s + fg * root) / (ff + s);
+    om_real k = (a + q4) / fg;
+    return om_q(q4, k * p[0], k * p[1], k * p[2]);
+}
+
+/* error quaternion -> GRP, dp = f rho / (a + q4) (C&M Sec. III). The denominator vanishes only
+ * for a full-turn error with a = 1, far outside any sigma-point spread; it is bounded so the
+ * result stays finite regardless. */
+static void quat_to_grp(om_quat dq, om_real a, om_real fg, om_real p[3])
+{
+    om_real den = a + dq.w;
+    om_real k;
+    if (den < OM_R(1e-6)) den = OM_R(1e-6);
+    k = fg / den;
+    p[0] = k * dq.x;
+    p[1] = k * dq.y;
+    p[2] = k * dq.z;
+}
+
+/* Quaternion of the rotation vector w dt (exact exponential map, C&M's Omega(omega)
+ * discrete propagation). Below 0.1 rad half angle a series to h^6 is used: its truncation
+ * error h^8/8! < 3e-13 is below double rounding of the result. */
+static om_quat exp_rot(om_vec3 w, om_real dt)
+{
+    om_vec3 v = om_v3_scale(w, dt);
+    om_real t2 = om_v3_dot(v, v);
+    om_real h2 = OM_R(0.25) * t2;
+    om_real c, k;
+    if (h2 < OM_R(0.01)) {
+        c = OM_R(1.0) - h2 * (OM_R(0.5) - h2 * (OM_R(1.0) / OM_R(24.0) - h2 * (OM_R(1.0) / OM_R(720.0))));
+        k = OM_R(0.5) * (OM_R(1.0) - h2 * (OM_R(1.0) / OM_R(6.0) - h2 * (OM_R(1.0) / OM_R(120.0) -
+                                                                          h2 * (OM_R(1.0) / OM_R(5040.0)))));
+    } else {
+        om_real t = om_sqrt(t2);
+        om_real h = OM_R(0.5) * t;
+        c = om_cos(h);
+        k = om_sin(h) / t;
+    }
+    return om_q(c, k * v.x, k * v.y, k * v.z);
+}
+
+/* 2 atan(z / w) of the w >= 0 representative: the rotation angle about an axis whose
+ * quaternion component is z (the heading part of an earth-frame error). Series below
+ * |z/w| < 0.125 (truncation t^11/11 < 1e-11). */
+static om_real half_angle(om_real z, om_real w)
+{
+    om_real t, t2;
+    if (w < OM_R(0.0)) {
+        w = -w;
+        z = -z;
+    }
+    if (om_fabs(z) < OM_R(0.125) * w) {
+        t = z / w;
+        t2 = t * t;
+        return OM_R(2.0) * t *
+               (OM_R(1.0) - t2 * (OM_R(1.0) / OM_R(3.0) -
+                                  t2 * (OM_R(1.0) / OM_R(5.0) -
+                                        t2 * (OM_R(1.0) / OM_R(7.0) - t2 * (OM_R(1.0) / OM_R(9.0))))));
+    }
+    return OM_R(2.0) * om_atan2(z, w);
+}
+
+static om_real wrap_pi(om_real a)
+{
+    while (a > OM_PI) a -= OM_R(2.0) * OM_PI;
+    while (a <= -OM_PI) a += OM_R(2.0) * OM_PI;
+    return a;
+}
+
+/* In-place lower Cholesky of the leading n x n block of a (row stride N): a = L L^T, L in the
+ * lower triangle (upper left untouched). 0 if a is not numerically positive definite. */
+static int chol(om_real a[][N], int n)
+{
+    int i, j, k;
+    for (j = 0; j < n; j++) {
+        om_real d = a[j][j];
+        for (k = 0; k < j; k++) d -= a[j][k] * a[j][k];
+        if (!(d > OM_R(0.0)) || !om_isfinite(d)) return 0;
+        d = om_sqrt(d);
+        a[j][j] = d;
+        for (i = j + 1; i < n; i++) {
+            om_real s = a[i][j];
+            for (k = 0; k < j; k++) s -= a[i][k] * a[j][k];
+            a[i][j] = s / d;
+        }
+    }
+    return 1;
+}
+
+/* Cholesky of a small m x m SPD matrix (m <= 4, stride OM_USQUE_MMAX) */
+static int chol_m(om_real a[][OM_USQUE_MMAX], int n)
+{
+    int i, j, k;
+    for (j = 0; j < n; j++) {
+        om_real d = a[j][j];
+        for (k = 0; k < j; k++) d -= a[j][k] * a[j][k];
+        if (!(d > OM_R(0.0)) || !om_isfinite(d)) return 0;
+        d = om_sqrt(d);
+        a[j][j] = d;
+        for (i = j + 1; i < n; i++) {
+            om_real s = a[i][j];
+            for (k = 0; k < j; k++) s -= a[i][k] * a[j][k];
+            a[i][j] = s / d;
+        }
+    }
+    return 1;
+}
+
+/* solve (L L^T) x = b in place, L from chol_m */
+static void chol_solve(om_real l[][OM_USQUE_MMAX], int n, om_real *b)
+{
+    int i, k;
+    for (i = 0; i < n; i++) {
+        om_real s = b[i];
+        for (k = 0; k < i; k++) s -= l[i][k] * b[k];
+        b[i] = s / l[i][i];
+    }
+    for (i = n - 1; i >= 0; i--) {
+        om_real s = b[i];
+        for (k = i + 1; k < n; k++) s -= l[k][i] * b[k];
+        b[i] = s / l[i][i];
+    }
+}
+
+/* Aborted step: nothing was committed, so quaternion, bias, covariance and timing are as
+ * before the call. A second failure in a row means P itself is bad: keep its diagonal. */
+static om_status numeric_abort(om_usque *f)
+{
+    int i, j;
+    f->stats.numeric_fail++;
+    f->flags |= OM_USQUE_NUMERIC;
+    if (f->fail_prev) {
+        for (i = 0; i < N; i++) {
+            om_real lo = i < 3 ? P_ATT_MIN : P_BIAS_MIN, hi = i < 3 ? P_ATT_MAX : P_BIAS_MAX;
+            om_real d = f->P[i][i];
+            if (!om_isfinite(d) || d < lo) d = lo;
+            if (d > hi) d = hi;
+            for (j = 0; j < N; j++) f->P[i][j] = OM_R(0.0);
+            f->P[i][i] = d;
+        }
+        for (i = 0; i < N; i++)
+            for (j = 0; j < N; j++)
+                if (i != j) f->P[i][j] = OM_R(0.0);
+        f->stats.cov_resets++;
+        f->fail_prev = 0;
+    } else {
+        f->fail_prev = 1;
+    }
+    return OM_E_NUMERIC;
+}
+
+static int vec_ok(om_vec3 v) { return om_v3_isfinite(v) && om_v3_dot(v, v) > OM_R(1e-12); }
+
+/* learn the field from a valid magnetometer reading at attitude q (om_attobs gates inside) */
+static uint32_t mag_check_learn(om_usque *f, om_quat q, om_vec3 mag, om_real dt_mag, om_attobs_vec *mv)
+{
+    om_real dip = OM_R(0.0);
+    uint32_t fl = om_attobs_mag(&f->cfg.obs, &f->field, mag, om_attobs_up(q), mv, &dip);
+    om_attobs_field_learn(&f->field, &f->cfg.obs, fl, mv->norm, dip, dt_mag, f->cfg.field_relearn_s);
+    return fl;
+}
+
+om_status om_usque_update(om_usque *f, const om_imu_sample *s)
+{
+    const om_usque_config *c;
+    om_real dt, lam, sc, w0, wi, a, fg;
+    om_real qa, qab, qb;
+    om_real xm[N], xp[N], nu[OM_USQUE_MMAX], ym[OM_USQUE_MMAX], rdiag[OM_USQUE_MMAX];
+    int idx[OM_USQUE_MMAX];
+    om_vec3 gyro, nb, ub, e1, e2;
+    om_quat e0, e0c, q0p, qn;
+    om_attobs_vec av, mv;
+    om_attobs_heading hd;
+    uint32_t afl = 0, mfl = 0;
+    int i, j, k, m, have_acc = 0, have_mag = 0, use_acc, use_mag, im = -1, ia = -1, ns;
+    om_status ret = OM_OK;
+
+    if (!f || !s) return OM_E_ARG;
+    c = &f->cfg;
+    f->flags = 0;
+
+    /* ---- input screening (contract in om_types.h / README) ---- */
+    if ((s->has & OM_HAS_GYRO) && !om_v3_isfinite(s->gyro_rad_s)) {
+        f->flags |= OM_USQUE_BAD_INPUT;
+        f->stats.input_rejected++;
+        return OM_E_INPUT;
+    }
+    if (s->has & OM_HAS_ACC) {
+        afl = om_attobs_acc(&c->obs, s->acc_m_s2, &av);
+        if (afl & OM_ATTOBS_INVALID) {
+            f->flags |= OM_USQUE_REJECT_ACC;
+            om_attobs_count(&f->stats.obs, 0, afl);
+            ret = OM_PARTIAL;
+        } else {
+            have_acc = 1;
+        }
+    }
+    if (c->use_mag && (s->has & OM_HAS_MAG)) {
+        if (vec_ok(s->mag_ut)) {
+            have_mag = 1;
+        } else {
+            f->flags |= OM_USQUE_REJECT_MAG;
+            om_attobs_count(&f->stats.obs, 1, OM_ATTOBS_INVALID);
+            ret = OM_PARTIAL;
+        }
+    }
+
+    /* ---- initialisation from the first valid acc (+ mag) ---- */
+    if (!f->inited) {
+        om_quat q0;
+        if (!have_acc || (c->use_mag && !have_mag)) return OM_E_NODATA;
+        if (om_quat_from_acc_mag(s->acc_m_s2, c->use_mag ? &s->mag_ut : (const om_vec3 *)0, &q0) < 0)
+            return OM_E_NODATA;
+        f->q = om_quat_normalize(q0);
+        set_p0(f);
+        f->bias[0] = f->bias[1] = f->bias[2] = OM_R(0.0);
+        if (have_mag) (void)mag_check_learn(f, f->q, s->mag_ut, OM_R(0.0), &mv);
+        f->inited = 1;
+        f->have_t = 1;
+        f->t_prev = s->t_us;
+        if (s->has & OM_HAS_GYRO) f->last_gyro = s->gyro_rad_s;
+        f->flags |= OM_USQUE_INIT;
+        return ret;
+    }
+    if (!f->have_t) { /* first sample after set_quat only starts the clock */
+        f->have_t = 1;
+        f->t_prev = s->t_us;
+        if (s->has & OM_HAS_GYRO) f->last_gyro = s->gyro_rad_s;
+        if (have_mag) (void)mag_check_learn(f, f->q, s->mag_ut, OM_R(0.0), &mv);
+        return ret;
+    }
+    dt = (om_real)(uint32_t)(s->t_us - f->t_prev) * OM_R(1e-6);
+    if (!(dt > OM_R(0.0)) || dt > c->max_dt_s) {
+        f->t_prev = s->t_us; /* timing restarts */
+        f->flags |= OM_USQUE_BAD_INPUT;
+        f->stats.input_rejected++;
+        return OM_E_INPUT;
+    }
+    gyro = (s->has & OM_HAS_GYRO) ? s->gyro_rad_s : f->last_gyro; /* zero-order hold */
+    use_acc = have_acc && !(afl & OM_ATTOBS_ACC_GATE);
+    if (have_acc && !use_acc) {
+        f->flags |= OM_USQUE_GATE_ACC;
+        ret = OM_PARTIAL;
+    }
+
+    /* ---- discrete process noise for this dt: the attitude error obeys
+     * d(dth)/dt = -[w x] dth - dbeta - eta_v, d(dbeta)/dt = eta_u, whose covariance over dt
+     * (the [w x] coupling neglected, |w dt| << 1; Farrenkopf's closed form) is
+     *   Q = [ (sv^2 dt + su^2 dt^3 / 3) I   -(su^2 dt^2 / 2) I ;  -(su^2 dt^2 / 2) I   su^2 dt I ].
+     * C&M's Q-bar is the block-diagonal approximation of the same integral. */
+    {
+        om_real sv2 = c->sigma_v_rad_s * c->sigma_v_rad_s;
+        om_real su2 = c->sigma_u_rad_s2 * c->sigma_u_rad_s2;
+        qa = sv2 * dt + su2 * dt * dt * dt / OM_R(3.0);
+        qab = -OM_R(0.5) * su2 * dt * dt;
+        qb = su2 * dt;
+    }
+
+    /* ---- sigma points: chi = x_hat +- columns of chol((n + lambda)(P + Q)) (C&M Sec. II) ---- */
+    lam = c->lambda;
+    sc = lam + (om_real)N;
+    for (i = 0; i < N; i++)
+        for (j = 0; j <= i; j++) f->L[i][j] = sc * f->P[i][j];
+    for (i = 0; i < 3; i++) {
+        f->L[i][i] += sc * qa;
+        f->L[i + 3][i + 3] += sc * qb;
+        f->L[i + 3][i] += sc * qab;
+    }
+    if (!chol(f->L, N)) return numeric_abort(f);
+
+    a = c->grp_a;
+    fg = f->f_grp;
+    for (k = 0; k < 3; k++) {
+        f->chi[0][k] = OM_R(0.0);
+        f->chi[0][k + 3] = f->bias[k];
+    }
+    for (j = 0; j < N; j++) {
+        for (i = 0; i < N; i++) {
+            om_real v = i >= j ? f->L[i][j] : OM_R(0.0);
+            f->chi[1 + j][i] = f->chi[0][i] + v;
+            f->chi[1 + N + j][i] = f->chi[0][i] - v;
+        }
+    }
+
+    /* ---- propagation. Sigma point i: q_i = q_hat (x) dq_i, q_i+ = q_i (x) e(omega - beta_i),
+     * dq_i+ = (q_0+)^-1 (x) q_i+ = e_0^-1 (x) dq_i (x) e_i (q_hat cancels exactly) ---- */
+    e0 = exp_rot(om_v3(gyro.x - f->bias[0], gyro.y - f->bias[1], gyro.z - f->bias[2]), dt);
+    e0c = om_quat_conj(e0);
+    q0p = om_quat_normalize(om_quat_mul(f->q, e0));
+    f->dq[0] = om_quat_identity();
+    for (j = 1; j < NS; j++) {
+        om_real *x = f->chi[j];
+        om_quat dqj = grp_to_quat(x, a, fg);
+        om_quat ej = exp_rot(om_v3(gyro.x - x[3], gyro.y - x[4], gyro.z - x[5]), dt);
+        om_quat d = om_quat_mul(e0c, om_quat_mul(dqj, ej));
+        f->dq[j] = d;
+        quat_to_grp(d, a, fg, x);
+    }
+
+    /* ---- predicted mean and covariance (+ Q), weights lambda/(n+lambda), 1/(2(n+lambda)) ---- */
+    w0 = lam / sc;
+    wi = OM_R(0.5) / sc;
+    for (i = 0; i < N; i++) {
+        om_real acc_s = OM_R(0.0);
+        for (j = 1; j < NS; j++) acc_s += f->chi[j][i];
+        xm[i] = w0 * f->chi[0][i] + wi * acc_s;
+    }
+    for (j = 0; j < NS; j++)
+        for (i = 0; i < N; i++) f->chi[j][i] -= xm[i]; /* deviations from here on */
+    for (i = 0; i < N; i++) {
+        for (k = 0; k <= i; k++) {
+            om_real acc_s = OM_R(0.0);
+            for (j = 1; j < NS; j++) acc_s += f->chi[j][i] * f->chi[j][k];
+            f->Pm[i][k] = w0 * f->chi[0][i] * f->chi[0][k] + wi * acc_s;
+        }
+    }
+    for (i = 0; i < 3; i++) {
+        f->Pm[i][i] += qa;
+        f->Pm[i + 3][i + 3] += qb;
+        f->Pm[i + 3][i] += qab;
+    }
+    for (i = 0; i < N; i++)
+        for (k = i + 1; k < N; k++) f->Pm[i][k] = f->Pm[k][i];
+
+    ub = om_attobs_up(q0p); /* predicted up of sigma point 0 (sensor frame) */
+    nb = om_v3(-ub.x, -ub.y, -ub.z);
+
+    /* ---- magnetometer: field gates at the predicted attitude, hold-off, heading ---- */
+    f->mag_dt_s += dt;
+    use_mag = 0;
+    if (have_mag) {
+        mfl = mag_check_learn(f, q0p, s->mag_ut, f->mag_dt_s, &mv);
+        if (mfl & (OM_ATTOBS_MAG_NORM | OM_ATTOBS_MAG_DIP)) {
+            f->mag_clean_s = OM_R(0.0);
+        } else {
+            f->mag_clean_s += f->mag_dt_s;
+        }
+        f->mag_dt_s = OM_R(0.0);
+        if (mfl) {
+            f->flags |= OM_USQUE_GATE_MAG;
+        } else if (f->mag_clean_s < c->mag_holdoff_s) {
+            f->flags |= OM_USQUE_GATE_MAG; /* disturbance hold-off (not an om_attobs counter) */
+        } else {
+            /* tilt variance: attitude variance off the vertical axis, averaged per axis */
+            om_real tv = OM_R(0.5) * (f->Pm[0][0] + f->Pm[1][1] + f->Pm[2][2] -
+                                      (nb.x * (f->Pm[0][0] * nb.x + f->Pm[0][1] * nb.y + f->Pm[0][2] * nb.z) +
+                                       nb.y * (f->Pm[1][0] * nb.x + f->Pm[1][1] * nb.y + f->Pm[1][2] * nb.z) +
+                                       nb.z * (f->Pm[2][0] * nb.x + f->Pm[2][1] * nb.y + f->Pm[2][2] * nb.z)));
+            if (tv < OM_R(0.0)) tv = OM_R(0.0);
+            if (om_attobs_mag_heading(&c->obs, q0p, s->mag_ut, tv, &hd) != OM_OK) {
+                mfl |= OM_ATTOBS_DEGEN;
+                f->flags |= OM_USQUE_MAG_DEGEN;
+            } else {
+                use_mag = 1;
+            }
+        }
+        if (!use_mag) ret = OM_PARTIAL;
+    }
+
+    /* ---- predicted observations of every sigma point ---- */
+    m = 0;
+    if (use_acc) {
+        /* gravity direction u = a/|a| against R_i^T (0,0,-1) = dq_i^* ub dq_i; only its two
+         * components orthogonal to ub carry attitude information (om_attobs.h) */
+        ia = m;
+        om_attobs_acc_basis(ub, &e1, &e2);
+        for (j = 0; j < NS; j++) {
+            om_vec3 g = om_quat_rotate_inv(f->dq[j], ub);
+            f->gam[j][m] = om_v3_dot(e1, g);
+            f->gam[j][m + 1] = om_v3_dot(e2, g);
+        }
+        rdiag[m] = rdiag[m + 1] = av.var;
+        nu[m] = om_v3_dot(e1, av.u);
+        nu[m + 1] = om_v3_dot(e2, av.u);
+        m += 2;
+    }
+    if (use_mag) {
+        /* heading of the earth-frame error q0+ dq_i q0+^-1 about earth down: its quaternion
+         * z component is (nb . dq_i vector); om_attobs's y is the same angle measured */
+        im = m;
+        for (j = 0; j < NS; j++) {
+            om_quat d = f->dq[j];
+            f->gam[j][m] = half_angle(d.x * nb.x + d.y * nb.y + d.z * nb.z, d.w);
+        }
+        rdiag[m] = hd.var_rad2;
+        nu[m] = hd.y_rad;
+        m += 1;
+    }
+
+    for (i = 0; i < N; i++) xp[i] = xm[i];
+    if (m > 0) {
+        for (k = 0; k < m; k++) {
+            om_real acc_s = OM_R(0.0);
+            for (j = 1; j < NS; j++) acc_s += f->gam[j][k];
+            ym[k] = w0 * f->gam[0][k] + wi * acc_s;
+        }
+        for (j = 0; j < NS; j++)
+            for (k = 0; k < m; k++) f->gam[j][k] -= ym[k];
+        for (k = 0; k < m; k++) {
+            for (i = 0; i <= k; i++) {
+                om_real acc_s = OM_R(0.0);
+                for (j = 1; j < NS; j++) acc_s += f->gam[j][k] * f->gam[j][i];
+                f->Pvv[k][i] = f->Pvv[i][k] = w0 * f->gam[0][k] * f->gam[0][i] + wi * acc_s;
+            }
+            f->Pvv[k][k] += rdiag[k];
+            for (i = 0; i < N; i++) {
+                om_real acc_s = OM_R(0.0);
+                for (j = 1; j < NS; j++) acc_s += f->chi[j][i] * f->gam[j][k];
+                f->Pxy[i][k] = w0 * f->chi[0][i] * f->gam[0][k] + wi * acc_s;
+            }
+        }
+        for (k = 0; k < m; k++) nu[k] -= ym[k];
+        if (im >= 0) nu[im] = wrap_pi(nu[im]);
+
+        /* ---- innovation gates: NIS against chi-square per observation ---- */
+        ns = 0;
+        if (ia >= 0) {
+            om_real nis = om_attobs_nis2(nu[ia], nu[ia + 1], f->Pvv[ia][ia], f->Pvv[ia][ia + 1],
+                                         f->Pvv[ia + 1][ia + 1]);
+            uint32_t g = om_attobs_nis_gate(nis, c->nis_acc);
+            afl |= g;
+            if (g) {
+                f->flags |= OM_USQUE_GATE_ACC_NIS;
+                f->acc_nis_s += dt;
+                ret = OM_PARTIAL;
+            } else {
+                f->acc_nis_s = OM_R(0.0);
+                idx[ns++] = ia;
+                idx[ns++] = ia + 1;
+                f->flags |= OM_USQUE_ACC_USED;
+            }
+        }
+        if (im >= 0) {
+            uint32_t g = om_attobs_nis_gate(om_attobs_nis_scalar(nu[im], f->Pvv[im][im]), c->nis_mag);
+            mfl |= g;
+            if (g) {
+                f->flags |= OM_USQUE_GATE_MAG_NIS;
+                f->mag_nis_s += dt;
+                ret = OM_PARTIAL;
+            } else {
+                f->mag_nis_s = OM_R(0.0);
+                idx[ns++] = im;
+                f->flags |= OM_USQUE_MAG_USED;
+            }
+        }
+
+        if (ns > 0) {
+            /* K = Pxy Pvv^-1 on the accepted rows; the heading column's attitude part is
+             * projected on the earth vertical (om_attobs_project_vertical) so that the
+             * magnetometer can only turn the estimate about the vertical. With a non-optimal
+             * gain the general form P+ = P- - K Pxy^T - Pxy K^T + K Pvv K^T keeps P consistent
+             * (it equals P- - K Pvv K^T for the optimal gain, C&M's update). */
+            om_real l[OM_USQUE_MMAX][OM_USQUE_MMAX], r[OM_USQUE_MMAX], kv[OM_USQUE_MMAX];
+            int km = -1;
+            for (i = 0; i < ns; i++) {
+                if (idx[i] == im) km = i;
+                for (k = 0; k < ns; k++) l[i][k] = f->Pvv[idx[i]][idx[k]];
+            }
+            if (!chol_m(l, ns)) return numeric_abort(f);
+            for (i = 0; i < N; i++) {
+                for (k = 0; k < ns; k++) r[k] = f->Pxy[i][idx[k]];
+                chol_solve(l, ns, r);
+                for (k = 0; k < ns; k++) f->K[i][k] = r[k];
+            }
+            if (km >= 0) {
+                om_real p = f->K[0][km] * nb.x + f->K[1][km] * nb.y + f->K[2][km] * nb.z;
+                f->K[0][km] = p * nb.x;
+                f->K[1][km] = p * nb.y;
+                f->K[2][km] = p * nb.z;
+            }
+            for (i = 0; i < N; i++) {
+                om_real acc_s = OM_R(0.0);
+                for (k = 0; k < ns; k++) acc_s += f->K[i][k] * nu[idx[k]];
+                xp[i] = xm[i] + acc_s;
+            }
+            /* Pm <- Pm - K Pxy^T - Pxy K^T + (K Pvv) K^T, lower triangle then mirrored */
+            for (i = 0; i < N; i++) {
+                for (k = 0; k < ns; k++) {
+                    om_real acc_s = OM_R(0.0);
+                    for (j = 0; j < ns; j++) acc_s += f->K[i][j] * f->Pvv[idx[j]][idx[k]];
+                    kv[k] = acc_s;
+                }
+                for (j = 0; j <= i; j++) {
+                    om_real acc_s = OM_R(0.0);
+                    for (k = 0; k < ns; k++)
+                        acc_s += kv[k] * f->K[j][k] - f->K[i][k] * f->Pxy[j][idx[k]] -
+                                 f->Pxy[i][idx[k]] * f->K[j][k];
+                    f->L[i][j] = acc_s; /* L is free scratch now */
+                }
+            }
+            for (i = 0; i < N; i++)
+                for (j = 0; j <= i; j++) f->Pm[i][j] = f->Pm[j][i] = f->Pm[i][j] + f->L[i][j];
+        }
+    }
+
+    /* ---- error reset (C&M Sec. III): fold the mean GRP into the quaternion, zero it ---- */
+    qn = om_quat_mul(q0p, grp_to_quat(xp, a, fg));
+    if (!om_quat_isfinite(qn)) return numeric_abort(f);
+    qn = om_quat_normalize(qn);
+    for (i = 0; i < N; i++) {
+        om_real lo = i < 3 ? P_ATT_MIN : P_BIAS_MIN, hi = i < 3 ? P_ATT_MAX : P_BIAS_MAX;
+        om_real d = f->Pm[i][i];
+        if (!om_isfinite(xp[i]) || !(d > OM_R(0.0)) || !om_isfinite(d)) return numeric_abort(f);
+        for (j = 0; j < N; j++)
+            if (!om_isfinite(f->Pm[i][j])) return numeric_abort(f);
+        if (d > hi) { /* D P D congruence keeps P positive definite */
+            om_real sdev = om_sqrt(hi / d);
+            for (j = 0; j < N; j++) {
+                f->Pm[i][j] *= sdev;
+                f->Pm[j][i] *= sdev;
+            }
+        } else if (d < lo) {
+            f->Pm[i][i] = lo;
+        }
+    }
+
+    /* ---- commit ---- */
+    f->q = qn;
+    for (i = 0; i < 3; i++) f->bias[i] = xp[i + 3];
+    for (i = 0; i < N; i++)
+        for (j = 0; j < N; j++) f->P[i][j] = f->Pm[i][j];
+    f->t_prev = s->t_us;
+    f->last_gyro = gyro;
+    f->fail_prev = 0;
+    if (f->stats.updates != 0xFFFFFFFFu) f->stats.updates++;
+    if (have_acc) om_attobs_count(&f->stats.obs, 0, afl);
+    if (have_mag) om_attobs_count(&f->stats.obs, 1, mfl);
+
+    /* persistent innovation rejection while the physical checks pass: the estimate, not the
+     * sensor, is wrong (e.g. started upside down). Re-open the covariance it concerns. */
+    if (f->acc_nis_s > c->recover_s) {
+        om_real r2 = c->recover_att_rad * c->recover_att_rad;
+        for (i = 0; i < 3; i++)
+            if (f->P[i][i] < r2) f->P[i][i] = r2;
+        f->acc_nis_s = OM_R(0.0);
+        f->stats.recoveries++;
+        f->flags |= OM_USQUE_RECOVER;
+    }
+    if (f->mag_nis_s > c->recover_s) { /* heading only: P += r^2 nb nb^T */
+        om_real r2 = c->recover_att_rad * c->recover_att_rad;
+        om_real v[3];
+        v[0] = nb.x;
+        v[1] = nb.y;
+        v[2] = nb.z;
+        for (i = 0; i < 3; i++)
+            for (j = 0; j < 3; j++) f->P[i][j] += r2 * v[i] * v[j];
+        f->mag_nis_s = OM_R(0.0);
+        f->stats.recoveries++;
+        f->flags |= OM_USQUE_RECOVER;
+    }
+    return ret;
+}
