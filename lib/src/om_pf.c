@@ -44,9 +44,16 @@ static om_quat dq_small(om_vec3 c)
 
 static om_vec3 normal3(om_rng *r, om_real s)
 {
-    om_real a = om_rng_normal(r), b = om_rng_normal(r), c = om_rng_normal(r);
-    return om_v3(a * s, b * s, c * s);
+    om_real e[3];
+    om_rng_normal_n(r, e, 3);
+    return om_v3(e[0] * s, e[1] * s, e[2] * s);
 }
+
+/* The bias random walk is drawn in blocks of this duration with the block's variance
+   sigma_b^2 T (the bias law at block ends is exact; within a block the attitude effect of the
+   deferred increment, < sigma_b sqrt(T) T / 2 ~ 2e-7 rad at the defaults, is far below the
+   attitude noise). Halves the normal draws per particle and step. */
+#define BRW_BLOCK_S OM_R(0.1)
 
 static int pos_finite(om_real x) { return om_isfinite(x) && x > OM_R(0.0); }
 
@@ -191,6 +198,7 @@ void om_pf_reset(om_pf *f)
     f->have_lp = 0u;
     f->acc_rest_lp = f->bias;
     f->rest_s = OM_R(0.0);
+    f->brw_s = OM_R(0.0);
     f->t_prev = 0u;
     f->flags = 0u;
     f->initialised = 0u;
@@ -424,7 +432,12 @@ om_status om_pf_update(om_pf *f, const om_imu_sample *s)
         om_real wn = cfg->gyro_scale_noise_rthz * om_v3_norm(gyro);
         sg = om_sqrt((cfg->gyro_noise_rad_s_rthz * cfg->gyro_noise_rad_s_rthz + wn * wn) * dt);
     }
-    sb = cfg->bias_rw_rad_s2_rthz * om_sqrt(dt);
+    f->brw_s += dt;
+    sb = OM_R(0.0);
+    if (f->brw_s >= BRW_BLOCK_S) {
+        sb = cfg->bias_rw_rad_s2_rthz * om_sqrt(f->brw_s);
+        f->brw_s = OM_R(0.0);
+    }
     f->mag_dt_s += dt;
     f->acc_dt_s += dt;
 
@@ -577,8 +590,10 @@ om_status om_pf_update(om_pf *f, const om_imu_sample *s)
         if (d.w < OM_R(0.0)) {
             d = om_q(-d.w, -d.x, -d.y, -d.z);
         }
-        nb = normal3(&f->rng, sb);
-        p->b[0] += nb.x; p->b[1] += nb.y; p->b[2] += nb.z;
+        if (sb > OM_R(0.0)) {
+            nb = normal3(&f->rng, sb);
+            p->b[0] += nb.x; p->b[1] += nb.y; p->b[2] += nb.z;
+        }
         if (krest > OM_R(0.0)) {
             /* zero-rate likelihood: omega = b + N(0, rest_sigma^2) */
             om_real ex = gyro.x - p->b[0], ey = gyro.y - p->b[1], ez = gyro.z - p->b[2];

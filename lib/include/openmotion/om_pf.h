@@ -17,7 +17,7 @@
  * Propagation (their eq. for the bootstrap proposal): each particle integrates the gyro with its
  * own bias and a fresh process-noise draw, exactly (no small-angle linearisation):
  *     q_i <- q_i (x) exp((omega - b_i - eta_i) dt / 2),  eta_i ~ N(0, (sigma_g^2 + k^2 |omega|^2) / dt I),
- *     b_i <- b_i + N(0, sigma_b^2 dt I)
+ *     b_i <- b_i + N(0, sigma_b^2 dt I)   (drawn in 0.1 s blocks, see om_pf.c)
  * (sigma_g: angle random walk density, rad/s/sqrt(Hz); sigma_b: rate random walk, rad/s^2/sqrt(Hz);
  * k |omega|: the gyro's scale-factor and misalignment errors, modelled as rate-proportional white
  * noise so the cloud widens during fast rotation, when the heading is least certain).
@@ -164,6 +164,7 @@ typedef struct om_pf {
     om_vec3 acc_lp;         /* earth-frame (NED) low-passed specific force, m/s^2 */
     om_vec3 acc_rest_lp;    /* body-frame low-pass of the accelerometer for rest detection */
     om_real rest_s;         /* duration of the current rest */
+    om_real brw_s;          /* time since the last bias random-walk draw */
     uint8_t have_lp;
     uint32_t t_prev;
     uint32_t flags;

@@ -46,6 +46,8 @@ uint32_t om_rng_u32(om_rng *r);
 om_real om_rng_uniform(om_rng *r);
 /** @brief Standard normal deviate N(0, 1) (ziggurat). */
 om_real om_rng_normal(om_rng *r);
+/** @brief n standard normal deviates into out[0..n-1]; the same stream as n om_rng_normal calls. */
+void om_rng_normal_n(om_rng *r, om_real *out, size_t n);
 
 #ifdef __cplusplus
 }
