@@ -59,8 +59,8 @@ cross: $(CROSS_DIR)/cortex-m4f/libopenmotion.a $(CROSS_DIR)/cortex-m0plus/libope
 # the fixed-point objects additionally call nothing but the library itself and libgcc's
 # integer helpers, on all three targets (no soft-float, no libm, no libc).
 check-symbols: cross
-	@tools/check_symbols.sh $(M4F_OBJ)
-	@tools/check_symbols.sh --fixed $(FIX_OBJ_ALL)
+	@tools/check_symbols.sh $(M4F_OBJ) | tee $(CROSS_DIR)/check-symbols.log; exit $${PIPESTATUS[0]}
+	@tools/check_symbols.sh --fixed $(FIX_OBJ_ALL) | tee $(CROSS_DIR)/check-fixed-symbols.log; exit $${PIPESTATUS[0]}
 
 # footprint: readable table + build/size.tsv (see tools/size.py for the method)
 size: cross
@@ -69,8 +69,17 @@ size: cross
 	  --target cortex-m0plus "$(ARM_CC) $(CROSS_M0P)" $(CROSS_DIR)/cortex-m0plus \
 	  --target rv32imac "$(RV_CC) $(CROSS_RV)" $(CROSS_DIR)/rv32imac
 
+# float32 against double on shared data, every filter (test/e2e/float_vs_double.sh; it skips
+# inside the variants' own `make check`, where it cannot rely on the other build)
+.PHONY: float-vs-double
+float-vs-double:
+	@OM_SHARED=$${OM_SHARED:-$(CURDIR)/../shared} bash test/e2e/float_vs_double.sh | tee build/float-vs-double.log; \
+	 exit $${PIPESTATUS[0]}
+
 # test-qemu: ~20 s on this machine, deterministic (-icount), so it runs in make test too
-TEST_EXTRA += cross check-symbols test-qemu
+TEST_EXTRA += cross check-symbols test-qemu float-vs-double
+TEST_LOGS += $(CROSS_DIR)/check-symbols.log $(CROSS_DIR)/check-fixed-symbols.log $(QEMU_DIR)/test-qemu.log \
+             build/float-vs-double.log
 -include $(wildcard $(CROSS_DIR)/*/*.d)
 
 # ---- emulated runs: make test-qemu ---------------------------------------------------------
