@@ -375,11 +375,46 @@ bool calibrate_mag(const Log &log, double field, om_calib_sensor &cal, Json &ent
               " (the least-squares quadric is not an ellipsoid: too little orientation coverage or disturbances)";
         return false;
     }
+    if (!r.converged) {
+        err = fmt("the maximum-likelihood refinement did not converge in %.0f iterations (%.0f gradient "
+                  "steps: the likelihood is not locally convex): the readings do not fit one ellipsoid "
+                  "(magnetic disturbances, or too little rotation)",
+                  r.iterations, r.gradient_steps);
+        return false;
+    }
+    // orientation coverage: the corrected directions in a 6 x 4 x 4 cube map (as om_magonline)
+    std::vector<char> cells(96, 0);
+    for (const om_vec3 &v : raw) {
+        double d[3] = {dd(v.x) - r.b[0], dd(v.y) - r.b[1], dd(v.z) - r.b[2]}, y[3];
+        for (int i = 0; i < 3; i++) y[i] = r.K[i][0] * d[0] + r.K[i][1] * d[1] + r.K[i][2] * d[2];
+        int a = 0;
+        for (int i = 1; i < 3; i++)
+            if (std::fabs(y[i]) > std::fabs(y[a])) a = i;
+        double m = std::fabs(y[a]);
+        if (!(m > 0)) continue;
+        int face = 2 * a + (y[a] < 0 ? 1 : 0);
+        int i1 = std::min(3, std::max(0, static_cast<int>(std::floor((y[(a + 1) % 3] / m + 1) * 2))));
+        int i2 = std::min(3, std::max(0, static_cast<int>(std::floor((y[(a + 2) % 3] / m + 1) * 2))));
+        cells[static_cast<size_t>((face * 4 + i1) * 4 + i2)] = 1;
+    }
+    double coverage = 0;
+    for (char c : cells) coverage += c;
+    coverage /= 96.0;
+    // the log's unit is uT (log format): |corrected| at the sensor's mean gain must be the
+    // earth's field (22-67 uT anywhere) within the plausible gain error of a magnetometer
+    if (field <= 0 && (r.field < 15.0 || r.field > 150.0)) {
+        err = fmt("the fitted field magnitude %.1f uT is not the earth's (22-67 uT): the readings cover "
+                  "too few orientations (%.0f %% of the sphere) to determine the ellipsoid; rotate the "
+                  "device through many orientations",
+                  r.field, 100 * coverage);
+        return false;
+    }
     for (int i = 0; i < 3; i++) {
         cal.b[i] = static_cast<om_real>(r.b[i]);
         for (int j = 0; j < 3; j++) cal.K[i][j] = static_cast<om_real>(r.K[i][j]);
     }
     entry = cal_entry(cal);
+    entry.set("coverage", Json::number(coverage));
     entry.set("field", Json::number(r.field));
     entry.set("residual_rms", Json::number(r.residual_rms));
     entry.set("residual_rel", Json::number(r.residual_rms / r.field));
@@ -398,7 +433,10 @@ bool calibrate_mag(const Log &log, double field, om_calib_sensor &cal, Json &ent
     report.push_back(fmt("mag: ML %.0f iterations (%.0f Newton, %.0f gradient)", r.iterations, r.newton_steps,
                          r.gradient_steps) +
                      (r.converged ? "" : ", NOT converged"));
-    report.push_back(fmt("mag: b = (%.4f, %.4f, %.4f)", r.b[0], r.b[1], r.b[2]));
+    report.push_back(fmt("mag: b = (%.4f, %.4f, %.4f), orientation coverage %.0f %% of the sphere", r.b[0], r.b[1],
+                         r.b[2], 100 * coverage));
+    if (coverage < 0.3)
+        report.push_back("mag: warning: less than 30 % of the sphere covered: soft iron is poorly determined");
     return true;
 }
 

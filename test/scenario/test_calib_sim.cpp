@@ -4,6 +4,7 @@
 // of the gyro rate against the truth is within 5 % of the floor that the true parameters give
 // (noise alone). Also: the library om_magcal and the host Eigen solver agree on the same data,
 // and om_magonline lets a filter fed an uncalibrated magnetometer recover its heading.
+#include <Eigen/Dense>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -272,17 +273,25 @@ void test_online_mag_calibration_restores_heading()
                 mt.K[i][j] = static_cast<om_real>(o.mag_K[i][j]);
             }
         }
+        // the rotation part of the true mag K (polar decomposition K = R P): |m| cannot observe
+        // it, so no magnitude-based calibration (batch or online) can remove it
+        Eigen::Matrix3d Km;
+        for (int i = 0; i < 3; i++)
+            for (int j = 0; j < 3; j++) Km(i, j) = o.mag_K[i][j];
+        Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(Km.transpose() * Km);
+        Eigen::Matrix3d P = es.eigenvectors() * es.eigenvalues().cwiseSqrt().asDiagonal() * es.eigenvectors().transpose();
+        double rot = std::acos(std::max(-1.0, std::min(1.0, ((Km * P.inverse()).trace() - 1) / 2))) * 180 / M_PI;
         double t0 = c.seconds / 2;  // score the second half
         RunOut raw = run_filter(o, cal, 0, &mt, t0), tru = run_filter(o, cal, 1, &mt, t0),
                onl = run_filter(o, cal, 2, &mt, t0);
         std::printf("  online mag seed %llu: heading RMS over t >= %.0f s: uncalibrated %.2f deg, online %.2f deg "
-                    "(first commit at %.1f s), true calibration %.2f deg\n",
+                    "(first commit at %.1f s), true calibration %.2f deg; unobservable mag axis rotation %.2f deg\n",
                     static_cast<unsigned long long>(seed), t0, raw.heading_rms_deg, onl.heading_rms_deg, onl.commit_t,
-                    tru.heading_rms_deg);
-        // recovered: within 1 deg (or 50 %) of the truly calibrated filter, and far better
-        // than the uncalibrated one
+                    tru.heading_rms_deg, rot);
+        // recovered: within the unobservable rotation (+0.5 deg for the bucket means' noise and
+        // shrink) of the truly calibrated filter, and far better than the uncalibrated one
         OM_CHECK(onl.commit_t >= 0 && onl.commit_t < t0);
-        OM_CHECK_LE(onl.heading_rms_deg, std::max(tru.heading_rms_deg * 1.5, tru.heading_rms_deg + 1.0));
+        OM_CHECK_LE(onl.heading_rms_deg, tru.heading_rms_deg + rot + 0.5);
         OM_CHECK_LE(onl.heading_rms_deg * 3, raw.heading_rms_deg);
         worst_ratio = std::max(worst_ratio, onl.heading_rms_deg / tru.heading_rms_deg);
     }
@@ -331,6 +340,50 @@ void test_bad_input_gives_clear_errors()
     OM_CHECK(err.find("too few magnetometer readings") != std::string::npos);
 }
 
+// Real data: BROAD's magnetometer is already calibrated by the dataset's authors, so a good
+// recalibration must stay near the identity (|b| a few uT, K within a few % of a scaled
+// identity) and fit better than the identity; a trial with a magnet attached is refused.
+void test_broad_mag_recalibration_stays_near_identity()
+{
+    const char *sh = std::getenv("OM_SHARED");
+    std::string dir = std::string(sh ? sh : "/work/shared") + "/data/broad/";
+    om::Log log;
+    std::string err;
+    if (!om::read_log(dir + "21_undisturbed_fast_combined.csv", log, err)) OM_SKIP("BROAD data absent");
+    om_calib_sensor cal;
+    om::Json e;
+    std::vector<std::string> rep;
+    OM_CHECK(om::calib::calibrate_mag(log, 0.0, cal, e, rep, err));
+    double nb = std::sqrt(dd(cal.b[0]) * dd(cal.b[0]) + dd(cal.b[1]) * dd(cal.b[1]) + dd(cal.b[2]) * dd(cal.b[2]));
+    const om::Json *F = e.get("field"), *res = e.get("residual_rms");
+    OM_CHECK(F && res);
+    if (!F || !res) return;
+    // identity's residual: RMS of |m| about its mean
+    double mu = 0, s2 = 0;
+    long n = 0;
+    for (const auto &s : log.samples)
+        if (s.has & OM_HAS_MAG) {
+            mu += dd(om_v3_norm(s.mag_ut));
+            n++;
+        }
+    mu /= static_cast<double>(n);
+    for (const auto &s : log.samples)
+        if (s.has & OM_HAS_MAG) s2 += std::pow(dd(om_v3_norm(s.mag_ut)) - mu, 2);
+    double rid = std::sqrt(s2 / static_cast<double>(n)), dk = 0;
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++) dk = std::max(dk, std::fabs(dd(cal.K[i][j]) - (i == j ? 1.0 : 0.0)));
+    std::printf("  BROAD 21: |b| %.2f uT, max|K - I| %.4f (det K = 1), F %.2f uT, residual %.3f uT vs identity %.3f uT\n",
+                nb, dk, F->num, res->num, rid);
+    OM_CHECK_LE(nb, 5.0);
+    OM_CHECK_LE(dk, 0.06);
+    OM_CHECK_LE(res->num, rid);
+    om::Log l32;
+    if (om::read_log(dir + "32_disturbed_attached_magnet_1cm.csv", l32, err)) {
+        OM_CHECK(!om::calib::calibrate_mag(l32, 0.0, cal, e, rep, err));
+        OM_CHECK(err.find("did not converge") != std::string::npos);
+    }
+}
+
 }  // namespace
 
 int main()
@@ -340,5 +393,6 @@ int main()
     OM_RUN(test_mag_calibration_reaches_noise_floor_and_lib_matches_host);
     OM_RUN(test_online_mag_calibration_restores_heading);
     OM_RUN(test_bad_input_gives_clear_errors);
+    OM_RUN(test_broad_mag_recalibration_stays_near_identity);
     OM_TEST_END("test_calib_sim");
 }
