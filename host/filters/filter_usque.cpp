@@ -14,6 +14,8 @@ std::vector<om::ParamDef> usque_params(om_usque_config &c)
     return {
         om::param_real("sigma_v", &c.sigma_v_rad_s, "gyro angle random walk, rad/s/sqrt(Hz)"),
         om::param_real("sigma_u", &c.sigma_u_rad_s2, "gyro rate random walk, rad/s^2/sqrt(Hz)"),
+        om::param_real("sigma_rel", &c.sigma_rel_sqrt_s, "rate-proportional gyro noise, 1/sqrt(Hz)"),
+        om::param_real("acc_tau", &c.acc_tau_s, "gyro-rotated accelerometer low-pass time constant, s (0 raw)"),
         om::param_real("sigma_acc", &c.obs.sigma_acc_m_s2, "accelerometer noise per reading, m/s^2"),
         om::param_real("acc_adapt", &c.obs.acc_adapt, "adaptive-R factor on (|a|-g)^2"),
         om::param_real("acc_gate", &c.obs.acc_gate_m_s2, "reject acc when ||a| - g| exceeds this, m/s^2"),
@@ -32,6 +34,9 @@ std::vector<om::ParamDef> usque_params(om_usque_config &c)
         om::param_real("max_dt", &c.max_dt_s, "largest accepted time step, s"),
         om::param_real("mag_holdoff", &c.mag_holdoff_s, "clean field needed after a disturbance, s"),
         om::param_real("field_relearn", &c.field_relearn_s, "disturbance longer than this is the new field, s (0 never)"),
+        om::param_real("rest_gyro", &c.rest_gyro_rad_s, "rest: |w - b| below this, rad/s (0 off)"),
+        om::param_real("rest_acc", &c.rest_acc_m_s2, "rest: |a - lowpass(a)| below this, m/s^2"),
+        om::param_real("rest_time", &c.rest_time_s, "rest: both hold this long, s"),
         om::param_real("recover_s", &c.recover_s, "innovation-only rejection longer than this re-opens P, s"),
         om::param_real("recover_att", &c.recover_att_rad, "attitude sigma of the re-opened covariance, rad"),
     };
@@ -57,10 +62,10 @@ public:
         std::snprintf(b, sizeof b,
                       "updates=%u input_rejected=%u acc_invalid=%u acc_gated=%u acc_nis=%u mag_invalid=%u "
                       "mag_norm=%u mag_dip=%u mag_nis=%u mag_degenerate=%u numeric_fail=%u cov_resets=%u "
-                      "recoveries=%u",
+                      "recoveries=%u rest_updates=%u",
                       st.updates, st.input_rejected, st.obs.acc_invalid, st.obs.acc_gated, st.obs.acc_nis,
                       st.obs.mag_invalid, st.obs.mag_norm, st.obs.mag_dip, st.obs.mag_nis, st.obs.mag_degenerate,
-                      st.numeric_fail, st.cov_resets, st.recoveries);
+                      st.numeric_fail, st.cov_resets, st.recoveries, st.rest_updates);
         return b;
     }
 };

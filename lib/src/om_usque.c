@@ -36,6 +36,8 @@ static int config_ok(const om_usque_config *c)
     if (c->frame != OM_FRAME_NED && c->frame != OM_FRAME_ENU) return 0;
     if (c->use_mag != 0 && c->use_mag != 1) return 0;
     if (!pos_finite(c->sigma_v_rad_s) || !pos_finite(c->sigma_u_rad_s2)) return 0;
+    if (!om_isfinite(c->sigma_rel_sqrt_s) || c->sigma_rel_sqrt_s < OM_R(0.0)) return 0;
+    if (!om_isfinite(c->acc_tau_s) || c->acc_tau_s < OM_R(0.0) || c->acc_tau_s > OM_R(1000.0)) return 0;
     if (om_attobs_config_check(&c->obs) != OM_OK) return 0;
     if (!pos_finite(c->nis_acc) || !pos_finite(c->nis_mag)) return 0;
     if (!om_isfinite(c->grp_a) || c->grp_a < OM_R(0.0) || c->grp_a > OM_R(1.0)) return 0;
@@ -47,6 +49,8 @@ static int config_ok(const om_usque_config *c)
     if (!pos_finite(c->max_dt_s) || c->max_dt_s > OM_R(10.0)) return 0;
     if (!om_isfinite(c->mag_holdoff_s) || c->mag_holdoff_s < OM_R(0.0)) return 0;
     if (!om_isfinite(c->field_relearn_s) || c->field_relearn_s < OM_R(0.0)) return 0;
+    if (!om_isfinite(c->rest_gyro_rad_s) || c->rest_gyro_rad_s < OM_R(0.0)) return 0;
+    if (!pos_finite(c->rest_acc_m_s2) || !pos_finite(c->rest_time_s)) return 0;
     if (!pos_finite(c->recover_s) || !pos_finite(c->recover_att_rad) || c->recover_att_rad > OM_R(2.0)) return 0;
     return 1;
 }
@@ -70,16 +74,18 @@ void om_usque_reset(om_usque *f)
     if (!f) return;
     z.obs.acc_invalid = z.obs.acc_gated = z.obs.acc_nis = 0;
     z.obs.mag_invalid = z.obs.mag_norm = z.obs.mag_dip = z.obs.mag_nis = z.obs.mag_degenerate = 0;
-    z.updates = z.input_rejected = z.numeric_fail = z.cov_resets = z.recoveries = 0;
+    z.updates = z.input_rejected = z.numeric_fail = z.cov_resets = z.recoveries = z.rest_updates = 0;
     f->q = om_quat_identity();
     f->bias[0] = f->bias[1] = f->bias[2] = OM_R(0.0);
     set_p0(f);
     om_attobs_field_reset(&f->field);
     f->last_gyro = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
     f->t_prev = 0;
-    f->acc_nis_s = f->mag_nis_s = f->mag_clean_s = f->mag_dt_s = OM_R(0.0);
+    f->acc_nis_s = f->mag_nis_s = f->mag_clean_s = f->mag_dt_s = f->rest_s = f->rest_win_s = OM_R(0.0);
+    f->rest_sum = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
     f->flags = 0;
-    f->have_t = f->inited = f->fail_prev = f->pad_ = 0;
+    f->acc_lp = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
+    f->have_t = f->inited = f->fail_prev = f->have_lp = 0;
     f->stats = z;
 }
 
@@ -378,6 +384,8 @@ om_status om_usque_update(om_usque *f, const om_imu_sample *s)
         set_p0(f);
         f->bias[0] = f->bias[1] = f->bias[2] = OM_R(0.0);
         if (have_mag) (void)mag_check_learn(f, f->q, s->mag_ut, OM_R(0.0), &mv);
+        f->acc_lp = s->acc_m_s2;
+        f->have_lp = 1;
         f->inited = 1;
         f->have_t = 1;
         f->t_prev = s->t_us;
@@ -400,11 +408,6 @@ om_status om_usque_update(om_usque *f, const om_imu_sample *s)
         return OM_E_INPUT;
     }
     gyro = (s->has & OM_HAS_GYRO) ? s->gyro_rad_s : f->last_gyro; /* zero-order hold */
-    use_acc = have_acc && !(afl & OM_ATTOBS_ACC_GATE);
-    if (have_acc && !use_acc) {
-        f->flags |= OM_USQUE_GATE_ACC;
-        ret = OM_PARTIAL;
-    }
 
     /* ---- discrete process noise for this dt: the attitude error obeys
      * d(dth)/dt = -[w x] dth - dbeta - eta_v, d(dbeta)/dt = eta_u, whose covariance over dt
@@ -412,7 +415,9 @@ om_status om_usque_update(om_usque *f, const om_imu_sample *s)
      *   Q = [ (sv^2 dt + su^2 dt^3 / 3) I   -(su^2 dt^2 / 2) I ;  -(su^2 dt^2 / 2) I   su^2 dt I ].
      * C&M's Q-bar is the block-diagonal approximation of the same integral. */
     {
-        om_real sv2 = c->sigma_v_rad_s * c->sigma_v_rad_s;
+        /* a MEMS gyro's scale and misalignment errors add noise proportional to the rate */
+        om_real w2 = om_v3_dot(gyro, gyro);
+        om_real sv2 = c->sigma_v_rad_s * c->sigma_v_rad_s + c->sigma_rel_sqrt_s * c->sigma_rel_sqrt_s * w2;
         om_real su2 = c->sigma_u_rad_s2 * c->sigma_u_rad_s2;
         qa = sv2 * dt + su2 * dt * dt * dt / OM_R(3.0);
         qab = -OM_R(0.5) * su2 * dt * dt;
@@ -484,6 +489,36 @@ om_status om_usque_update(om_usque *f, const om_imu_sample *s)
     }
     for (i = 0; i < N; i++)
         for (k = i + 1; k < N; k++) f->Pm[i][k] = f->Pm[k][i];
+
+    /* ---- accelerometer: low-pass in the sensor frame, the state rotated with the gyro
+     * increment of sigma point 0 (l <- R(e0)^T l): gravity, fixed in inertial space, passes
+     * unchanged, linear acceleration (zero mean over any back-and-forth motion) averages out
+     * (VQF's idea, Laidig & Seel 2023; same model as om_mekf). ~2 tau/dt successive outputs
+     * share one noise sample, so the per-sample variance is scaled by that count. ---- */
+    f->acc_lp = om_quat_rotate_inv(e0, f->acc_lp);
+    use_acc = 0;
+    if (have_acc) {
+        om_real al = c->acc_tau_s > OM_R(0.0) ? dt / (c->acc_tau_s + dt) : OM_R(1.0);
+        om_vec3 lp;
+        if (!f->have_lp) al = OM_R(1.0);
+        lp = om_v3_add(f->acc_lp, om_v3_scale(om_v3_sub(s->acc_m_s2, f->acc_lp), al));
+        afl = om_attobs_acc(&c->obs, lp, &av);
+        if (afl & OM_ATTOBS_INVALID) { /* the low-pass overflowed: restart it from this reading */
+            lp = s->acc_m_s2;
+            afl = om_attobs_acc(&c->obs, lp, &av);
+        }
+        f->acc_lp = lp;
+        f->have_lp = 1;
+        if (c->acc_tau_s > OM_R(0.0)) {
+            om_real nc = OM_R(2.0) * c->acc_tau_s / dt;
+            av.var *= nc > OM_R(1.0) ? nc : OM_R(1.0);
+        }
+        use_acc = afl == 0u;
+        if (!use_acc) {
+            f->flags |= OM_USQUE_GATE_ACC;
+            ret = OM_PARTIAL;
+        }
+    }
 
     ub = om_attobs_up(q0p); /* predicted up of sigma point 0 (sensor frame) */
     nb = om_v3(-ub.x, -ub.y, -ub.z);
@@ -612,7 +647,8 @@ om_status om_usque_update(om_usque *f, const om_imu_sample *s)
              * projected on the earth vertical (om_attobs_project_vertical) so that the
              * magnetometer can only turn the estimate about the vertical. With a non-optimal
              * gain the general form P+ = P- - K Pxy^T - Pxy K^T + K Pvv K^T keeps P consistent
-             * (it equals P- - K Pvv K^T for the optimal gain, C&M's update). */
+             * (it equals P- - K Pvv K^T for the optimal gain, C&M's update). The bias part is kept
+             * vertical too, so a disturbed field cannot bend the horizontal bias either. */
             om_real l[OM_USQUE_MMAX][OM_USQUE_MMAX], r[OM_USQUE_MMAX], kv[OM_USQUE_MMAX];
             int km = -1;
             for (i = 0; i < ns; i++) {
@@ -625,11 +661,13 @@ om_status om_usque_update(om_usque *f, const om_imu_sample *s)
                 chol_solve(l, ns, r);
                 for (k = 0; k < ns; k++) f->K[i][k] = r[k];
             }
-            if (km >= 0) {
-                om_real p = f->K[0][km] * nb.x + f->K[1][km] * nb.y + f->K[2][km] * nb.z;
-                f->K[0][km] = p * nb.x;
-                f->K[1][km] = p * nb.y;
-                f->K[2][km] = p * nb.z;
+            if (km >= 0) { /* attitude and bias parts of the heading gain: vertical only */
+                for (i = 0; i < N; i += 3) {
+                    om_real p = f->K[i][km] * nb.x + f->K[i + 1][km] * nb.y + f->K[i + 2][km] * nb.z;
+                    f->K[i][km] = p * nb.x;
+                    f->K[i + 1][km] = p * nb.y;
+                    f->K[i + 2][km] = p * nb.z;
+                }
             }
             for (i = 0; i < N; i++) {
                 om_real acc_s = OM_R(0.0);
@@ -653,6 +691,50 @@ om_status om_usque_update(om_usque *f, const om_imu_sample *s)
             }
             for (i = 0; i < N; i++)
                 for (j = 0; j <= i; j++) f->Pm[i][j] = f->Pm[j][i] = f->Pm[i][j] + f->L[i][j];
+        }
+    }
+
+    /* ---- rest: the mean gyro over each 0.1 s window of a detected rest measures the bias
+     * directly (zero-rate update, z = beta + noise, var sv^2 / T). Linear in the state, so
+     * the exact Kalman update on (xp, Pm) is used, no sigma points (same model as om_mekf). */
+    if (c->rest_gyro_rad_s > OM_R(0.0) && (s->has & OM_HAS_GYRO)) {
+        om_vec3 wc = om_v3(gyro.x - f->bias[0], gyro.y - f->bias[1], gyro.z - f->bias[2]);
+        int still = om_v3_norm(wc) < c->rest_gyro_rad_s;
+        if (have_acc) still = still && om_v3_norm(om_v3_sub(s->acc_m_s2, f->acc_lp)) < c->rest_acc_m_s2;
+        if (!still) {
+            f->rest_s = f->rest_win_s = OM_R(0.0);
+            f->rest_sum = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
+        } else if ((f->rest_s += dt) >= c->rest_time_s) {
+            f->rest_s = c->rest_time_s;
+            f->flags |= OM_USQUE_REST;
+            f->rest_sum = om_v3_add(f->rest_sum, om_v3_scale(gyro, dt));
+            f->rest_win_s += dt;
+            if (f->rest_win_s >= OM_R(0.1)) {
+                om_real l[OM_USQUE_MMAX][OM_USQUE_MMAX], r = c->sigma_v_rad_s * c->sigma_v_rad_s / f->rest_win_s;
+                om_real zb[3], kk[N][3];
+                zb[0] = f->rest_sum.x / f->rest_win_s - xp[3];
+                zb[1] = f->rest_sum.y / f->rest_win_s - xp[4];
+                zb[2] = f->rest_sum.z / f->rest_win_s - xp[5];
+                for (i = 0; i < 3; i++)
+                    for (k = 0; k < 3; k++) l[i][k] = f->Pm[3 + i][3 + k] + (i == k ? r : OM_R(0.0));
+                if (!chol_m(l, 3)) return numeric_abort(f);
+                for (i = 0; i < N; i++) { /* K = P H^T S^-1, H = [0 I] */
+                    om_real row[OM_USQUE_MMAX];
+                    for (k = 0; k < 3; k++) row[k] = f->Pm[i][3 + k];
+                    chol_solve(l, 3, row);
+                    for (k = 0; k < 3; k++) kk[i][k] = row[k];
+                }
+                for (i = 0; i < N; i++) xp[i] += kk[i][0] * zb[0] + kk[i][1] * zb[1] + kk[i][2] * zb[2];
+                /* P <- P - K H P, the lower triangle mirrored (exactly symmetric) */
+                for (i = 0; i < N; i++)
+                    for (j = 0; j <= i; j++)
+                        f->L[i][j] = kk[i][0] * f->Pm[3][j] + kk[i][1] * f->Pm[4][j] + kk[i][2] * f->Pm[5][j];
+                for (i = 0; i < N; i++)
+                    for (j = 0; j <= i; j++) f->Pm[i][j] = f->Pm[j][i] = f->Pm[i][j] - f->L[i][j];
+                f->rest_win_s = OM_R(0.0);
+                f->rest_sum = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
+                if (f->stats.rest_updates != 0xFFFFFFFFu) f->stats.rest_updates++;
+            }
         }
     }
 

@@ -57,6 +57,7 @@ extern "C" {
 #define OM_USQUE_BAD_INPUT    0x0400u  /**< whole sample rejected (gyro or dt) */
 #define OM_USQUE_RECOVER      0x0800u  /**< persistent innovation rejection: covariance re-opened */
 #define OM_USQUE_MAG_DEGEN    0x1000u  /**< horizontal field too weak for a heading */
+#define OM_USQUE_REST         0x2000u  /**< rest detected (zero-rate bias update window) */
 
 /** Configuration. Units in the names; defaults in OM_USQUE_CONFIG_DEFAULT. */
 typedef struct om_usque_config {
@@ -64,7 +65,9 @@ typedef struct om_usque_config {
     int use_mag;               /**< 1: 9D (heading from the magnetometer), 0: 6D */
     om_real sigma_v_rad_s;     /**< gyro angle random walk sigma_v, rad/s/sqrt(Hz) (> 0) */
     om_real sigma_u_rad_s2;    /**< gyro rate random walk sigma_u, rad/s^2/sqrt(Hz) (> 0) */
+    om_real sigma_rel_sqrt_s;  /**< rate-proportional gyro noise (scale/misalignment), 1/sqrt(Hz) (>= 0) */
     om_attobs_config obs;      /**< shared measurement model: noise, gates, field learning */
+    om_real acc_tau_s;         /**< time constant of the gyro-rotated accelerometer low-pass, s (>= 0; 0 = raw) */
     om_real nis_acc;           /**< chi-square (2 dof) threshold of the gravity innovation (> 0) */
     om_real nis_mag;           /**< chi-square (1 dof) threshold of the heading innovation (> 0) */
     om_real grp_a;             /**< GRP parameter a, in [0, 1] (default 1) */
@@ -75,15 +78,28 @@ typedef struct om_usque_config {
     om_real max_dt_s;          /**< largest accepted time step, s, (0, 10] */
     om_real mag_holdoff_s;     /**< after a magnetic disturbance the field must be clean this long, s (>= 0) */
     om_real field_relearn_s;   /**< a disturbance lasting longer is the new field, s; 0 = never */
+    om_real rest_gyro_rad_s;   /**< rest: |w - b| below this, rad/s (>= 0; 0 disables rest detection) */
+    om_real rest_acc_m_s2;     /**< rest: |a - lowpass(a)| below this, m/s^2 (> 0) */
+    om_real rest_time_s;       /**< rest: both hold for this long, s (> 0) */
     om_real recover_s;         /**< innovation-only rejection longer than this re-opens P, s (> 0) */
     om_real recover_att_rad;   /**< attitude sigma of the re-opened covariance, rad, (0, 2] */
 } om_usque_config;
 
-#define OM_USQUE_CONFIG_DEFAULT                                                             \
-    {                                                                                       \
-        OM_FRAME_NED, 1, OM_R(0.005), OM_R(1e-4), OM_ATTOBS_CONFIG_DEFAULT,                \
-            OM_CHI2_2DOF_999, OM_CHI2_1DOF_999, OM_R(1.0), OM_R(0.0), OM_R(1.0), OM_R(0.2), \
-            OM_R(0.01), OM_R(0.5), OM_R(1.0), OM_R(0.0), OM_R(1.5), OM_R(1.0)               \
+/** Defaults: the same measurement model and noise figures as the MEKF (om_mekf.h, tuned once
+ *  for a consumer MEMS IMU, the BROAD trials at 286 Hz; sigma_acc is the per-sample noise of the
+ *  low-passed reading, sigma_mag includes residual field calibration error seen as heading
+ *  noise), the paper's GRP a = 1, f = 2(a + 1) and lambda = 1. */
+#define OM_USQUE_OBS_DEFAULT                                                                 \
+    {                                                                                        \
+        OM_GRAVITY_M_S2, OM_R(0.1), OM_R(1.0), OM_R(2.0), OM_R(50.0), OM_R(0.07), OM_R(0.25), \
+            OM_R(20.0), OM_R(2.0)                                                            \
+    }
+#define OM_USQUE_CONFIG_DEFAULT                                                                \
+    {                                                                                          \
+        OM_FRAME_NED, 1, OM_R(2e-4), OM_R(3e-5), OM_R(0.005), OM_USQUE_OBS_DEFAULT, OM_R(3.0), \
+            OM_CHI2_2DOF_999, OM_CHI2_1DOF_999, OM_R(1.0), OM_R(0.0), OM_R(1.0), OM_R(0.2),     \
+            OM_R(0.01), OM_R(0.5), OM_R(0.2), OM_R(0.0), OM_R(0.035), OM_R(0.5), OM_R(1.5),     \
+            OM_R(1.5), OM_R(1.0)                                                               \
     }
 
 /** Rejection and fault counters since init (om_usque_get_stats), saturating. */
@@ -94,6 +110,7 @@ typedef struct om_usque_stats {
     uint32_t numeric_fail;    /**< steps aborted by a failed factorisation (state restored) */
     uint32_t cov_resets;      /**< covariance reset to its diagonal after repeated failures */
     uint32_t recoveries;      /**< covariance re-opened after persistent innovation rejection */
+    uint32_t rest_updates;    /**< zero-rate bias updates (rest detected) */
 } om_usque_stats;
 
 /** Filter state. Caller-owned; all members are private. */
@@ -113,11 +130,13 @@ typedef struct om_usque {
     om_real Pvv[OM_USQUE_MMAX][OM_USQUE_MMAX];
     om_real K[OM_USQUE_N][OM_USQUE_MMAX];
     om_attobs_field field;                       /* learned earth field */
+    om_vec3 acc_lp;                              /* gyro-rotated accelerometer low-pass */
     om_vec3 last_gyro;
     uint32_t t_prev;
-    om_real acc_nis_s, mag_nis_s, mag_clean_s, mag_dt_s;
+    om_vec3 rest_sum;                            /* rest: sum of gyro x dt in the window */
+    om_real acc_nis_s, mag_nis_s, mag_clean_s, mag_dt_s, rest_s, rest_win_s;
     uint32_t flags;
-    uint8_t have_t, inited, fail_prev, pad_;
+    uint8_t have_t, inited, fail_prev, have_lp;
     om_usque_stats stats;
 } om_usque;
 
