@@ -135,6 +135,11 @@ om_status om_cgo_set_quat(om_cgo *f, om_quat q) OM_WARN_UNUSED;
 
 /**
  * @brief One IMU sample: propagate with the gyro, correct with acc (and mag when use_mag).
+ * dt comes from the timestamps. Multi-rate input: a sensor whose OM_HAS_* bit is clear is
+ * skipped silently; a sample without a gyro reading only corrects (no propagation, the
+ * clock is not advanced), with its corrections weighted by the time since the last gyro
+ * sample; with the usual layout (gyro in every sample, acc/mag in some) the acc/mag
+ * corrections act at their own rate and the effective gain scales with that rate.
  * @return OM_OK; OM_PARTIAL if an acc/mag reading was rejected (bad or gated, see flags);
  *         OM_E_INPUT if the whole sample was refused (non-finite gyro, dt == 0 or > max_dt;
  *         the state is untouched, except that a bad dt restarts timing); OM_E_ARG for NULL;
