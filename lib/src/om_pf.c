@@ -117,6 +117,23 @@ static void draw_cloud(om_pf *f, om_real sig_att, om_vec3 bias)
     f->nis_reject_s = OM_R(0.0);
 }
 
+/* Tilt from a gravity reading (and heading from a field reading, when given), else the yaw of q:
+   where a cloud that the evidence has rejected for nis_lockout_s is redrawn. */
+static om_quat relevel(om_quat q, om_vec3 up_body, const om_vec3 *mag)
+{
+    om_quat r;
+    om_real roll, pitch, yaw, r0, p0;
+    if (mag != NULL && om_quat_from_acc_mag(up_body, mag, &r) == OM_OK) {
+        return om_quat_canonical(r);
+    }
+    if (om_quat_from_acc_mag(up_body, NULL, &r) != OM_OK) {
+        return q;
+    }
+    om_quat_to_euler(r, &r0, &p0, NULL);
+    om_quat_to_euler(q, &roll, &pitch, &yaw);
+    return om_quat_canonical(om_quat_from_euler(r0, p0, yaw));
+}
+
 static void reinit(om_pf *f)
 {
     draw_cloud(f, f->cfg.sigma_reinit_rad, f->bias);
@@ -199,6 +216,8 @@ void om_pf_reset(om_pf *f)
     f->acc_rest_lp = f->bias;
     f->rest_s = OM_R(0.0);
     f->brw_s = OM_R(0.0);
+    f->mag_nis_reject_s = OM_R(0.0);
+    f->mag_gap_s = OM_R(0.0);
     f->t_prev = 0u;
     f->flags = 0u;
     f->initialised = 0u;
@@ -349,7 +368,7 @@ om_status om_pf_update(om_pf *f, const om_imu_sample *s)
     om_vec3 sbias = {OM_R(0.0), OM_R(0.0), OM_R(0.0)};
     om_attobs_vec av, mv;
     uint32_t afl = 0u, mfl = 0u, i;
-    int use_acc = 0, use_mag = 0, has_acc, has_mag;
+    int use_acc = 0, use_mag = 0, has_acc, has_mag, bypass = 0;
     om_status ret = OM_OK;
 
     if (f == NULL || s == NULL || f->part == NULL) {
@@ -470,8 +489,7 @@ om_status om_pf_update(om_pf *f, const om_imu_sample *s)
             f->acc_dt_s = OM_R(0.0);
             afl = om_attobs_acc(&cfg->obs, om_quat_rotate_inv(qp, f->acc_lp), &av);
         }
-        if (afl == 0u && cfg->acc_nis_gate > OM_R(0.0) &&
-            !(cfg->nis_lockout_s > OM_R(0.0) && f->nis_reject_s > cfg->nis_lockout_s)) {
+        if (afl == 0u && cfg->acc_nis_gate > OM_R(0.0)) {
             om_vec3 e1, e2, h1, h2;
             const om_real *P = f->patt;
             om_real s00, s01, s11;
@@ -487,17 +505,24 @@ om_status om_pf_update(om_pf *f, const om_imu_sample *s)
                   h2.z * (P[2] * h2.x + P[4] * h2.y + P[5] * h2.z) + av.var;
             afl = om_attobs_nis_gate(om_attobs_nis2(om_v3_dot(e1, av.u), om_v3_dot(e2, av.u), s00, s01, s11),
                                      cfg->acc_nis_gate);
+            if (afl != 0u) {
+                /* a run of innovation rejections longer than nis_lockout_s means the cloud, not the
+                   reading, is wrong: bypass the gate until a reading passes it again */
+                f->nis_reject_s += dt;
+                if (cfg->nis_lockout_s > OM_R(0.0) && f->nis_reject_s > cfg->nis_lockout_s) {
+                    afl = 0u;
+                    bypass = 1;
+                }
+            } else {
+                f->nis_reject_s = OM_R(0.0);
+            }
         }
         if (afl == 0u) {
             om_real kap = OM_R(1.0) / av.var;
             k_add(k, up, av.u, kap);
             kacc = kap;
             use_acc = 1;
-            f->nis_reject_s = OM_R(0.0);
         } else {
-            if (afl == OM_ATTOBS_NIS) {
-                f->nis_reject_s += dt;
-            }
             om_attobs_count(&f->stats.obs, 0, afl);
             f->flags |= (afl & OM_ATTOBS_INVALID) ? OM_PF_ACC_INVALID : OM_PF_ACC_GATED;
             ret = OM_PARTIAL;
@@ -508,6 +533,7 @@ om_status om_pf_update(om_pf *f, const om_imu_sample *s)
         om_real dip = OM_R(0.0);
         om_attobs_heading hd;
         mfl = om_attobs_mag(&cfg->obs, &f->field, s->mag_ut, up, &mv, &dip);
+        f->mag_gap_s = f->mag_dt_s;
         if ((mfl & OM_ATTOBS_INVALID) == 0u) {
             om_attobs_field_learn(&f->field, &cfg->obs, mfl, mv.norm, dip, f->mag_dt_s, cfg->mag_relearn_s);
             f->mag_dt_s = OM_R(0.0);
@@ -522,6 +548,15 @@ om_status om_pf_update(om_pf *f, const om_imu_sample *s)
                 mfl = OM_ATTOBS_DEGEN;
             } else if (cfg->mag_nis_gate > OM_R(0.0)) {
                 mfl = om_attobs_nis_gate(om_attobs_nis_scalar(hd.y_rad, pdd + hd.var_rad2), cfg->mag_nis_gate);
+                if (mfl != 0u) {
+                    f->mag_nis_reject_s += f->mag_gap_s;
+                    if (cfg->nis_lockout_s > OM_R(0.0) && f->mag_nis_reject_s > cfg->nis_lockout_s) {
+                        mfl = 0u; /* heading lock-out: bypass, as for gravity */
+                        bypass = 1;
+                    }
+                } else {
+                    f->mag_nis_reject_s = OM_R(0.0);
+                }
             }
         }
         if (mfl == 0u) {
@@ -627,6 +662,13 @@ om_status om_pf_update(om_pf *f, const om_imu_sample *s)
         /* every weight underflowed (no particle explains the reading) or something went non-finite:
            redraw around the last good estimate, propagated; this update's readings are dropped */
         f->q = qp;
+        if (bypass) {
+            /* a gate was lifted because the cloud kept disagreeing with the evidence: redraw it
+               around the re-levelled estimate (tilt from gravity when used, heading from the field
+               when used, the rest kept) */
+            f->q = relevel(qp, use_acc ? av.u : up, use_mag ? &s->mag_ut : NULL);
+            om_attobs_field_reset(&f->field); /* its dip was measured with the wrong attitude */
+        }
         if (!om_v3_isfinite(f->bias)) {
             f->bias = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
         }

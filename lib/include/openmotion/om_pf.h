@@ -48,7 +48,9 @@
  *
  * Re-initialisation: when the best particle's log-likelihood of one update is below
  * reinit_loglik (every linear weight would underflow), or weights become non-finite, or the
- * accelerometer fails the innovation gate for longer than nis_lockout_s, the cloud is redrawn
+ * (a run of innovation-gate rejections longer than nis_lockout_s lifts that gate until a reading
+ * passes it again, so a wrong cloud meets the evidence; an underflow right after that re-levels
+ * the estimate to the gravity reading, keeping its heading or taking the field's), the cloud is redrawn
  * around the last estimate (spread sigma_reinit_rad, sigma_bias0_rad_s), the update is dropped,
  * and stats.reinits counts it. The output is never NaN.
  *
@@ -110,7 +112,7 @@ typedef struct om_pf_config {
     om_real reinit_loglik;       /**< re-initialise when the best log-likelihood < this (< 0, default -60) */
     om_real acc_nis_gate;        /**< 2-dof chi-square gate on the gravity innovation (0 = off, default 13.8) */
     om_real mag_nis_gate;        /**< 1-dof chi-square gate on the heading innovation (0 = off, default 10.8) */
-    om_real nis_lockout_s;       /**< acc innovation rejections this long in a row => re-init, s (default 2) */
+    om_real nis_lockout_s;       /**< innovation rejections this long in a row lift the gate, s (0 = never; default 2) */
     om_real mag_outlier_prob;    /**< eps of the heading-likelihood mixture (1-eps) N + eps U, [0, 1) (default 0) */
     om_real mag_relearn_s;       /**< accept a field disturbance this long as the new field, s (0 = never) */
     om_real acc_lp_tau_s;        /**< earth-frame low-pass of the specific force, s (0 = raw readings; default 2) */
@@ -165,6 +167,8 @@ typedef struct om_pf {
     om_vec3 acc_rest_lp;    /* body-frame low-pass of the accelerometer for rest detection */
     om_real rest_s;         /* duration of the current rest */
     om_real brw_s;          /* time since the last bias random-walk draw */
+    om_real mag_nis_reject_s; /* duration of the current run of heading innovation rejections */
+    om_real mag_gap_s;      /* time between the last two magnetometer readings */
     uint8_t have_lp;
     uint32_t t_prev;
     uint32_t flags;
