@@ -114,7 +114,8 @@ typedef struct om_pf_config {
     om_real mag_nis_gate;        /**< 1-dof chi-square gate on the heading innovation (0 = off, default 10.8) */
     om_real nis_lockout_s;       /**< innovation rejections this long in a row lift the gate, s (0 = never; default 2) */
     om_real mag_outlier_prob;    /**< eps of the heading-likelihood mixture (1-eps) N + eps U, [0, 1) (default 0) */
-    om_real mag_relearn_s;       /**< accept a field disturbance this long as the new field, s (0 = never) */
+    om_real mag_relearn_s;       /**< accept a field disturbance this long as the new field, s (0 = never;
+                                      default 5: a field learned with a wrong attitude is not kept) */
     om_real acc_lp_tau_s;        /**< earth-frame low-pass of the specific force, s (0 = raw readings; default 2) */
     om_real rest_gyro_rad_s;     /**< rest: |omega - b| below this, rad/s (0 = no rest detection; default 0.035) */
     om_real rest_acc_m_s2;       /**< rest: |a - lowpass(a)| below this, m/s^2 (default 0.5) */
@@ -131,7 +132,7 @@ typedef struct om_pf_config {
     {                                                                                              \
         OM_FRAME_NED, 1, 1u, OM_R(0.5), OM_R(0.003), OM_R(1e-4), OM_R(0.0), OM_R(0.05), OM_R(0.01), \
             OM_R(0.3), OM_R(0.5), OM_R(0.2), OM_R(-60.0), OM_R(13.816), OM_R(10.828), OM_R(2.0),     \
-            OM_R(0.0), OM_R(0.0), OM_R(2.0), OM_R(0.035), OM_R(0.5), OM_R(1.5), OM_R(0.005),         \
+            OM_R(0.0), OM_R(5.0), OM_R(2.0), OM_R(0.035), OM_R(0.5), OM_R(1.5), OM_R(0.005),         \
         {                                                                                          \
             OM_GRAVITY_M_S2, OM_R(1.5), OM_R(1.0), OM_R(2.0), OM_R(5.0), OM_R(0.10), OM_R(0.15),     \
                 OM_R(20.0), OM_R(2.0)                                                              \
