@@ -35,7 +35,7 @@ static Quaterniond expmap(const Vector3d &rv)
 bool Usque::step(double dt, const Vector3d &w, const Vector3d *acc, const Vector3d *mag)
 {
     constexpr int n = 6, ns = 13;
-    const double sv2 = p_.sigma_v * p_.sigma_v, su2 = p_.sigma_u * p_.sigma_u;
+    const double sv2 = p_.sigma_v * p_.sigma_v + p_.sigma_rel * p_.sigma_rel * w.squaredNorm(), su2 = p_.sigma_u * p_.sigma_u;
     Mat6 Q = Mat6::Zero();
     Q.topLeftCorner<3, 3>() = (sv2 * dt + su2 * dt * dt * dt / 3.0) * Matrix3d::Identity();
     Q.topRightCorner<3, 3>() = -0.5 * su2 * dt * dt * Matrix3d::Identity();
@@ -80,11 +80,18 @@ bool Usque::step(double dt, const Vector3d &w, const Vector3d *acc, const Vector
     const Vector3d up = R0.transpose() * Vector3d(0, 0, -1), down = -up;
     int m = (acc ? 2 : 0) + (mag ? 1 : 0);
     Vec6 xp = xm;
+    Vector3d lp = acc_lp;
     if (m > 0) {
         MatrixXd Y(m, ns);
         VectorXd z(m), r(m);
         int k = 0, km = -1;
         if (acc) {
+            // low-pass of the accelerometer in the sensor frame, its state turned with the
+            // mean's gyro increment (a vector fixed in inertial space)
+            const Quaterniond e0 = expmap((w - bias) * dt);
+            lp = e0.conjugate() * acc_lp;
+            const double al = (have_lp && p_.acc_tau > 0) ? dt / (p_.acc_tau + dt) : 1.0;
+            lp += al * (*acc - lp);
             // any orthonormal basis of the plane orthogonal to up gives the same update
             Vector3d e1 = up.unitOrthogonal(), e2 = up.cross(e1);
             for (int j = 0; j < ns; j++) {
@@ -92,9 +99,10 @@ bool Usque::step(double dt, const Vector3d &w, const Vector3d *acc, const Vector
                 Y(0, j) = e1.dot(g);
                 Y(1, j) = e2.dot(g);
             }
-            const double an = acc->norm(), e = an - p_.gravity;
-            const double var = (p_.sigma_acc * p_.sigma_acc + p_.acc_adapt * e * e) / (an * an);
-            const Vector3d u = *acc / an;
+            const double an = lp.norm(), e = an - p_.gravity;
+            double var = (p_.sigma_acc * p_.sigma_acc + p_.acc_adapt * e * e) / (an * an);
+            if (p_.acc_tau > 0) var *= std::max(1.0, 2.0 * p_.acc_tau / dt);
+            const Vector3d u = lp / an;
             z(0) = e1.dot(u);
             z(1) = e2.dot(u);
             r(0) = r(1) = var;
@@ -124,10 +132,19 @@ bool Usque::step(double dt, const Vector3d &w, const Vector3d *acc, const Vector
         Eigen::LLT<MatrixXd> lv(Pvv);
         if (lv.info() != Eigen::Success) return false;
         MatrixXd K = lv.solve(Pxy.transpose()).transpose();  // Pxy Pvv^-1
-        if (km >= 0) K.block(0, km, 3, 1) = down * (down.transpose() * K.block(0, km, 3, 1));
+        if (km >= 0) {
+            K.block(0, km, 3, 1) = down * (down.transpose() * K.block(0, km, 3, 1));
+            K.block(3, km, 3, 1) = down * (down.transpose() * K.block(3, km, 3, 1));
+        }
         xp = xm + K * nu;
         Pm = Pm - K * Pxy.transpose() - Pxy * K.transpose() + K * Pvv * K.transpose();
         Pm = 0.5 * (Pm + Pm.transpose());
+    }
+    if (acc) {
+        acc_lp = lp;
+        have_lp = true;
+    } else {
+        acc_lp = expmap((w - bias) * dt).conjugate() * acc_lp;
     }
     // error reset
     q = (q0p * grp2q(xp.head<3>())).normalized();

@@ -5,8 +5,9 @@
 // Same model as the library filter: error state [GRP (a, f); gyro bias], sigma points from
 // Eigen's LLT of (n + lambda)(P + Q), per-sigma-point quaternion propagation, gravity (two
 // components orthogonal to the predicted up) and heading-only magnetometer observations with
-// the om_attobs noise model, gain restricted to the vertical for the heading, error reset.
-// No gates, no field learning, no recovery logic: the cross-check runs the C filter with those
+// the om_attobs noise model on a gyro-rotated low-passed accelerometer, heading gain (attitude
+// and bias parts) restricted to the vertical, error reset.
+// No gates, no field learning, no rest updates, no recovery logic: the cross-check runs the C filter with those
 // switched off. Quaternions are Eigen::Quaterniond (Hamilton, sensor-to-NED).
 #pragma once
 #include <Eigen/Dense>
@@ -17,6 +18,8 @@ namespace ref {
 struct UsqueParams {
     double sigma_v = 0.005;      // rad/s/sqrt(Hz)
     double sigma_u = 1e-4;       // rad/s^2/sqrt(Hz)
+    double sigma_rel = 0.0;      // rate-proportional gyro noise, 1/sqrt(Hz)
+    double acc_tau = 0.0;        // gyro-rotated accelerometer low-pass, s (0 = raw)
     double sigma_acc = 0.5;      // m/s^2
     double acc_adapt = 1.0;      // adaptive R factor on (|a| - g)^2
     double gravity = 9.80665;    // m/s^2
@@ -38,6 +41,8 @@ public:
     Eigen::Quaterniond q;   // sensor-to-NED
     Eigen::Vector3d bias = Eigen::Vector3d::Zero();
     Mat6 P;
+    Eigen::Vector3d acc_lp = Eigen::Vector3d::Zero();
+    bool have_lp = false;
 
 private:
     UsqueParams p_;

@@ -18,7 +18,8 @@ namespace {
 bool quick() { return std::getenv("OM_TEST_QUICK") != nullptr; }
 
 // The library filter with everything the reference does not model switched off: no gates
-// (thresholds far outside any reading), no hold-off, no field re-learning, no recovery.
+// (thresholds far outside any reading), no hold-off, no field re-learning, no rest updates,
+// no recovery. Everything else (low-pass, noise model, heading projection) is at its default.
 om_usque_config open_config()
 {
     om_usque_config c = OM_USQUE_CONFIG_DEFAULT;
@@ -31,6 +32,7 @@ om_usque_config open_config()
     c.mag_holdoff_s = OM_R(0.0);
     c.field_relearn_s = OM_R(0.0);
     c.recover_s = OM_R(1e30);
+    c.rest_gyro_rad_s = OM_R(0.0);
     return c;
 }
 
@@ -39,6 +41,8 @@ om::ref::UsqueParams ref_params(const om_usque_config &c)
     om::ref::UsqueParams p;
     p.sigma_v = static_cast<double>(c.sigma_v_rad_s);
     p.sigma_u = static_cast<double>(c.sigma_u_rad_s2);
+    p.sigma_rel = static_cast<double>(c.sigma_rel_sqrt_s);
+    p.acc_tau = static_cast<double>(c.acc_tau_s);
     p.sigma_acc = static_cast<double>(c.obs.sigma_acc_m_s2);
     p.acc_adapt = static_cast<double>(c.obs.acc_adapt);
     p.gravity = static_cast<double>(c.obs.gravity_m_s2);
@@ -144,36 +148,35 @@ Diff run(const std::string &traj, long steps, bool use_mag, uint64_t seed)
     return d;
 }
 
-// Tolerance. Both filters implement the same equations; they differ only by rounding. The
-// filter is stable (measurements pull every trajectory to the same estimate), so a rounding
-// perturbation of the attitude does not accumulate as a random walk for ever: it is forgotten
-// with the filter's correction time constant tau (about sqrt(dt) sigma_acc/g / sigma_v ~ 0.3 s
-// here, tilt; heading tau ~ 1 s; bias error relaxes over ~ 100 s). Per step the C filter
-// commits a relative rounding error of about 30 eps in the attitude (a few quaternion products,
-// the GRP maps and the normalisation, each ~ eps), a random walk that saturates at
-//   delta ~ 30 eps sqrt(tau_steps / 2),  tau_steps = 100 (heading, 1 s at 100 Hz)
-// i.e. ~ 2e-5 rad in float (eps = 1.2e-7) and ~ 5e-14 rad in double. Gains computed from a
-// covariance with relative rounding ~ 1e3 eps (sums of 13 weighted outer products, Cholesky)
-// differ by that fraction of the correction per step; with corrections of ~ sigma_att ~ 1e-3
-// rad that adds ~ 1e3 eps * 1e-3 = 1e-7 rad (float) per step, again forgotten within tau.
-// The bias, integrated by the gyro model, amplifies its own rounding by the bias time constant
-// (100 s) over the attitude time constant (1 s) at most. Hence the bounds, with a factor ~ 5
-// margin over the estimate (and never near a behavioural difference: 1e-3 rad = 0.06 deg):
-//   float:  1e-4 rad (0.006 deg) ;  double: 1e-9 rad.
-// (6D compares inclination only: heading is unobservable there and its rounding differences
-// grow as 30 eps sqrt(steps) without bound, ~ 6e-4 rad after 3e4 float steps.)
-double tolerance() { return OM_REAL_IS_DOUBLE ? 1e-9 : 1e-4; }
+// Tolerance. Both filters implement the same equations (the double build agrees with the
+// reference to ~1e-13 rad), so the float/double difference is rounding. Per step, the attitude
+// goes through a chain of ~10-20 floating operations on unit-size quantities (GRP maps, two
+// quaternion products, normalisation), each rounded by <= eps/2 relative with effectively random
+// sign: a per-step perturbation of ~ sqrt(20) eps/2 ~ 2.2 eps. How much of it is forgotten depends
+// on the correction time constant: tilt is pulled back within seconds, but with the default
+// heading noise (sigma_mag 50 uT on a ~25 uT horizontal field, i.e. ~2 rad per reading) the
+// heading time constant sigma_h sqrt(dt) / sigma_v is ~1000 s, longer than the run, so heading
+// rounding accumulates as a random walk, 2.2 eps sqrt(N). Allowing a factor ~10 for correlated
+// rounding and for the bias (whose rounding is integrated into the attitude):
+//   tol = 20 eps sqrt(N)  ->  float, N = 1e5: 7.6e-4 rad (0.043 deg);  double: 1.4e-12 rad.
+// 6D compares inclination only: the heading is unobservable there and differences about the
+// vertical carry no information about the implementation.
+double tolerance(long steps)
+{
+    return 20.0 * static_cast<double>(OM_REAL_EPS) * std::sqrt(static_cast<double>(steps));
+}
 
 void check(const char *name, const Diff &d, long steps)
 {
+    const double tol = tolerance(steps);
     std::printf("  %s: %ld steps, max attitude difference %.3g rad at step %ld (final %.3g), max bias diff %.3g rad/s, tol %.3g\n",
-                name, d.steps, d.max_att, d.at, d.final_att, d.max_bias, tolerance());
+                name, d.steps, d.max_att, d.at, d.final_att, d.max_bias, tol);
     OM_CHECK(d.ok);
     OM_CHECK(d.steps == steps - 1);
-    OM_CHECK_LE(d.max_att, tolerance());
-    // bias: its rounding is integrated over the bias time constant (~100 s) but it is an
-    // attitude difference per unit time, so the attitude bound per second bounds it too
-    OM_CHECK_LE(d.max_bias, tolerance());
+    OM_CHECK_LE(d.max_att, tol);
+    // bias (rad/s): an attitude rounding difference of delta changes the bias estimate by at
+    // most delta per bias time constant (>= 1 s here), so the same bound holds in rad/s
+    OM_CHECK_LE(d.max_bias, tol);
 }
 
 long nsteps() { return quick() ? 20000 : 100000; }
