@@ -12,6 +12,13 @@
 
 extern void _start(void);
 extern uint32_t __stack_top;
+extern char **environ;
+
+/* The tests' environment: OM_TEST_QUICK=1 as in the double and sanitizer variants (loops
+ * shortened, every assertion kept): emulated soft-float cores run ~100x slower than the host.
+ * environ lives in .data, which the ELF loader fills and crt0 does not touch. */
+static char env_quick[] = "OM_TEST_QUICK=1";
+static char *env_list[] = {env_quick, 0};
 
 void Reset_Handler(void);
 void Default_Handler(void);
@@ -23,6 +30,7 @@ void Reset_Handler(void)
     *cpacr |= (0xFu << 20);
     __asm volatile("dsb\n isb" ::: "memory");
 #endif
+    environ = env_list;
     _start();
     for (;;) {
     }

@@ -24,12 +24,8 @@ static double urand(double a) { return a * ((double)(lcg() >> 11) / 450359962737
 
 static int quick(void)
 {
-#ifdef OM_BARE_METAL
-    return 1;
-#else
-    const char *e = getenv("OM_TEST_QUICK");
+    const char *e = getenv("OM_TEST_QUICK"); /* bare metal: set by test/qemu/startup.c */
     return e != NULL && e[0] == '1';
-#endif
 }
 
 static void test_q31_add_saturates_instead_of_wrapping(void)

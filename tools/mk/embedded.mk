@@ -76,7 +76,7 @@ float-vs-double:
 	@OM_SHARED=$${OM_SHARED:-$(CURDIR)/../shared} bash test/e2e/float_vs_double.sh | tee build/float-vs-double.log; \
 	 exit $${PIPESTATUS[0]}
 
-# test-qemu: ~20 s on this machine, deterministic (-icount), so it runs in make test too
+# test-qemu: ~75 s on this machine (50 s of it test_mekf), deterministic (-icount): in make test
 TEST_EXTRA += cross check-symbols test-qemu float-vs-double
 TEST_LOGS += $(CROSS_DIR)/check-symbols.log $(CROSS_DIR)/check-fixed-symbols.log $(QEMU_DIR)/test-qemu.log \
              build/float-vs-double.log
@@ -119,7 +119,14 @@ $(QEMU_DIR)/bench.elf: test/qemu/bench.c $(QEMU_DIR)/bench_samples.c $(QEMU_DIR)
 	$(ARM_CC) $(QEMU_FLAGS_an386) $(QEMU_CF) $(QEMU_BENCH_DEFS) test/qemu/bench.c $(QEMU_DIR)/bench_samples.c \
 	  test/qemu/startup.c $(QEMU_DIR)/an386/libom.a $(QEMU_LD) -lm -o $@
 
-QEMU_ELF := $(foreach t,$(QEMU_TESTS:test/unit/%.c=%),$(QEMU_DIR)/an386/$(t).elf $(QEMU_DIR)/an385/$(t).elf)
+# test_mekf takes ~50 s emulated on the M4F and > 5 min on the soft-float M3 (it does not
+# shorten its loops under OM_TEST_QUICK): the M3 run of it only with `make test-qemu QEMU_FULL=1`.
+QEMU_SLOW_an385 := $(if $(QEMU_FULL),,test_mekf)
+QEMU_T386 := $(QEMU_TESTS:test/unit/%.c=%)
+QEMU_T385 := $(filter-out $(QEMU_SLOW_an385),$(QEMU_TESTS:test/unit/%.c=%))
+QEMU_ELF := $(QEMU_T386:%=$(QEMU_DIR)/an386/%.elf) $(QEMU_T385:%=$(QEMU_DIR)/an385/%.elf)
 test-qemu: $(QEMU_ELF) $(QEMU_DIR)/bench.elf
-	@test/qemu/run.sh $(foreach t,$(QEMU_TESTS:test/unit/%.c=%),mps2-an386:$(QEMU_DIR)/an386/$(t).elf mps2-an385:$(QEMU_DIR)/an385/$(t).elf) \
-	  mps2-an386:$(QEMU_DIR)/bench.elf | tee $(QEMU_DIR)/test-qemu.log; exit $${PIPESTATUS[0]}
+	@$(if $(QEMU_SLOW_an385),echo "test-qemu: not run on mps2-an385 (soft float, too slow emulated): $(QEMU_SLOW_an385); QEMU_FULL=1 runs it";) \
+	 QEMU_TIMEOUT=$(if $(QEMU_FULL),900,150) test/qemu/run.sh $(QEMU_T386:%=mps2-an386:$(QEMU_DIR)/an386/%.elf) \
+	  $(QEMU_T385:%=mps2-an385:$(QEMU_DIR)/an385/%.elf) mps2-an386:$(QEMU_DIR)/bench.elf | tee $(QEMU_DIR)/test-qemu.log; \
+	 exit $${PIPESTATUS[0]}
