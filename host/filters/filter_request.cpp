@@ -12,6 +12,7 @@ std::vector<om::ParamDef> params(om_request_config &c)
         om::param_real("memory_s", &c.memory_s, "fading-memory time constant tau, s"),
         om::param_real("weight_acc", &c.weight_acc, "trust in the measured vertical (0,1]: tilt tau = memory_s/weight_acc"),
         om::param_real("weight_mag", &c.weight_mag, "trust in the measured heading (0,1]: heading tau = memory_s/weight_mag"),
+        om::param_real("init_s", &c.init_s, "convergence phase: heading trust ramps 1 -> weight_mag, s"),
         om::param_real("acc_lp_tau_s", &c.acc_lp_tau_s, "earth-frame low-pass of the specific force, s (0 = off)"),
         om::param_real("acc_gate_m_s2", &c.acc_gate_m_s2, "gravity used while ||a|-g| <= gate, m/s^2"),
         om::param_real("mag_gate_rel", &c.mag_gate_rel, "field used while ||m|/B-1| <= gate"),

@@ -351,7 +351,7 @@ static int config_ok(const om_request_config *c)
 {
     return (c->frame == OM_FRAME_NED || c->frame == OM_FRAME_ENU) && (c->use_mag == 0 || c->use_mag == 1) &&
            c->memory_s > OM_R(0.0) && c->memory_s < OM_R(1e4) && c->weight_acc > OM_R(0.0) && c->weight_acc <= OM_R(1.0) &&
-           c->weight_mag > OM_R(0.0) && c->weight_mag <= OM_R(1.0) && c->acc_lp_tau_s >= OM_R(0.0) && c->acc_gate_m_s2 > OM_R(0.0) &&
+           c->weight_mag > OM_R(0.0) && c->weight_mag <= OM_R(1.0) && c->acc_lp_tau_s >= OM_R(0.0) && c->init_s >= OM_R(0.0) && c->acc_gate_m_s2 > OM_R(0.0) &&
            c->mag_gate_rel > OM_R(0.0) && c->mag_dip_gate_rad > OM_R(0.0) && c->field_tau_s > OM_R(0.0) &&
            (c->estimate_bias == 0 || c->estimate_bias == 1) && c->rest_gyro_rad_s > OM_R(0.0) &&
            c->rest_acc_m_s2 > OM_R(0.0) && c->rest_time_s >= OM_R(0.0) && c->bias_tau_s > OM_R(0.0) &&
@@ -379,6 +379,7 @@ void om_request_reset(om_request *f)
     f->bias = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
     f->acc_e = om_v3(OM_R(0.0), OM_R(0.0), -OM_GRAVITY_M_S2);
     f->rest_s = OM_R(0.0);
+    f->run_s = OM_R(0.0);
     f->field_ut = OM_R(0.0);
     f->dip_sin = OM_R(0.0);
     f->t_prev_us = 0u;
@@ -415,6 +416,7 @@ static void seed_b(om_request *f, om_quat q_ned)
     f->m = OM_R(1.0);
     f->lambda = OM_R(1.0);
     f->acc_e = om_v3(OM_R(0.0), OM_R(0.0), -OM_GRAVITY_M_S2);
+    f->run_s = OM_R(0.0);
     f->q = om_quat_canonical(q_ned);
     f->initialised = 1u;
 }
@@ -451,6 +453,7 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
     om_real dm = OM_R(0.0);
     om_vec3 acc_down, mag_u;
     om_mat3 rq;
+    om_real w_mag = f == NULL ? OM_R(0.0) : f->cfg.weight_mag;
     int acc_ok = 0, mag_ok = 0, partial = 0;
     uint32_t flags = 0u;
 
@@ -609,6 +612,11 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
      * measurement is missing or untrusted, the gyro-propagated estimate's own axis stands in
      * (a "hold" pseudo-observation), so the memory never decays onto a single direction and
      * K stays well conditioned. */
+    /* convergence phase: full heading trust at first, ramping down to weight_mag */
+    if (f->run_s < c->init_s) {
+        f->run_s += dt;
+        w_mag = c->weight_mag + (OM_R(1.0) - c->weight_mag) * om_clamp(OM_R(1.0) - f->run_s / c->init_s, OM_R(0.0), OM_R(1.0));
+    }
     {
         om_vec3 down_est = om_v3(rq.m[2][0], rq.m[2][1], rq.m[2][2]);
         om_vec3 down_b = acc_ok ? acc_down : down_est;
@@ -641,7 +649,7 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
                 partial = 1;
             } else if (om_v3_normalize(om_v3_sub(mag_u, om_v3_scale(down_b, sd)), OM_R(0.0), &h) == OM_OK) {
                 /* heading only: the levelled field pairs with magnetic north */
-                add_obs(db, &dm, h, om_v3(OM_R(1.0), OM_R(0.0), OM_R(0.0)), c->weight_mag);
+                add_obs(db, &dm, h, om_v3(OM_R(1.0), OM_R(0.0), OM_R(0.0)), w_mag);
                 heading_added = 1;
                 if (!f->have_field) {
                     f->field_ut = mn;
@@ -656,12 +664,12 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
         }
         /* heading: likewise the measured one with w_mag and the held one with 1 - w_mag
          * (heading time constant memory_s / w_mag); 6D and rejected fields hold it fully */
-        if (!heading_added || c->weight_mag < OM_R(1.0)) {
+        if (!heading_added || w_mag < OM_R(1.0)) {
             om_vec3 nb_ = om_v3(rq.m[0][0], rq.m[0][1], rq.m[0][2]);
             om_vec3 h;
             if (om_v3_normalize(om_v3_sub(nb_, om_v3_scale(down_b, om_v3_dot(nb_, down_b))), OM_R(0.1), &h) == OM_OK) {
                 add_obs(db, &dm, h, om_v3(OM_R(1.0), OM_R(0.0), OM_R(0.0)),
-                        heading_added ? OM_R(1.0) - c->weight_mag : OM_R(1.0));
+                        heading_added ? OM_R(1.0) - w_mag : OM_R(1.0));
             }
         }
     }

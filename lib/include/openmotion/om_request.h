@@ -44,6 +44,8 @@ typedef struct om_request_config {
                                     = memory_s / weight_acc (default 1) */
     om_real weight_mag;        /**< trust in the measured heading, (0, 1], likewise: heading time
                                     constant = memory_s / weight_mag (default 0.05: 20 s) */
+    om_real init_s;            /**< convergence phase after init/set_quat, s: the heading trust ramps
+                                    linearly from 1 down to weight_mag over it (default 5) */
     om_real acc_lp_tau_s;      /**< low-pass of the specific force in the earth frame, s: linear
                                     accelerations average out there, gravity does not (0 = raw) (default 3) */
     om_real acc_gate_m_s2;     /**< gravity used while | |a| - g | <= gate, m/s^2, on the low-passed
@@ -63,7 +65,7 @@ typedef struct om_request_config {
 
 #define OM_REQUEST_CONFIG_DEFAULT                                                          \
     {                                                                                      \
-        OM_FRAME_NED, 1, OM_R(1.0), OM_R(1.0), OM_R(0.05), OM_R(3.0), OM_R(1.0),            \
+        OM_FRAME_NED, 1, OM_R(1.0), OM_R(1.0), OM_R(0.05), OM_R(5.0), OM_R(3.0), OM_R(1.0), \
             OM_R(0.15), OM_R(0.14), OM_R(20.0), 1, OM_R(0.035), OM_R(0.25), OM_R(0.5),     \
             OM_R(2.0), OM_R(0.1), OM_R(0.25), 8                                            \
     }
@@ -90,6 +92,7 @@ typedef struct om_request {
     om_vec3 bias;         /* gyro bias estimate, rad/s */
     om_vec3 acc_e;        /* earth-frame low-passed specific force, NED, m/s^2 */
     om_real rest_s;       /* time at rest so far */
+    om_real run_s;        /* time since init (saturates at init_s) */
     om_real field_ut;     /* learned field magnitude */
     om_real dip_sin;      /* learned sin(dip) */
     uint32_t t_prev_us;

@@ -1,0 +1,83 @@
+// test_request_broad.cpp - REQUEST with its defaults on the ten shared BROAD trials: 9D total
+// RMSE and 6D inclination (BROAD metrics), and what the optional rest-based gyro bias buys.
+// Skipped when $OM_SHARED/data/broad is absent.
+//
+// Measured (float, 2026-12-13): 9D mean total 2.14 deg (bias estimate off: 4.05 deg), 6D mean
+// inclination 0.83 deg; per trial in MEASURED. Bounds: mean <= measured + 0.15 deg (tuning
+// changes that mattered moved the mean by >= 0.1 deg); per trial <= 1.25 x measured + 0.3 deg.
+// Under OM_TEST_QUICK (double, sanitizers) three trials run, per-trial bounds only.
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+
+#include "common/broad.hpp"
+#include "om_test.h"
+
+namespace {
+
+struct Measured {
+    const char *prefix;
+    double total_9d, incl_6d;
+};
+const Measured MEASURED[] = {
+    {"01_", 1.40, 0.51}, {"06_", 1.80, 0.80}, {"08_", 3.12, 1.36}, {"10_", 1.50, 0.42}, {"15_", 2.25, 0.50},
+    {"21_", 4.24, 1.58}, {"24_", 1.35, 0.65}, {"26_", 1.57, 0.59}, {"28_", 2.05, 1.12}, {"32_", 2.01, 0.74},
+};
+const double MEAN_TOTAL_9D = 2.14, MEAN_INCL_6D = 0.83, MEAN_TOTAL_NOBIAS = 4.05;
+
+const Measured *measured_for(const std::string &path)
+{
+    std::string base = path.substr(path.rfind('/') + 1);
+    for (const auto &m : MEASURED)
+        if (base.compare(0, std::strlen(m.prefix), m.prefix) == 0) return &m;
+    return nullptr;
+}
+
+void test_request_broad_accuracy_and_bias_benefit()
+{
+    std::vector<std::string> files = om::broad_files();
+    if (files.empty()) OM_SKIP("no shared BROAD data ($OM_SHARED/data/broad)");
+    bool quick = std::getenv("OM_TEST_QUICK") != nullptr;
+    if (quick) files.resize(3);
+    double s9 = 0, s6 = 0, snb = 0;
+    for (const auto &path : files) {
+        om::Log log;
+        std::string err;
+        OM_CHECK(om::read_log(path, log, err));
+        const Measured *m = measured_for(path);
+        OM_CHECK(m != nullptr);
+        if (!m) continue;
+        om::FilterOptions o;
+        om::Scores a = om::run_and_score("request", log, o, err);
+        o.use_mag = false;
+        om::Scores b = om::run_and_score("request", log, o, err);
+        std::printf("  %-44s 9D total %5.2f  6D incl %5.2f\n", path.substr(path.rfind('/') + 1).c_str(), a.total_deg,
+                    b.inclination_deg);
+        OM_CHECK_LE(a.total_deg, 1.25 * m->total_9d + 0.3);
+        OM_CHECK_LE(b.inclination_deg, 1.25 * m->incl_6d + 0.3);
+        s9 += a.total_deg;
+        s6 += b.inclination_deg;
+        if (!quick) {
+            om::FilterOptions nb;
+            nb.params.emplace_back("estimate_bias", "0");
+            snb += om::run_and_score("request", log, nb, err).total_deg;
+        }
+    }
+    if (!quick) {
+        double n = static_cast<double>(files.size());
+        std::printf("  mean: 9D total %.2f (without bias estimate %.2f), 6D incl %.2f\n", s9 / n, snb / n, s6 / n);
+        OM_CHECK_LE(s9 / n, MEAN_TOTAL_9D + 0.15);
+        OM_CHECK_LE(s6 / n, MEAN_INCL_6D + 0.15);
+        /* the optional bias estimate must keep paying for itself */
+        OM_CHECK_LE(s9 / n + 1.0, snb / n);
+        OM_CHECK_LE(MEAN_TOTAL_NOBIAS - 0.5, snb / n);
+    }
+}
+
+}  // namespace
+
+int main()
+{
+    OM_RUN(test_request_broad_accuracy_and_bias_benefit);
+    OM_TEST_END("test_request_broad");
+}
