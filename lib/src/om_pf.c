@@ -55,6 +55,13 @@ static om_vec3 normal3(om_rng *r, om_real s)
    attitude noise). Halves the normal draws per particle and step. */
 #define BRW_BLOCK_S OM_R(0.1)
 
+/* a^T P b for the packed symmetric P {00, 01, 02, 11, 12, 22} */
+static om_real quad3(const om_real P[6], om_vec3 a, om_vec3 b)
+{
+    return a.x * (P[0] * b.x + P[1] * b.y + P[2] * b.z) + a.y * (P[1] * b.x + P[3] * b.y + P[4] * b.z) +
+           a.z * (P[2] * b.x + P[4] * b.y + P[5] * b.z);
+}
+
 static int pos_finite(om_real x) { return om_isfinite(x) && x > OM_R(0.0); }
 
 static void inc(uint32_t *c)
@@ -497,12 +504,9 @@ om_status om_pf_update(om_pf *f, const om_imu_sample *s)
             h1 = om_v3_cross(e1, up);
             h2 = om_v3_cross(e2, up);
             /* S = H P H^T + var I, P packed {00,01,02,11,12,22} */
-            s00 = h1.x * (P[0] * h1.x + P[1] * h1.y + P[2] * h1.z) + h1.y * (P[1] * h1.x + P[3] * h1.y + P[4] * h1.z) +
-                  h1.z * (P[2] * h1.x + P[4] * h1.y + P[5] * h1.z) + av.var;
-            s01 = h1.x * (P[0] * h2.x + P[1] * h2.y + P[2] * h2.z) + h1.y * (P[1] * h2.x + P[3] * h2.y + P[4] * h2.z) +
-                  h1.z * (P[2] * h2.x + P[4] * h2.y + P[5] * h2.z);
-            s11 = h2.x * (P[0] * h2.x + P[1] * h2.y + P[2] * h2.z) + h2.y * (P[1] * h2.x + P[3] * h2.y + P[4] * h2.z) +
-                  h2.z * (P[2] * h2.x + P[4] * h2.y + P[5] * h2.z) + av.var;
+            s00 = quad3(P, h1, h1) + av.var;
+            s01 = quad3(P, h1, h2);
+            s11 = quad3(P, h2, h2) + av.var;
             afl = om_attobs_nis_gate(om_attobs_nis2(om_v3_dot(e1, av.u), om_v3_dot(e2, av.u), s00, s01, s11),
                                      cfg->acc_nis_gate);
             if (afl != 0u) {
@@ -540,9 +544,7 @@ om_status om_pf_update(om_pf *f, const om_imu_sample *s)
         }
         if (mfl == 0u) {
             const om_real *P = f->patt;
-            om_real pdd = down.x * (P[0] * down.x + P[1] * down.y + P[2] * down.z) +
-                          down.y * (P[1] * down.x + P[3] * down.y + P[4] * down.z) +
-                          down.z * (P[2] * down.x + P[4] * down.y + P[5] * down.z);
+            om_real pdd = quad3(P, down, down);
             om_real tilt = OM_R(0.5) * (P[0] + P[3] + P[5] - pdd);
             if (om_attobs_mag_heading(&cfg->obs, qp, s->mag_ut, tilt, &hd) != OM_OK) {
                 mfl = OM_ATTOBS_DEGEN;
