@@ -82,6 +82,7 @@ void om_usque_reset(om_usque *f)
     f->last_gyro = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
     f->t_prev = 0;
     f->acc_nis_s = f->mag_nis_s = f->mag_clean_s = f->mag_dt_s = f->rest_s = f->rest_win_s = OM_R(0.0);
+    f->relearn_s = OM_R(0.0);
     f->rest_sum = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
     f->flags = 0;
     f->acc_lp = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
@@ -526,6 +527,10 @@ om_status om_usque_update(om_usque *f, const om_imu_sample *s)
     /* ---- magnetometer: field gates at the predicted attitude, hold-off, heading ---- */
     f->mag_dt_s += dt;
     use_mag = 0;
+    if (f->relearn_s > OM_R(0.0)) {
+        f->relearn_s -= dt;
+        om_attobs_field_reset(&f->field);
+    }
     if (have_mag) {
         mfl = mag_check_learn(f, q0p, s->mag_ut, f->mag_dt_s, &mv);
         if (mfl & (OM_ATTOBS_MAG_NORM | OM_ATTOBS_MAG_DIP)) {
@@ -778,6 +783,9 @@ om_status om_usque_update(om_usque *f, const om_imu_sample *s)
         for (i = 0; i < 3; i++)
             if (f->P[i][i] < r2) f->P[i][i] = r2;
         f->acc_nis_s = OM_R(0.0);
+        /* the field's dip was learned with the wrong tilt: learn it again once the tilt has
+         * had time to converge (the field is forgotten for the next 2 recover_s) */
+        f->relearn_s = OM_R(2.0) * c->recover_s;
         f->stats.recoveries++;
         f->flags |= OM_USQUE_RECOVER;
     }

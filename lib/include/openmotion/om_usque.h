@@ -134,7 +134,7 @@ typedef struct om_usque {
     om_vec3 last_gyro;
     uint32_t t_prev;
     om_vec3 rest_sum;                            /* rest: sum of gyro x dt in the window */
-    om_real acc_nis_s, mag_nis_s, mag_clean_s, mag_dt_s, rest_s, rest_win_s;
+    om_real acc_nis_s, mag_nis_s, mag_clean_s, mag_dt_s, rest_s, rest_win_s, relearn_s;
     uint32_t flags;
     uint8_t have_t, inited, fail_prev, have_lp;
     om_usque_stats stats;

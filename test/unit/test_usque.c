@@ -1,0 +1,434 @@
+/* test_usque.c - USQUE (om_usque.h): input contract, fault handling, convergence. */
+#include <string.h>
+
+#include "om_test.h"
+#include "openmotion/om_math.h"
+#include "openmotion/om_usque.h"
+
+/* ---- a tiny deterministic generator (no simulator in C unit tests) ---------------- */
+typedef struct gen {
+    om_quat q;       /* truth, sensor-to-NED */
+    uint32_t t_us;
+    uint32_t seed;
+    om_vec3 bias;    /* true gyro bias */
+    double t;
+} gen;
+
+static om_real urand(gen *g) /* uniform in [-1, 1) */
+{
+    g->seed = g->seed * 1664525u + 1013904223u;
+    return (om_real)((double)(g->seed >> 8) / 8388608.0 - 1.0);
+}
+
+#define DT_US 10000u /* 100 Hz */
+#define FIELD_UT OM_R(50.0)
+#define DIP_RAD OM_R(1.0472) /* 60 deg */
+
+static void gen_init(gen *g, om_quat q0, om_vec3 bias)
+{
+    g->q = q0;
+    g->t_us = 1000u;
+    g->seed = 12345u;
+    g->bias = bias;
+    g->t = 0.0;
+}
+
+static om_vec3 gen_rate(const gen *g)
+{
+    double t = g->t;
+    return om_v3((om_real)(0.3 * sin(0.5 * t)), (om_real)(0.2 * cos(0.3 * t)), (om_real)(0.4 * sin(0.2 * t + 1.0)));
+}
+
+/* next sample: all three sensors, small noise (0.02 m/s^2, 0.2 uT, 1e-3 rad/s) */
+static om_imu_sample gen_next(gen *g)
+{
+    om_imu_sample s;
+    om_vec3 w = gen_rate(g);
+    g->q = om_quat_integrate(g->q, w, OM_R(0.01));
+    g->t += 0.01;
+    g->t_us += DT_US;
+    s.t_us = g->t_us;
+    s.has = OM_HAS_GYRO | OM_HAS_ACC | OM_HAS_MAG;
+    s.gyro_rad_s = om_v3(w.x + g->bias.x + OM_R(1e-3) * urand(g), w.y + g->bias.y + OM_R(1e-3) * urand(g),
+                         w.z + g->bias.z + OM_R(1e-3) * urand(g));
+    s.acc_m_s2 = om_quat_rotate_inv(g->q, om_v3(OM_R(0.0), OM_R(0.0), -OM_GRAVITY_M_S2));
+    s.acc_m_s2 = om_v3(s.acc_m_s2.x + OM_R(0.02) * urand(g), s.acc_m_s2.y + OM_R(0.02) * urand(g),
+                       s.acc_m_s2.z + OM_R(0.02) * urand(g));
+    s.mag_ut = om_quat_rotate_inv(g->q, om_v3(FIELD_UT * om_cos(DIP_RAD), OM_R(0.0), FIELD_UT * om_sin(DIP_RAD)));
+    s.mag_ut = om_v3(s.mag_ut.x + OM_R(0.2) * urand(g), s.mag_ut.y + OM_R(0.2) * urand(g),
+                     s.mag_ut.z + OM_R(0.2) * urand(g));
+    return s;
+}
+
+static om_real quat_err_deg(const om_usque *f, om_quat truth_ned)
+{
+    return om_quat_angle(om_quat_to_ned(om_usque_get_quat(f), f->cfg.frame), truth_ned) * OM_RAD2DEG;
+}
+
+/* inclination part of the earth-frame error (BROAD definition) */
+static om_real incl_err_deg(const om_usque *f, om_quat truth_ned)
+{
+    om_quat d = om_quat_mul(om_quat_to_ned(om_usque_get_quat(f), f->cfg.frame), om_quat_conj(truth_ned));
+    return OM_R(2.0) * om_atan2(om_sqrt(d.x * d.x + d.y * d.y), om_sqrt(d.w * d.w + d.z * d.z)) * OM_RAD2DEG;
+}
+
+static int same_state(const om_usque *a, const om_usque *b)
+{
+    om_real pa[36], pb[36];
+    om_quat qa = om_usque_get_quat(a), qb = om_usque_get_quat(b);
+    om_vec3 ba = om_usque_get_bias(a), bb = om_usque_get_bias(b);
+    om_usque_get_covariance(a, pa);
+    om_usque_get_covariance(b, pb);
+    return memcmp(&qa, &qb, sizeof qa) == 0 && memcmp(&ba, &bb, sizeof ba) == 0 && memcmp(pa, pb, sizeof pa) == 0;
+}
+
+static int state_finite(const om_usque *f)
+{
+    om_real p[36];
+    int i;
+    om_quat q = om_usque_get_quat(f);
+    om_usque_get_covariance(f, p);
+    for (i = 0; i < 36; i++)
+        if (!om_isfinite(p[i])) return 0;
+    return om_quat_isfinite(q) && om_v3_isfinite(om_usque_get_bias(f)) &&
+           om_fabs(om_quat_norm(q) - OM_R(1.0)) < OM_R(1e-5);
+}
+
+static om_usque make(int use_mag)
+{
+    om_usque f;
+    om_usque_config c = OM_USQUE_CONFIG_DEFAULT;
+    c.use_mag = use_mag;
+    if (om_usque_init(&f, &c) != OM_OK) printf("  init failed\n");
+    return f;
+}
+
+static void run(om_usque *f, gen *g, int n)
+{
+    int i;
+    for (i = 0; i < n; i++) {
+        om_imu_sample s = gen_next(g);
+        {
+            om_status r = om_usque_update(f, &s);
+            (void)r;
+        }
+    }
+}
+
+/* ---- tests ------------------------------------------------------------------------ */
+
+static void test_usque_config_validation(void)
+{
+    om_usque f;
+    om_usque_config c = OM_USQUE_CONFIG_DEFAULT;
+    OM_CHECK(om_usque_init(&f, &c) == OM_OK);
+    OM_CHECK(om_usque_init(NULL, &c) == OM_E_ARG);
+    OM_CHECK(om_usque_init(&f, NULL) == OM_E_ARG);
+#define BAD(field, val)                                   \
+    do {                                                  \
+        om_usque_config b = OM_USQUE_CONFIG_DEFAULT;      \
+        b.field = val;                                    \
+        OM_CHECK(om_usque_init(&f, &b) == OM_E_ARG);      \
+    } while (0)
+    BAD(sigma_v_rad_s, OM_R(0.0));
+    BAD(sigma_v_rad_s, OM_R(-1.0));
+    BAD(sigma_u_rad_s2, (om_real)NAN);
+    BAD(sigma_rel_sqrt_s, OM_R(-0.1));
+    BAD(obs.sigma_acc_m_s2, OM_R(0.0));
+    BAD(obs.sigma_mag_ut, (om_real)INFINITY);
+    BAD(acc_tau_s, OM_R(-1.0));
+    BAD(grp_a, OM_R(1.5));
+    BAD(grp_a, OM_R(-0.1));
+    BAD(grp_f, OM_R(-1.0));
+    BAD(lambda, OM_R(-1.0));
+    BAD(p0_att_rad, OM_R(0.0));
+    BAD(p0_bias_rad_s, OM_R(2.0));
+    BAD(max_dt_s, OM_R(0.0));
+    BAD(nis_acc, OM_R(0.0));
+    BAD(use_mag, 2);
+    BAD(frame, (om_frame)7);
+    BAD(recover_s, OM_R(0.0));
+#undef BAD
+    /* a valid non-default GRP pair is accepted (a = 0: f = 2 gives the Gibbs-like GRP) */
+    c.grp_a = OM_R(0.0);
+    c.grp_f = OM_R(2.0);
+    OM_CHECK(om_usque_init(&f, &c) == OM_OK);
+}
+
+static void test_usque_waits_for_acc_before_init(void)
+{
+    om_usque f = make(1);
+    gen g;
+    om_imu_sample s;
+    gen_init(&g, om_quat_identity(), om_v3(0, 0, 0));
+    s = gen_next(&g);
+    s.has = OM_HAS_GYRO | OM_HAS_MAG;
+    OM_CHECK(om_usque_update(&f, &s) == OM_E_NODATA);
+    s = gen_next(&g);
+    s.has = OM_HAS_GYRO | OM_HAS_ACC; /* 9D also waits for the magnetometer */
+    OM_CHECK(om_usque_update(&f, &s) == OM_E_NODATA);
+    s = gen_next(&g);
+    OM_CHECK(om_usque_update(&f, &s) == OM_OK);
+    OM_CHECK((om_usque_get_flags(&f) & OM_USQUE_INIT) != 0u);
+    /* the TRIAD initialisation is exact up to the 0.02 m/s^2 / 0.2 uT noise: < 0.5 deg */
+    OM_CHECK_LE(quat_err_deg(&f, g.q), 0.5);
+}
+
+static void test_usque_rejects_nan_gyro(void)
+{
+    om_usque f = make(1), ref;
+    gen g;
+    om_imu_sample s;
+    om_usque_stats st;
+    gen_init(&g, om_quat_identity(), om_v3(0, 0, 0));
+    run(&f, &g, 50);
+    ref = f;
+    s = gen_next(&g);
+    s.gyro_rad_s.y = (om_real)NAN;
+    OM_CHECK(om_usque_update(&f, &s) == OM_E_INPUT);
+    OM_CHECK(same_state(&f, &ref));
+    s.gyro_rad_s.y = (om_real)INFINITY;
+    OM_CHECK(om_usque_update(&f, &s) == OM_E_INPUT);
+    OM_CHECK(same_state(&f, &ref));
+    om_usque_get_stats(&f, &st);
+    OM_CHECK(st.input_rejected == 2u);
+}
+
+/* A reading that is NaN, Inf or zero must act exactly as if that sensor had no reading in
+ * that sample (the state and covariance are not touched by it), and a sample with a NaN gyro
+ * exactly as if the sample had been skipped. Run B gets the same data with those readings
+ * marked absent / those samples dropped; A and B must stay bit-identical. */
+static void test_usque_bad_vectors_equal_skipped_readings(void)
+{
+    om_usque a = make(1), b = make(1);
+    gen g;
+    int k, bad_reads = 0;
+    om_usque_stats st;
+    gen_init(&g, om_quat_from_euler(OM_R(0.3), OM_R(-0.2), OM_R(1.0)), om_v3(OM_R(0.01), OM_R(-0.02), OM_R(0.005)));
+    for (k = 0; k < 3000; k++) {
+        om_imu_sample s = gen_next(&g), sb = s;
+        om_status ra, rb;
+        int kind = -1;
+        if (k > 5 && k % 97 == 0) kind = (k / 97) % 7;
+        switch (kind) {
+        case 0: s.acc_m_s2.x = (om_real)NAN; sb.has &= (uint8_t)~OM_HAS_ACC; break;
+        case 1: s.acc_m_s2.z = (om_real)-INFINITY; sb.has &= (uint8_t)~OM_HAS_ACC; break;
+        case 2: s.acc_m_s2 = om_v3(0, 0, 0); sb.has &= (uint8_t)~OM_HAS_ACC; break;
+        case 3: s.mag_ut.y = (om_real)NAN; sb.has &= (uint8_t)~OM_HAS_MAG; break;
+        case 4: s.mag_ut = om_v3(0, 0, 0); sb.has &= (uint8_t)~OM_HAS_MAG; break;
+        case 5: s.mag_ut.x = (om_real)INFINITY; s.acc_m_s2.y = (om_real)NAN;
+                sb.has &= (uint8_t)~(OM_HAS_MAG | OM_HAS_ACC); break;
+        case 6: s.gyro_rad_s.z = (om_real)NAN; break; /* B skips the whole sample */
+        default: break;
+        }
+        ra = om_usque_update(&a, &s);
+        if (kind == 6) {
+            OM_CHECK(ra == OM_E_INPUT);
+        } else {
+            rb = om_usque_update(&b, &sb);
+            if (kind >= 0) {
+                bad_reads++;
+                OM_CHECK(ra == OM_PARTIAL);
+                OM_CHECK((om_usque_get_flags(&a) & (OM_USQUE_REJECT_ACC | OM_USQUE_REJECT_MAG)) != 0u);
+            } else {
+                OM_CHECK(ra == rb);
+            }
+        }
+        if (!same_state(&a, &b) || !state_finite(&a)) {
+            printf("  diverged from the skipping run at sample %d (kind %d)\n", k, kind);
+            OM_CHECK(0);
+            break;
+        }
+    }
+    om_usque_get_stats(&a, &st);
+    OM_CHECK(st.obs.acc_invalid + st.obs.mag_invalid >= (uint32_t)bad_reads);
+    /* still tracking: static-field 9D with 1e-3 rad/s gyro noise settles well below 2 deg */
+    OM_CHECK_LE(quat_err_deg(&a, g.q), 2.0);
+}
+
+/* bad vectors at every step must never make the output non-finite */
+static void test_usque_survives_garbage_every_step(void)
+{
+    om_usque f = make(1);
+    gen g;
+    int k;
+    gen_init(&g, om_quat_identity(), om_v3(0, 0, 0));
+    run(&f, &g, 20);
+    for (k = 0; k < 500; k++) {
+        om_imu_sample s = gen_next(&g);
+        om_real junk[4] = {(om_real)NAN, (om_real)INFINITY, (om_real)-INFINITY, OM_R(1e30)};
+        s.acc_m_s2 = om_v3(junk[k % 4], OM_R(1.0), junk[(k + 1) % 4]);
+        s.mag_ut = om_v3(junk[(k + 2) % 4], junk[(k + 3) % 4], OM_R(0.0));
+        if (k % 3 == 0) s.gyro_rad_s.x = junk[k % 4];
+        {
+            om_status r = om_usque_update(&f, &s);
+            (void)r;
+        }
+        if (!state_finite(&f)) {
+            printf("  non-finite state after garbage sample %d\n", k);
+            OM_CHECK(0);
+            break;
+        }
+    }
+}
+
+static void test_usque_bad_dt_rejected_and_timing_restarts(void)
+{
+    om_usque f = make(1), ref;
+    gen g;
+    om_imu_sample s;
+    gen_init(&g, om_quat_identity(), om_v3(0, 0, 0));
+    run(&f, &g, 30);
+    ref = f;
+    s = gen_next(&g);
+    s.t_us = f.t_prev; /* dt == 0 */
+    OM_CHECK(om_usque_update(&f, &s) == OM_E_INPUT);
+    OM_CHECK(same_state(&f, &ref));
+    s.t_us = f.t_prev - 5000u; /* backwards: wraps to a huge dt */
+    OM_CHECK(om_usque_update(&f, &s) == OM_E_INPUT);
+    OM_CHECK(same_state(&f, &ref));
+    s.t_us = f.t_prev + 2000000u; /* 2 s > max_dt 0.5 s */
+    OM_CHECK(om_usque_update(&f, &s) == OM_E_INPUT);
+    OM_CHECK(same_state(&f, &ref));
+    /* timing restarted at that sample: the next regular one is accepted */
+    g.t_us = s.t_us;
+    s = gen_next(&g);
+    OM_CHECK(om_usque_update(&f, &s) >= 0);
+    OM_CHECK(state_finite(&f));
+}
+
+/* A covariance that is not positive definite (set on purpose) makes the sigma-point Cholesky
+ * fail: the step is aborted with quaternion, bias and covariance exactly as before. */
+static void test_usque_cholesky_failure_restores_state(void)
+{
+    om_usque f = make(1), ref;
+    gen g;
+    om_imu_sample s;
+    om_usque_stats st;
+    om_real p[36];
+    int i;
+    gen_init(&g, om_quat_identity(), om_v3(0, 0, 0));
+    run(&f, &g, 100);
+    om_usque_get_covariance(&f, p);
+    p[0 * 6 + 1] = p[1 * 6 + 0] = OM_R(3.0) * om_sqrt(p[0] * p[7]); /* |corr| = 3 > 1 */
+    OM_CHECK(om_usque_set_covariance(&f, p) == OM_OK);
+    ref = f;
+    s = gen_next(&g);
+    OM_CHECK(om_usque_update(&f, &s) == OM_E_NUMERIC);
+    OM_CHECK((om_usque_get_flags(&f) & OM_USQUE_NUMERIC) != 0u);
+    OM_CHECK(same_state(&f, &ref));
+    om_usque_get_stats(&f, &st);
+    OM_CHECK(st.numeric_fail == 1u);
+    /* the same bad P fails again; after the second failure in a row the covariance is
+     * reset to its (valid) diagonal, and the filter carries on */
+    s = gen_next(&g);
+    OM_CHECK(om_usque_update(&f, &s) == OM_E_NUMERIC);
+    om_usque_get_stats(&f, &st);
+    OM_CHECK(st.cov_resets == 1u);
+    for (i = 0; i < 500; i++) {
+        s = gen_next(&g);
+        OM_CHECK(om_usque_update(&f, &s) >= 0);
+    }
+    OM_CHECK(state_finite(&f));
+    OM_CHECK_LE(quat_err_deg(&f, g.q), 2.0);
+    /* set_covariance refuses what cannot be a covariance */
+    p[1] = OM_R(0.5);
+    OM_CHECK(om_usque_set_covariance(&f, p) == OM_E_ARG); /* asymmetric */
+    p[1] = p[6];
+    p[0] = OM_R(-1.0);
+    OM_CHECK(om_usque_set_covariance(&f, p) == OM_E_ARG); /* negative variance */
+}
+
+/* 180 deg initial error (caller-given attitude upside down): the innovation gate refuses the
+ * gravity readings, the persistent refusal re-opens the covariance, and the unscented update
+ * brings the estimate back. */
+static void test_usque_converges_from_upside_down(void)
+{
+    int use_mag;
+    for (use_mag = 0; use_mag <= 1; use_mag++) {
+        om_usque f = make(use_mag);
+        gen g;
+        om_imu_sample s;
+        om_usque_stats st;
+        om_quat q0 = om_quat_from_euler(OM_R(0.2), OM_R(0.1), OM_R(0.5));
+        gen_init(&g, q0, om_v3(0, 0, 0));
+        OM_CHECK(om_usque_set_quat(&f, om_quat_mul(q0, om_quat_from_rotvec(om_v3(OM_PI, 0, 0)))) == OM_OK);
+        s = gen_next(&g);
+        {
+            om_status r = om_usque_update(&f, &s);
+            (void)r;
+        }
+        OM_CHECK_LE(150.0, incl_err_deg(&f, g.q));
+        run(&f, &g, 6000); /* 60 s */
+        om_usque_get_stats(&f, &st);
+        printf("  %s: after 60 s incl %.3f deg, total %.3f deg, %u recoveries, mag norm %u dip %u nis %u degen %u\n", use_mag ? "9D" : "6D",
+               (double)incl_err_deg(&f, g.q), (double)quat_err_deg(&f, g.q), st.recoveries, st.obs.mag_norm, st.obs.mag_dip, st.obs.mag_nis, st.obs.mag_degenerate);
+        OM_CHECK_LE(incl_err_deg(&f, g.q), 1.0);
+        if (use_mag) OM_CHECK_LE(quat_err_deg(&f, g.q), 3.0);
+        OM_CHECK(state_finite(&f));
+    }
+}
+
+/* accelerometer at 1/2, magnetometer at 1/10 of the gyro rate, through the has bits */
+static void test_usque_multirate_tracks(void)
+{
+    om_usque f = make(1);
+    gen g;
+    int k;
+    gen_init(&g, om_quat_from_euler(OM_R(-0.4), OM_R(0.3), OM_R(2.0)), om_v3(OM_R(0.01), 0, OM_R(-0.01)));
+    for (k = 0; k < 6000; k++) {
+        om_imu_sample s = gen_next(&g);
+        om_status r;
+        if (k > 0 && k % 2) s.has &= (uint8_t)~OM_HAS_ACC;
+        if (k > 0 && k % 10) s.has &= (uint8_t)~OM_HAS_MAG;
+        r = om_usque_update(&f, &s);
+        if (k > 0) OM_CHECK(r >= 0); /* absent readings are not rejections */
+    }
+    OM_CHECK_LE(quat_err_deg(&f, g.q), 2.0);
+}
+
+/* a constant gyro bias is learned: 0.02 rad/s per axis, 2 minutes of rotation */
+static void test_usque_estimates_gyro_bias(void)
+{
+    om_usque f = make(1);
+    gen g;
+    om_vec3 b, e;
+    gen_init(&g, om_quat_identity(), om_v3(OM_R(0.02), OM_R(-0.02), OM_R(0.015)));
+    run(&f, &g, 12000);
+    b = om_usque_get_bias(&f);
+    e = om_v3_sub(b, g.bias);
+    printf("  bias error %.5f %.5f %.5f rad/s\n", (double)e.x, (double)e.y, (double)e.z);
+    /* 1e-3 rad/s gyro noise, 120 s of observability through rotation: ~1e-4 achievable;
+     * 2e-3 rad/s (10% of the bias) is a loose bound that still fails without estimation */
+    OM_CHECK_LE(om_v3_norm(e), 2e-3);
+}
+
+static void test_usque_enu_frame_is_ned_rotated(void)
+{
+    om_usque n = make(1), e;
+    om_usque_config c = OM_USQUE_CONFIG_DEFAULT;
+    gen g1, g2;
+    c.frame = OM_FRAME_ENU;
+    OM_CHECK(om_usque_init(&e, &c) == OM_OK);
+    gen_init(&g1, om_quat_identity(), om_v3(0, 0, 0));
+    gen_init(&g2, om_quat_identity(), om_v3(0, 0, 0));
+    run(&n, &g1, 500);
+    run(&e, &g2, 500);
+    OM_CHECK_LE(om_quat_angle(om_quat_from_ned(om_usque_get_quat(&n), OM_FRAME_ENU), om_usque_get_quat(&e)), 1e-5);
+}
+
+int main(void)
+{
+    OM_RUN(test_usque_config_validation);
+    OM_RUN(test_usque_waits_for_acc_before_init);
+    OM_RUN(test_usque_rejects_nan_gyro);
+    OM_RUN(test_usque_bad_vectors_equal_skipped_readings);
+    OM_RUN(test_usque_survives_garbage_every_step);
+    OM_RUN(test_usque_bad_dt_rejected_and_timing_restarts);
+    OM_RUN(test_usque_cholesky_failure_restores_state);
+    OM_RUN(test_usque_converges_from_upside_down);
+    OM_RUN(test_usque_multirate_tracks);
+    OM_RUN(test_usque_estimates_gyro_bias);
+    OM_RUN(test_usque_enu_frame_is_ned_rotated);
+    OM_TEST_END("test_usque");
+}
