@@ -321,12 +321,17 @@ static om_status numeric_abort(om_usque *f)
 
 static int vec_ok(om_vec3 v) { return om_v3_isfinite(v) && om_v3_dot(v, v) > OM_R(1e-12); }
 
-/* learn the field from a valid magnetometer reading at attitude q (om_attobs gates inside) */
-static uint32_t mag_check_learn(om_usque *f, om_quat q, om_vec3 mag, om_real dt_mag, om_attobs_vec *mv)
+/* check a valid magnetometer reading at attitude q against the learned field (om_attobs gates)
+ * and learn from it. The first field is only learned once the tilt is known well enough for
+ * its dip to mean something (tilt sigma below a third of the dip gate): a dip learned with a
+ * wrong tilt would gate out every later reading. */
+static uint32_t mag_check_learn(om_usque *f, om_quat q, om_vec3 mag, om_real dt_mag, om_real tilt_var,
+                                om_attobs_vec *mv)
 {
-    om_real dip = OM_R(0.0);
+    om_real dip = OM_R(0.0), g3 = f->cfg.obs.mag_dip_gate_rad / OM_R(3.0);
     uint32_t fl = om_attobs_mag(&f->cfg.obs, &f->field, mag, om_attobs_up(q), mv, &dip);
-    om_attobs_field_learn(&f->field, &f->cfg.obs, fl, mv->norm, dip, dt_mag, f->cfg.field_relearn_s);
+    if (om_attobs_field_valid(&f->field) || tilt_var < g3 * g3)
+        om_attobs_field_learn(&f->field, &f->cfg.obs, fl, mv->norm, dip, dt_mag, f->cfg.field_relearn_s);
     return fl;
 }
 
@@ -384,7 +389,7 @@ om_status om_usque_update(om_usque *f, const om_imu_sample *s)
         f->q = om_quat_normalize(q0);
         set_p0(f);
         f->bias[0] = f->bias[1] = f->bias[2] = OM_R(0.0);
-        if (have_mag) (void)mag_check_learn(f, f->q, s->mag_ut, OM_R(0.0), &mv);
+        if (have_mag) (void)mag_check_learn(f, f->q, s->mag_ut, OM_R(0.0), f->P[0][0], &mv);
         f->acc_lp = s->acc_m_s2;
         f->have_lp = 1;
         f->inited = 1;
@@ -398,7 +403,7 @@ om_status om_usque_update(om_usque *f, const om_imu_sample *s)
         f->have_t = 1;
         f->t_prev = s->t_us;
         if (s->has & OM_HAS_GYRO) f->last_gyro = s->gyro_rad_s;
-        if (have_mag) (void)mag_check_learn(f, f->q, s->mag_ut, OM_R(0.0), &mv);
+        if (have_mag) (void)mag_check_learn(f, f->q, s->mag_ut, OM_R(0.0), f->P[0][0], &mv);
         return ret;
     }
     dt = (om_real)(uint32_t)(s->t_us - f->t_prev) * OM_R(1e-6);
@@ -532,7 +537,13 @@ om_status om_usque_update(om_usque *f, const om_imu_sample *s)
         om_attobs_field_reset(&f->field);
     }
     if (have_mag) {
-        mfl = mag_check_learn(f, q0p, s->mag_ut, f->mag_dt_s, &mv);
+        /* tilt variance: attitude variance off the vertical axis, averaged per axis */
+        om_real tv = OM_R(0.5) * (f->Pm[0][0] + f->Pm[1][1] + f->Pm[2][2] -
+                                  (nb.x * (f->Pm[0][0] * nb.x + f->Pm[0][1] * nb.y + f->Pm[0][2] * nb.z) +
+                                   nb.y * (f->Pm[1][0] * nb.x + f->Pm[1][1] * nb.y + f->Pm[1][2] * nb.z) +
+                                   nb.z * (f->Pm[2][0] * nb.x + f->Pm[2][1] * nb.y + f->Pm[2][2] * nb.z)));
+        if (tv < OM_R(0.0)) tv = OM_R(0.0);
+        mfl = mag_check_learn(f, q0p, s->mag_ut, f->mag_dt_s, tv, &mv);
         if (mfl & (OM_ATTOBS_MAG_NORM | OM_ATTOBS_MAG_DIP)) {
             f->mag_clean_s = OM_R(0.0);
         } else {
@@ -544,12 +555,6 @@ om_status om_usque_update(om_usque *f, const om_imu_sample *s)
         } else if (f->mag_clean_s < c->mag_holdoff_s) {
             f->flags |= OM_USQUE_GATE_MAG; /* disturbance hold-off (not an om_attobs counter) */
         } else {
-            /* tilt variance: attitude variance off the vertical axis, averaged per axis */
-            om_real tv = OM_R(0.5) * (f->Pm[0][0] + f->Pm[1][1] + f->Pm[2][2] -
-                                      (nb.x * (f->Pm[0][0] * nb.x + f->Pm[0][1] * nb.y + f->Pm[0][2] * nb.z) +
-                                       nb.y * (f->Pm[1][0] * nb.x + f->Pm[1][1] * nb.y + f->Pm[1][2] * nb.z) +
-                                       nb.z * (f->Pm[2][0] * nb.x + f->Pm[2][1] * nb.y + f->Pm[2][2] * nb.z)));
-            if (tv < OM_R(0.0)) tv = OM_R(0.0);
             if (om_attobs_mag_heading(&c->obs, q0p, s->mag_ut, tv, &hd) != OM_OK) {
                 mfl |= OM_ATTOBS_DEGEN;
                 f->flags |= OM_USQUE_MAG_DEGEN;
