@@ -115,12 +115,12 @@ typedef struct om_mekf_config {
  *  sigma_mag includes the residual calibration error of the field seen as heading noise. */
 #define OM_MEKF_OBS_DEFAULT                                                                  \
     {                                                                                        \
-        OM_GRAVITY_M_S2, OM_R(0.1), OM_R(1.0), OM_R(2.0), OM_R(50.0), OM_R(0.07), OM_R(0.25), \
+        OM_GRAVITY_M_S2, OM_R(0.1), OM_R(0.0), OM_R(2.0), OM_R(50.0), OM_R(0.07), OM_R(0.25), \
             OM_R(20.0), OM_R(2.0)                                                            \
     }
 #define OM_MEKF_CONFIG_DEFAULT                                                            \
     {                                                                                     \
-        OM_FRAME_NED, 1, OM_R(2e-4), OM_R(3e-5), OM_R(0.005), OM_MEKF_OBS_DEFAULT, OM_R(3.0), \
+        OM_FRAME_NED, 1, OM_R(2e-4), OM_R(3e-5), OM_R(0.005), OM_MEKF_OBS_DEFAULT, OM_R(2.5), \
             OM_CHI2_2DOF_999, OM_CHI2_1DOF_999, OM_R(0.2), OM_R(0.01), OM_R(0.5),         \
             OM_R(0.2), OM_R(0.0), OM_R(0.035), OM_R(0.5), OM_R(1.5), OM_R(0.7854),         \
             OM_R(0.5)                                                                     \
