@@ -1,0 +1,129 @@
+// ref_pf.cpp - see ref_pf.hpp.
+#include "ref/ref_pf.hpp"
+
+#include <cmath>
+
+namespace om {
+namespace ref {
+
+namespace {
+
+Eigen::Quaterniond grp_to_quat(const Eigen::Vector3d &p)
+{
+    // Crassidis & Markley 2003 eq. 34 with a = 1, f = 4
+    double p2 = p.squaredNorm();
+    double w = (16.0 - p2) / (16.0 + p2);
+    Eigen::Vector3d v = p * (1.0 + w) / 4.0;
+    return Eigen::Quaterniond(w, v.x(), v.y(), v.z());
+}
+
+Eigen::Vector3d quat_to_grp(Eigen::Quaterniond q)
+{
+    if (q.w() < 0) q.coeffs() = -q.coeffs();
+    return 4.0 * q.vec() / (1.0 + q.w());
+}
+
+Eigen::Quaterniond exp_rv(const Eigen::Vector3d &rv)
+{
+    double th = rv.norm();
+    if (th < 1e-12) return Eigen::Quaterniond(1, 0.5 * rv.x(), 0.5 * rv.y(), 0.5 * rv.z()).normalized();
+    Eigen::Vector3d ax = rv / th;
+    return Eigen::Quaterniond(Eigen::AngleAxisd(th, ax));
+}
+
+Eigen::Vector3d up_of(const Eigen::Quaterniond &q)
+{
+    return q.conjugate() * Eigen::Vector3d(0, 0, -1);  // R^T (0,0,-1)
+}
+
+}  // namespace
+
+RefPf::RefPf(const PfParams &p, size_t n) : par_(p), part_(n)
+{
+    om_rng_seed(&rng_, static_cast<uint64_t>(p.seed));
+    q_ = pend_ = Eigen::Quaterniond::Identity();
+    b_.setZero();
+}
+
+double RefPf::normal() { return static_cast<double>(om_rng_normal(&rng_)); }
+
+// three draws in order (constructor arguments have no evaluation order)
+static Eigen::Vector3d normal3(RefPf &r, double (RefPf::*fn)())
+{
+    Eigen::Vector3d v;
+    v.x() = (r.*fn)();
+    v.y() = (r.*fn)();
+    v.z() = (r.*fn)();
+    return v;
+}
+
+void RefPf::set_quat(const Eigen::Quaterniond &q)
+{
+    q_ = q.normalized();
+    if (q_.w() < 0) q_.coeffs() = -q_.coeffs();
+    for (auto &x : part_) {
+        Eigen::Vector3d e = normal3(*this, &RefPf::normal);
+        Eigen::Vector3d b = normal3(*this, &RefPf::normal);
+        x.p = e * par_.sigma_att0;
+        if (x.p.norm() > 3.9) x.p *= 3.9 / x.p.norm();
+        x.b = b_ + b * par_.sigma_bias0;
+        x.lw = 0;
+    }
+    off_ = std::log(static_cast<double>(part_.size()));
+    neff_ = static_cast<double>(part_.size());
+    pend_ = Eigen::Quaterniond::Identity();
+}
+
+void RefPf::update(const Eigen::Vector3d &gyro, const Eigen::Vector3d &acc, bool has_acc, double dt)
+{
+    Eigen::Quaterniond da = exp_rv((gyro - b_) * dt);
+    Eigen::Quaterniond qp = (q_ * da).normalized();
+    Eigen::Quaterniond L = da.conjugate() * pend_.conjugate();
+    double sg = par_.gyro_noise * std::sqrt(dt), sb = 0;
+    brw_s_ += dt;
+    if (brw_s_ >= static_cast<double>(OM_R(0.1))) {
+        sb = par_.bias_rw * std::sqrt(brw_s_);
+        brw_s_ = 0;
+    }
+    double kappa = 0;
+    Eigen::Vector3d u(0, 0, 0), up = up_of(qp);
+    if (has_acc) {
+        double n = acc.norm(), e = n - par_.gravity;
+        u = acc / n;
+        kappa = n * n / (par_.sigma_acc * par_.sigma_acc + par_.acc_adapt * e * e);
+    }
+    double s0 = 0, s2 = 0;
+    Eigen::Vector4d sq = Eigen::Vector4d::Zero();
+    Eigen::Vector3d sbias = Eigen::Vector3d::Zero();
+    for (auto &x : part_) {
+        Eigen::Quaterniond d = L * grp_to_quat(x.p);
+        Eigen::Vector3d c = (gyro - x.b) * dt;
+        Eigen::Vector3d nz = normal3(*this, &RefPf::normal);
+        d = d * exp_rv(c + nz * sg);
+        if (d.w() < 0) d.coeffs() = -d.coeffs();
+        if (sb > 0) {
+            Eigen::Vector3d nb = normal3(*this, &RefPf::normal);
+            x.b += nb * sb;
+        }
+        double lw = x.lw - off_;
+        if (has_acc) lw += kappa * (up.dot(d * u) - 1.0);  // log of the gravity likelihood
+        x.lw = lw;
+        double w = std::exp(lw);
+        x.p = quat_to_grp(d);
+        s0 += w;
+        s2 += w * w;
+        sq += w * Eigen::Vector4d(d.w(), d.x(), d.y(), d.z());
+        sbias += w * x.b;
+    }
+    off_ = std::log(s0);
+    neff_ = s0 * s0 / s2;
+    b_ = sbias / s0;
+    Eigen::Quaterniond qbar(sq(0), sq(1), sq(2), sq(3));
+    qbar.normalize();
+    q_ = (qp * qbar).normalized();
+    if (q_.w() < 0) q_.coeffs() = -q_.coeffs();
+    pend_ = qbar;
+}
+
+}  // namespace ref
+}  // namespace om
