@@ -174,8 +174,8 @@ static void test_cgo_q31_init_matches_float_triad(void)
     s.t_us = 1000u;
     s.has = OM_HAS_GYRO | OM_HAS_ACC | OM_HAS_MAG;
     for (i = 0; i < 3; i++) s.gyro_q24[i] = 0;
-    s.acc_q16[0] = (int32_t)(a.x * 65536.0f); s.acc_q16[1] = (int32_t)(a.y * 65536.0f); s.acc_q16[2] = (int32_t)(a.z * 65536.0f);
-    s.mag_q16[0] = (int32_t)(m.x * 65536.0f); s.mag_q16[1] = (int32_t)(m.y * 65536.0f); s.mag_q16[2] = (int32_t)(m.z * 65536.0f);
+    s.acc_q16[0] = (int32_t)((double)a.x * 65536.0); s.acc_q16[1] = (int32_t)((double)a.y * 65536.0); s.acc_q16[2] = (int32_t)((double)a.z * 65536.0);
+    s.mag_q16[0] = (int32_t)((double)m.x * 65536.0); s.mag_q16[1] = (int32_t)((double)m.y * 65536.0); s.mag_q16[2] = (int32_t)((double)m.z * 65536.0);
     OM_CHECK(om_cgo_q31_init(&q, &cq) == OM_OK);
     OM_CHECK(om_cgo_q31_update(&q, &s) == OM_OK);
     OM_CHECK(om_cgo_q31_get_flags(&q) & OM_CGO_Q31_INITIALISED);
