@@ -8,4 +8,6 @@
 #include "om_math.h"
 #include "om_metrics.h"
 #include "om_cgo.h"
+#include "om_attobs.h"
+#include "om_mekf.h"
 #endif
