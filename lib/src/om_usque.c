@@ -340,7 +340,7 @@ om_status om_usque_update(om_usque *f, const om_imu_sample *s)
     const om_usque_config *c;
     om_real dt, lam, sc, w0, wi, a, fg;
     om_real qa, qab, qb;
-    om_real xm[N], xp[N], nu[OM_USQUE_MMAX], ym[OM_USQUE_MMAX], rdiag[OM_USQUE_MMAX];
+    om_real *xm = f->xm, *xp = f->xp, *nu = f->nu, *ym = f->ym, *rdiag = f->rdiag;
     int idx[OM_USQUE_MMAX];
     om_vec3 gyro, nb, ub, e1, e2;
     om_quat e0, e0c, q0p, qn;
@@ -659,16 +659,16 @@ om_status om_usque_update(om_usque *f, const om_imu_sample *s)
              * gain the general form P+ = P- - K Pxy^T - Pxy K^T + K Pvv K^T keeps P consistent
              * (it equals P- - K Pvv K^T for the optimal gain, C&M's update). The bias part is kept
              * vertical too, so a disturbed field cannot bend the horizontal bias either. */
-            om_real l[OM_USQUE_MMAX][OM_USQUE_MMAX], r[OM_USQUE_MMAX], kv[OM_USQUE_MMAX];
+            om_real r[OM_USQUE_MMAX], kv[OM_USQUE_MMAX];
             int km = -1;
             for (i = 0; i < ns; i++) {
                 if (idx[i] == im) km = i;
-                for (k = 0; k < ns; k++) l[i][k] = f->Pvv[idx[i]][idx[k]];
+                for (k = 0; k < ns; k++) f->Lv[i][k] = f->Pvv[idx[i]][idx[k]];
             }
-            if (!chol_m(l, ns)) return numeric_abort(f);
+            if (!chol_m(f->Lv, ns)) return numeric_abort(f);
             for (i = 0; i < N; i++) {
                 for (k = 0; k < ns; k++) r[k] = f->Pxy[i][idx[k]];
-                chol_solve(l, ns, r);
+                chol_solve(f->Lv, ns, r);
                 for (k = 0; k < ns; k++) f->K[i][k] = r[k];
             }
             if (km >= 0) { /* attitude and bias parts of the heading gain: vertical only */
@@ -720,8 +720,11 @@ om_status om_usque_update(om_usque *f, const om_imu_sample *s)
             f->rest_sum = om_v3_add(f->rest_sum, om_v3_scale(gyro, dt));
             f->rest_win_s += dt;
             if (f->rest_win_s >= OM_R(0.1)) {
-                om_real l[OM_USQUE_MMAX][OM_USQUE_MMAX], r = c->sigma_v_rad_s * c->sigma_v_rad_s / f->rest_win_s;
-                om_real zb[3], kk[N][3];
+                /* Lv and K are free scratch once the vector update is done */
+                om_real r = c->sigma_v_rad_s * c->sigma_v_rad_s / f->rest_win_s;
+                om_real zb[3];
+                om_real(*l)[OM_USQUE_MMAX] = f->Lv;
+                om_real(*kk)[OM_USQUE_MMAX] = f->K;
                 zb[0] = f->rest_sum.x / f->rest_win_s - xp[3];
                 zb[1] = f->rest_sum.y / f->rest_win_s - xp[4];
                 zb[2] = f->rest_sum.z / f->rest_win_s - xp[5];

@@ -14,8 +14,10 @@
  *  2. Each sigma point -> error quaternion (GRP inverse) -> q_hat (x) dq_i, propagated with its
  *     own bias-corrected rate omega - beta_i; back to GRPs relative to the propagated sigma 0.
  *  3. Predicted mean and covariance (+ Q), predicted observations of every sigma point
- *     (gravity direction; magnetometer as a heading-only observation), cross-covariance,
- *     innovation gates, gain, update.
+ *     (the two informative components of the gravity direction, from the gyro-rotated
+ *     accelerometer low-pass; the magnetometer as a heading-only observation, whose gain is
+ *     kept on the earth vertical for attitude and bias), cross-covariance, innovation gates
+ *     (om_attobs: |a|, |m|, dip, NIS), gain, update. At rest, zero-rate bias updates.
  *  4. Error reset: the mean GRP is folded into the quaternion and zeroed.
  * A failed Cholesky factorisation (or a non-finite result) aborts the step: quaternion,
  * bias and covariance stay exactly as before the call (OM_E_NUMERIC, counted).
@@ -24,7 +26,10 @@
  * `has`; bad dt or non-finite gyro rejects the whole sample (OM_E_INPUT, state untouched);
  * a non-finite or zero acc/mag reading is rejected alone (OM_PARTIAL); gated readings
  * (linear acceleration, magnetic disturbance, innovation test) are not used, counted, and
- * flagged (OM_PARTIAL).
+ * flagged (OM_PARTIAL). The measurement model (om_attobs.h) and its defaults are shared with
+ * the MEKF (om_mekf.h). Persistent innovation-only rejection re-opens the covariance (tilt:
+ * attitude block, with the field re-learned; heading: about the vertical), counted.
+ * Large temporaries live in the struct; stack per update (Cortex-M4F, -Os): 464 B frame.
  */
 #ifndef OM_USQUE_H
 #define OM_USQUE_H
@@ -129,6 +134,9 @@ typedef struct om_usque {
     om_real Pxy[OM_USQUE_N][OM_USQUE_MMAX];
     om_real Pvv[OM_USQUE_MMAX][OM_USQUE_MMAX];
     om_real K[OM_USQUE_N][OM_USQUE_MMAX];
+    om_real Lv[OM_USQUE_MMAX][OM_USQUE_MMAX];   /* Cholesky factor of the innovation covariance */
+    om_real xm[OM_USQUE_N], xp[OM_USQUE_N];      /* predicted / updated error-state mean */
+    om_real nu[OM_USQUE_MMAX], ym[OM_USQUE_MMAX], rdiag[OM_USQUE_MMAX];
     om_attobs_field field;                       /* learned earth field */
     om_vec3 acc_lp;                              /* gyro-rotated accelerometer low-pass */
     om_vec3 last_gyro;
