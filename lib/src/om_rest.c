@@ -24,6 +24,8 @@ static void restart_stats(om_rest *r)
     r->still_s = OM_R(0.0);
     r->at_rest = 0;
     r->have_t = 0;
+    r->dl_n = 0;
+    r->dl_head = 0;
 }
 
 void om_rest_reset(om_rest *r)
@@ -89,8 +91,25 @@ om_status om_rest_update(om_rest *r, const om_imu_sample *s)
     r->t_prev = s->t_us;
     a = dt / r->cfg.window_s;
     if (a > OM_R(1.0)) a = OM_R(1.0);
-    if (has_g) ew_update(r->gm, &r->gvar, s->gyro_rad_s, a);
-    if (has_a) ew_update(r->am, &r->avar, s->acc_m_s2, a);
+    {
+        /* a gross deviation from the window mean (10 x the std threshold) is plain motion: the
+         * old window would only delay the next rest by its exponential memory (from a 3 rad/s
+         * motion to a 0.02 rad/s threshold takes ~10 time constants), so restart it here, "at
+         * the threshold": the rest must then prove itself for enter_s */
+        om_real gt = OM_R(10.0) * r->cfg.gyro_std_rad_s, at = OM_R(10.0) * r->cfg.acc_std_m_s2;
+        int gross = 0;
+        if (has_g && om_v3_norm(om_v3_sub(s->gyro_rad_s, om_v3(r->gm[0], r->gm[1], r->gm[2]))) > gt) gross = 1;
+        if (has_a && om_v3_norm(om_v3_sub(s->acc_m_s2, om_v3(r->am[0], r->am[1], r->am[2]))) > at) gross = 1;
+        if (gross) {
+            if (has_g) { r->gm[0] = s->gyro_rad_s.x; r->gm[1] = s->gyro_rad_s.y; r->gm[2] = s->gyro_rad_s.z; }
+            if (has_a) { r->am[0] = s->acc_m_s2.x; r->am[1] = s->acc_m_s2.y; r->am[2] = s->acc_m_s2.z; }
+            r->gvar = r->cfg.gyro_std_rad_s * r->cfg.gyro_std_rad_s;
+            r->avar = r->cfg.acc_std_m_s2 * r->cfg.acc_std_m_s2;
+        } else {
+            if (has_g) ew_update(r->gm, &r->gvar, s->gyro_rad_s, a);
+            if (has_a) ew_update(r->am, &r->avar, s->acc_m_s2, a);
+        }
+    }
     /* bias forgetting: random walk variance growth */
     r->bias_var += r->cfg.bias_rw_rad_s_sqrt_s * r->cfg.bias_rw_rad_s_sqrt_s * dt;
     if (r->bias_var > r->cfg.max_bias_rad_s * r->cfg.max_bias_rad_s)
@@ -114,25 +133,31 @@ om_status om_rest_update(om_rest *r, const om_imu_sample *s)
             r->n_rest_entries++;
         }
     }
+    if (!r->at_rest) r->dl_n = 0; /* the held-back tail of the rest is the motion's onset */
     if (r->at_rest && has_g) {
         /* measurement noise per axis: the window's gyro variance (sum of the three axes) / 3,
          * floored so a quantised, perfectly flat signal cannot make the filter overconfident */
-        om_real R = r->gvar / OM_R(3.0), K, lim = r->cfg.max_bias_rad_s, g[3];
-        om_real floor_ = r->cfg.gyro_std_rad_s * OM_R(1e-3);
-        int i, ok = 1;
+        om_real R = r->gvar / OM_R(3.0), floor_ = r->cfg.gyro_std_rad_s * OM_R(1e-3);
+        int slot;
         if (R < floor_ * floor_) R = floor_ * floor_;
-        g[0] = s->gyro_rad_s.x;
-        g[1] = s->gyro_rad_s.y;
-        g[2] = s->gyro_rad_s.z;
-        /* a sample far from the window mean is the onset of motion, not rest: skip it */
-        for (i = 0; i < 3; i++)
-            if (om_fabs(g[i] - r->gm[i]) > OM_R(5.0) * om_sqrt(R) + r->cfg.gyro_std_rad_s) ok = 0;
-        if (ok) {
-            K = r->bias_var / (r->bias_var + R);
-            for (i = 0; i < 3; i++) r->bias[i] = om_clamp(r->bias[i] + K * (g[i] - r->bias[i]), -lim, lim);
+        if (r->dl_n == OM_REST_DELAY) {
+            /* the oldest held-back sample is now confirmed rest: learn from it */
+            om_vec3 g = r->dl[r->dl_head];
+            om_real Rg = r->dl_r[r->dl_head], K, lim = r->cfg.max_bias_rad_s;
+            K = r->bias_var / (r->bias_var + Rg);
+            r->bias[0] = om_clamp(r->bias[0] + K * (g.x - r->bias[0]), -lim, lim);
+            r->bias[1] = om_clamp(r->bias[1] + K * (g.y - r->bias[1]), -lim, lim);
+            r->bias[2] = om_clamp(r->bias[2] + K * (g.z - r->bias[2]), -lim, lim);
             r->bias_var *= (OM_R(1.0) - K);
             r->n_learned++;
+            slot = r->dl_head;
+            r->dl_head = (r->dl_head + 1) % OM_REST_DELAY;
+        } else {
+            slot = (r->dl_head + r->dl_n) % OM_REST_DELAY;
+            r->dl_n++;
         }
+        r->dl[slot] = s->gyro_rad_s;
+        r->dl_r[slot] = R;
     }
     return OM_OK;
 }

@@ -17,6 +17,7 @@
 extern "C" {
 #include "om_test.h"
 #include "openmotion/om_magonline.h"
+#include "openmotion/om_rest.h"
 }
 
 namespace {
@@ -340,6 +341,57 @@ void test_bad_input_gives_clear_errors()
     OM_CHECK(err.find("too few magnetometer readings") != std::string::npos);
 }
 
+// Rest detection and bias learning on the simulator's "mixed" trajectory (rests of 2-4 s
+// between slow and fast segments, translation bursts, magnetic disturbances): the detector is
+// rarely "at rest" while the truth rotates (> 0.02 rad/s), and the learned bias matches the
+// true one.
+void test_rest_learns_gyro_bias_on_mixed_motion()
+{
+    for (uint64_t seed : seeds()) {
+        om::sim::Config c;
+        c.trajectory = "mixed";
+        c.seconds = quick() ? 90 : 180;
+        c.seed = seed;
+        c.preset = "consumer";
+        om::sim::Output o;
+        std::string err;
+        OM_CHECK(om::sim::simulate(c, o, err));
+        om_rest r;
+        OM_CHECK(om_rest_init(&r, nullptr) == OM_OK);
+        long rest_n = 0, false_rest = 0;
+        double last_rest_t = -1;
+        om_vec3 b_at_rest = om_v3(0, 0, 0);
+        for (size_t i = 0; i < o.samples.size(); i++) {
+            OM_CHECK(om_rest_update(&r, &o.samples[i]) == OM_OK);
+            if (om_rest_is_rest(&r)) {
+                rest_n++;
+                // truly rotating: the simulator's "moving" flag also covers the near-zero tails
+                // of its 0.5 s ramps, so judge by the true rate (from consecutive truths)
+                double w = i ? dd(om_quat_angle(o.truth_ned[i - 1], o.truth_ned[i])) / (o.t[i] - o.t[i - 1]) : 0;
+                if (w > 0.02) false_rest++;
+                last_rest_t = o.t[i];
+                b_at_rest = o.gyro_bias[i];
+            }
+        }
+        om_vec3 b = om_rest_get_bias(&r);
+        double e = dd(om_v3_norm(om_v3_sub(b, b_at_rest)));
+        // the bias random walk (2e-5 rad/s/sqrt(s)) and the noise averaged over the rests
+        // (1.2e-3 rad/s per sample, a few hundred samples) leave ~1e-4 rad/s; the initial bias
+        // is 0.01 rad/s per axis
+        std::printf("  rest seed %llu: %ld rest samples (%ld rotating > 0.02 rad/s), last rest at %.1f s, |bias error| %.2e rad/s "
+                    "(bias %.2e)\n",
+                    static_cast<unsigned long long>(seed), rest_n, false_rest, last_rest_t, e,
+                    dd(om_v3_norm(b_at_rest)));
+        OM_CHECK(rest_n > 0);
+        OM_CHECK(om_rest_bias_valid(&r));
+        // the exit lags a slowly starting rotation until it crosses the thresholds (the sim's
+        // raised-cosine ramps): measured ~5 % of the rest samples; those are held back by the
+        // delay line and not learned from (the bias check below covers that)
+        OM_CHECK_LE(false_rest, rest_n / 10);
+        OM_CHECK_LE(e, 5e-4);
+    }
+}
+
 // Real data: BROAD's magnetometer is already calibrated by the dataset's authors, so a good
 // recalibration must stay near the identity (|b| a few uT, K within a few % of a scaled
 // identity) and fit better than the identity; a trial with a magnet attached is refused.
@@ -393,6 +445,7 @@ int main()
     OM_RUN(test_mag_calibration_reaches_noise_floor_and_lib_matches_host);
     OM_RUN(test_online_mag_calibration_restores_heading);
     OM_RUN(test_bad_input_gives_clear_errors);
+    OM_RUN(test_rest_learns_gyro_bias_on_mixed_motion);
     OM_RUN(test_broad_mag_recalibration_stays_near_identity);
     OM_TEST_END("test_calib_sim");
 }

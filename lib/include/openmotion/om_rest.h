@@ -12,7 +12,9 @@
  *
  * Bias learning: a per-axis scalar Kalman filter on the bias, b_k = b_{k-1} + w (random walk,
  * cfg.bias_rw), measured by every gyro sample at rest with the measured window variance as
- * its noise. Out of rest the variance grows, so old rests are slowly forgotten.
+ * its noise. Out of rest the variance grows, so old rests are slowly forgotten. Samples are
+ * learned OM_REST_DELAY samples late, and the held-back ones are dropped when the rest ends,
+ * so the slow onset of a motion (below the thresholds for a moment) does not leak in.
  *
  * Using it in front of a filter (firmware loop):
  * @code
@@ -52,6 +54,10 @@ typedef struct om_rest_config {
 #define OM_REST_CONFIG_DEFAULT \
     { OM_R(0.5), OM_R(0.02), OM_R(0.15), OM_R(0.1), OM_R(0.5), OM_R(1.5), OM_R(1e-4), OM_R(0.5), OM_R(0.5) }
 
+/** Samples held back before they are learned from: when motion is detected, the last
+ *  OM_REST_DELAY rest samples (the onset of motion hides in them) are discarded. */
+#define OM_REST_DELAY 32
+
 /** Rest detector and bias learner (private; caller-owned). */
 typedef struct om_rest {
     om_rest_config cfg;
@@ -60,6 +66,9 @@ typedef struct om_rest {
     om_real gm[3], gvar, am[3], avar;
     om_real still_s;
     om_real bias[3], bias_var;
+    om_vec3 dl[OM_REST_DELAY];
+    om_real dl_r[OM_REST_DELAY];
+    int dl_n, dl_head;
     uint32_t n_learned, n_rest_entries, n_rejected;
 } om_rest;
 
