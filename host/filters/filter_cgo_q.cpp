@@ -209,5 +209,5 @@ std::unique_ptr<om::Filter> make(const om::FilterOptions &o, std::string &err)
 
 }  // namespace
 
-OM_REGISTER_FILTER("cgo-q", "fixed-point CGO (Q30/Q24, no floating point), fed int16 counts like firmware",
+OM_REGISTER_FILTER("cgo-q", "fixed-point twin of cgo (Q30/Q24, no floating point); counts=1 feeds int16 sensor counts",
                    help(), make);

@@ -73,6 +73,8 @@ size: cross
 # inside the variants' own `make check`, where it cannot rely on the other build)
 .PHONY: float-vs-double
 float-vs-double:
+	@$(MAKE) --no-print-directory -j2 OM_REAL=float build/float/openmotion >/dev/null
+	@$(MAKE) --no-print-directory -j2 OM_REAL=double build/double/openmotion >/dev/null
 	@OM_SHARED=$${OM_SHARED:-$(CURDIR)/../shared} bash test/e2e/float_vs_double.sh | tee build/float-vs-double.log; \
 	 exit $${PIPESTATUS[0]}
 
