@@ -25,31 +25,15 @@
 #include <algorithm>
 #include <cstdlib>
 #include <memory>
-#include <dirent.h>
 #include <string>
 #include <vector>
 
+#include "common/broad.hpp"
 #include "common/log.hpp"
 #include "filters/filter.hpp"
 
 extern "C" {
 #include "om_test.h"
-}
-
-static std::vector<std::string> broad_files()
-{
-    const char *sh = std::getenv("OM_SHARED");
-    std::string dir = std::string(sh ? sh : "../shared") + "/data/broad";
-    std::vector<std::string> v;
-    if (DIR *d = opendir(dir.c_str())) {
-        while (dirent *e = readdir(d)) {
-            std::string n = e->d_name;
-            if (n.size() > 4 && n.substr(n.size() - 4) == ".csv") v.push_back(dir + "/" + n);
-        }
-        closedir(d);
-    }
-    std::sort(v.begin(), v.end());
-    return v;
 }
 
 static double angle_deg(om_quat a, om_quat b)
@@ -62,7 +46,7 @@ static int g_trials = 0;
 
 static void test_cgo_q_tracks_float_cgo_on_broad(void)
 {
-    std::vector<std::string> files = broad_files();
+    std::vector<std::string> files = om::broad_files();
     if (files.empty()) OM_SKIP("no shared BROAD data ($OM_SHARED/data/broad)");
     const om::FilterInfo *fc = om::find_filter("cgo"), *fq = om::find_filter("cgo-q");
     OM_CHECK(fc != nullptr && fq != nullptr);

@@ -12,14 +12,11 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <dirent.h>
 #include <memory>
 #include <string>
 #include <vector>
 
-#include "common/log.hpp"
-#include "common/score.hpp"
-#include "filters/filter.hpp"
+#include "common/broad.hpp"
 #include "om_test.h"
 
 namespace {
@@ -34,38 +31,17 @@ const Measured MEASURED[] = {
 };
 const double MEAN_TOTAL_9D = 2.42, MEAN_INCL_6D = 0.98;
 
-std::vector<std::string> broad_files()
-{
-    const char *sh = std::getenv("OM_SHARED");
-    std::string dir = std::string(sh ? sh : "../shared") + "/data/broad";
-    std::vector<std::string> v;
-    if (DIR *d = opendir(dir.c_str())) {
-        while (dirent *e = readdir(d)) {
-            std::string n = e->d_name;
-            if (n.size() > 4 && n.substr(n.size() - 4) == ".csv") v.push_back(dir + "/" + n);
-        }
-        closedir(d);
-    }
-    std::sort(v.begin(), v.end());
-    return v;
-}
-
 om::Scores run(const om::Log &log, bool use_mag)
 {
     om::FilterOptions o;
-    o.frame = OM_FRAME_ENU;  // the reference is ENU
     o.use_mag = use_mag;
     std::string err;
-    std::unique_ptr<om::Filter> f = om::find_filter("usque")->make(o, err);
-    std::vector<om_quat> est;
-    if (!f) return om::Scores();
-    om::run_filter(*f, log.samples, est);
-    return om::score(log, est, OM_FRAME_ENU, OM_FRAME_ENU);
+    return om::run_and_score("usque", log, o, err);  // frame ENU, like the reference
 }
 
 void test_usque_broad_accuracy_within_regression_bounds()
 {
-    std::vector<std::string> files = broad_files();
+    std::vector<std::string> files = om::broad_files();
     if (files.empty()) OM_SKIP("no shared BROAD data ($OM_SHARED/data/broad)");
     OM_CHECK(om::find_filter("usque") != nullptr);
     if (!om::find_filter("usque")) return;
