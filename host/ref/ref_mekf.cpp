@@ -52,19 +52,11 @@ void Mekf::update(double dt, const V3 &gyro, const V3 &acc, const V3 &mag)
         Eigen::Quaterniond dq = wn > 0 ? Eigen::Quaterniond(Eigen::AngleAxisd(th, w / wn))
                                        : Eigen::Quaterniond::Identity();
         q_ = (q_ * dq).normalized();
-        // Phi = [[exp(-W dt), -int_0^dt exp(-W s) ds], [0, I]]: closed form of the integral
-        M3 W = skew(w), A = dq.toRotationMatrix().transpose();
-        double c1, c2;
-        if (th < 1e-2) {
-            c1 = dt * dt * (0.5 - th * th / 24.0);
-            c2 = dt * dt * dt * (1.0 / 6.0 - th * th / 120.0);
-        } else {
-            c1 = (1 - std::cos(th)) / (wn * wn);
-            c2 = (th - std::sin(th)) / (wn * wn * wn);
-        }
+        // Phi = [[exp(-W dt), -I dt], [0, I]] (as the C filter, om_mekf.c propagate(): the
+        // attitude block exact, the coupling block to first order), one dense 6x6 product here
         M6 Phi = M6::Identity();
-        Phi.topLeftCorner<3, 3>() = A;
-        Phi.topRightCorner<3, 3>() = -(M3::Identity() * dt - W * c1 + W * W * c2);
+        Phi.topLeftCorner<3, 3>() = dq.toRotationMatrix().transpose();
+        Phi.topRightCorner<3, 3>() = -M3::Identity() * dt;
         double sv2 = p_.sigma_v * p_.sigma_v + p_.sigma_rel * p_.sigma_rel * wn * wn;
         double su2 = p_.sigma_u * p_.sigma_u;
         M6 Q = M6::Zero();

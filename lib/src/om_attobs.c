@@ -60,6 +60,17 @@ om_real om_attobs_dip(om_vec3 m, om_vec3 up)
     return om_asin(s);
 }
 
+int om_attobs_valid(om_vec3 v)
+{
+    /* the norm bounds of check_vec on |v|^2 (1e-12 and 1e12 are normal floats): no sqrt */
+    om_real n2;
+    if (!om_v3_isfinite(v)) {
+        return 0;
+    }
+    n2 = om_v3_dot(v, v);
+    return om_isfinite(n2) && n2 > OM_R(1e-12) && n2 < OM_R(1e12);
+}
+
 static uint32_t check_vec(om_vec3 v, om_attobs_vec *out)
 {
     om_real n;

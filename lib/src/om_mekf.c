@@ -19,110 +19,100 @@
 /* rest detection: time constant of the accelerometer low-pass, s; zero-rate update window, s */
 #define REST_WIN_S OM_R(0.1)
 
-typedef om_real mat6[6][6];
-
-/* packed upper-triangle index of (i, j), i <= j */
+/* packed upper-triangle index of (i, j), i <= j; P is only ever used in this form (no
+ * 6x6 temporaries: the update's stack is a few vectors) */
 #define PIDX(i, j) ((i) * (11 - (i)) / 2 + (j))
+static const uint8_t IX[6][6] = {{0, 1, 2, 3, 4, 5},      {1, 6, 7, 8, 9, 10},     {2, 7, 11, 12, 13, 14},
+                                 {3, 8, 12, 15, 16, 17}, {4, 9, 13, 16, 18, 19}, {5, 10, 14, 17, 19, 20}};
+#define PE(P, i, j) ((P)[IX[i][j]])
 
-static void unpack(const om_real p[21], mat6 m)
+static void cov_init(const om_mekf_config *c, om_real P[21])
 {
-    int i, j;
-    for (i = 0; i < 6; i++) {
-        for (j = i; j < 6; j++) {
-            m[i][j] = p[PIDX(i, j)];
-            m[j][i] = m[i][j];
-        }
-    }
-}
-
-static void pack(mat6 m, om_real p[21])
-{
-    int i, j;
-    for (i = 0; i < 6; i++) {
-        for (j = i; j < 6; j++) {
-            p[PIDX(i, j)] = m[i][j];
-        }
-    }
-}
-
-static void mirror(mat6 m)
-{
-    int i, j;
-    for (i = 1; i < 6; i++) {
-        for (j = 0; j < i; j++) {
-            m[i][j] = m[j][i];
-        }
-    }
-}
-
-static void cov_init(const om_mekf_config *c, mat6 m)
-{
-    int i, j;
+    int i;
     om_real va = c->p0_att_rad * c->p0_att_rad, vb = c->p0_bias_rad_s * c->p0_bias_rad_s;
+    for (i = 0; i < 21; i++) {
+        P[i] = OM_R(0.0);
+    }
     for (i = 0; i < 6; i++) {
-        for (j = 0; j < 6; j++) {
-            m[i][j] = OM_R(0.0);
-        }
-        m[i][i] = i < 3 ? va : vb;
+        PE(P, i, i) = i < 3 ? va : vb;
     }
 }
 
 /* Floors/ceilings on the diagonal, PD-preserving; 0 if P is not finite (caller resets). */
-static int condition(mat6 m)
+static int condition(om_real P[21])
 {
     int i, k;
-    for (i = 0; i < 6; i++) {
-        om_real lo = i < 3 ? VAR_ATT_MIN : VAR_BIAS_MIN;
-        om_real hi = i < 3 ? VAR_ATT_MAX : VAR_BIAS_MAX;
-        om_real d = m[i][i];
-        if (!om_isfinite(d)) {
+    for (i = 0; i < 21; i++) {
+        if (!om_isfinite(P[i])) {
             return 0;
-        }
-        if (d > hi) {
-            /* congruence with diag(1..s..1): P_ii -> hi, PD kept */
-            om_real s = om_sqrt(hi / d);
-            for (k = 0; k < 6; k++) {
-                m[i][k] *= s;
-                m[k][i] *= s;
-            }
-        } else if (d < lo) {
-            m[i][i] = lo; /* adds a PSD term */
         }
     }
     for (i = 0; i < 6; i++) {
-        for (k = i + 1; k < 6; k++) {
-            if (!om_isfinite(m[i][k])) {
-                return 0;
+        om_real lo = i < 3 ? VAR_ATT_MIN : VAR_BIAS_MIN;
+        om_real hi = i < 3 ? VAR_ATT_MAX : VAR_BIAS_MAX;
+        om_real d = PE(P, i, i);
+        if (d > hi) {
+            /* congruence with diag(1..s..1): P_ii -> hi, PD kept */
+            om_real sc = om_sqrt(hi / d);
+            for (k = 0; k < 6; k++) {
+                PE(P, i, k) *= sc;
             }
+            PE(P, i, i) = hi;
+        } else if (d < lo) {
+            PE(P, i, i) = lo; /* adds a PSD term */
         }
     }
     return 1;
 }
 
-static void cov_reset(om_mekf *f, mat6 m)
+static void inc(uint16_t *c)
 {
-    cov_init(&f->cfg, m);
-    if (f->stats.cov_resets != 0xFFFFFFFFu) {
-        f->stats.cov_resets++;
+    if (*c != 0xFFFFu) {
+        (*c)++;
     }
+}
+
+/* one observation's OM_ATTOBS_* flags into the saturating counters */
+static void count(om_mekf_counters *c, int is_mag, uint32_t fl)
+{
+    if (!is_mag) {
+        if (fl & OM_ATTOBS_INVALID) { inc(&c->acc_invalid); }
+        if (fl & OM_ATTOBS_ACC_GATE) { inc(&c->acc_gated); }
+        if (fl & OM_ATTOBS_NIS) { inc(&c->acc_nis); }
+    } else {
+        if (fl & OM_ATTOBS_INVALID) { inc(&c->mag_invalid); }
+        if (fl & OM_ATTOBS_MAG_NORM) { inc(&c->mag_norm); }
+        if (fl & OM_ATTOBS_MAG_DIP) { inc(&c->mag_dip); }
+        if (fl & OM_ATTOBS_NIS) { inc(&c->mag_nis); }
+        if (fl & OM_ATTOBS_DEGEN) { inc(&c->mag_degenerate); }
+    }
+}
+
+static void cov_reset(om_mekf *f)
+{
+    cov_init(f->cfg, f->P);
+    inc(&f->stats.cov_resets);
     f->flags |= OM_MEKF_COV_RESET;
 }
 
 /*
  * One scalar update z = h . x[off..off+2] + v, var r, innovation y (already corrected by
- * the error estimated so far, dx). proj != NULL: the attitude part of the gain is restricted
- * to that unit direction (heading-only magnetometer). Joseph form for any gain K:
- *   P+ = (I-KH) P (I-KH)^T + K r K^T = P - K b^T - b K^T + s K K^T,  b = P H^T, s = H P H^T + r
- * evaluated on the upper triangle. proj restricts both the attitude and the bias gain.
- * Returns 0 when s < r (P no longer PSD along H) or s is
- * not finite: nothing changed, caller resets P.
+ * the error estimated earlier in this step: sequential processing, Crassidis & Junkins
+ * Sec. 7.2 / Markley 2003). h has its three non-zeros at columns off..off+2 (attitude
+ * block: off = 0, bias block: off = 3), so b = P h^T costs 18 products. proj != NULL:
+ * the gain's attitude and bias parts are kept along proj only (heading-only magnetometer).
+ * Joseph form P <- (I - k h) P (I - k h)^T + k r k^T, written for a scalar measurement:
+ *   P <- P - k b^T - b k^T + s k k^T,  b = P h^T, s = h b + r,
+ * valid for any gain k (also the projected one), evaluated on the packed upper triangle
+ * (exactly symmetric by construction). Returns 0 when s < r (P lost PSD): nothing changed.
  */
-static int scalar_update(mat6 m, int off, om_vec3 h, om_real r, om_real y, const om_vec3 *proj, om_real dx[6])
+static int scalar_update(om_real P[21], int off, om_vec3 h, om_real r, om_real y, const om_vec3 *proj,
+                         om_real dx[6])
 {
     om_real b[6], k[6], s, is;
     int i, j;
     for (i = 0; i < 6; i++) {
-        b[i] = m[i][off] * h.x + m[i][off + 1] * h.y + m[i][off + 2] * h.z;
+        b[i] = PE(P, i, off) * h.x + PE(P, i, off + 1) * h.y + PE(P, i, off + 2) * h.z;
     }
     s = b[off] * h.x + b[off + 1] * h.y + b[off + 2] * h.z + r;
     if (!(s >= r) || !om_isfinite(s)) {
@@ -133,22 +123,24 @@ static int scalar_update(mat6 m, int off, om_vec3 h, om_real r, om_real y, const
         k[i] = b[i] * is;
     }
     if (proj != NULL) {
-        om_real a = k[0] * proj->x + k[1] * proj->y + k[2] * proj->z;
-        om_real c = k[3] * proj->x + k[4] * proj->y + k[5] * proj->z;
-        k[0] = a * proj->x;
-        k[1] = a * proj->y;
-        k[2] = a * proj->z;
-        k[3] = c * proj->x;
-        k[4] = c * proj->y;
-        k[5] = c * proj->z;
+        om_real ka = k[0] * proj->x + k[1] * proj->y + k[2] * proj->z;
+        om_real kb = k[3] * proj->x + k[4] * proj->y + k[5] * proj->z;
+        k[0] = ka * proj->x;
+        k[1] = ka * proj->y;
+        k[2] = ka * proj->z;
+        k[3] = kb * proj->x;
+        k[4] = kb * proj->y;
+        k[5] = kb * proj->z;
     }
     for (i = 0; i < 6; i++) {
+        /* s k_i k_j - k_i b_j - b_i k_j = (s k_i - b_i) k_j - k_i b_j */
+        om_real c = s * k[i] - b[i];
+        om_real *row = &P[PIDX(i, i) - i];
         for (j = i; j < 6; j++) {
-            m[i][j] += s * k[i] * k[j] - k[i] * b[j] - b[i] * k[j];
+            row[j] += c * k[j] - k[i] * b[j];
         }
         dx[i] += k[i] * y;
     }
-    mirror(m);
     return 1;
 }
 
@@ -169,6 +161,13 @@ static void fold(om_mekf *f, om_real dx[6])
 }
 
 static om_real pos(om_real x) { return x > OM_R(0.0) ? x : OM_R(0.0); }
+
+/* Paa h for the attitude block of the packed P */
+static om_vec3 paa_mul(const om_real P[21], om_vec3 h)
+{
+    return om_v3(P[0] * h.x + P[1] * h.y + P[2] * h.z, P[1] * h.x + P[6] * h.y + P[7] * h.z,
+                 P[2] * h.x + P[7] * h.y + P[11] * h.z);
+}
 
 static int cfg_ok(const om_mekf_config *c)
 {
@@ -200,27 +199,26 @@ om_status om_mekf_init(om_mekf *f, const om_mekf_config *cfg)
     if (f == NULL || cfg == NULL || !cfg_ok(cfg)) {
         return OM_E_ARG;
     }
-    f->cfg = *cfg;
+    f->cfg = cfg;
     om_mekf_reset(f);
     return OM_OK;
 }
 
 void om_mekf_reset(om_mekf *f)
 {
-    mat6 m;
-    om_attobs_counters z = {0, 0, 0, 0, 0, 0, 0, 0};
-    if (f == NULL) {
+    om_mekf_counters z = {0, 0, 0, 0, 0, 0, 0, 0};
+    if (f == NULL || f->cfg == NULL) {
         return;
     }
     f->q = om_quat_identity();
     f->b = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
-    cov_init(&f->cfg, m);
-    pack(m, f->P);
+    cov_init(f->cfg, f->P);
+    f->cos_relevel = om_cos(f->cfg->relevel_rad);
     f->gyro = f->b;
     f->acc_lp = f->b;
     f->rest_sum = f->b;
     f->rest_s = f->rest_win_s = f->mag_dt_s = f->big_acc_s = f->big_mag_s = OM_R(0.0);
-    f->mag_clean_s = f->cfg.mag_holdoff_s;
+    f->mag_clean_s = f->cfg->mag_holdoff_s;
     om_attobs_field_reset(&f->field);
     f->stats.obs = z;
     f->stats.input_rejected = f->stats.cov_resets = f->stats.relevels = f->stats.rest_updates = 0u;
@@ -232,38 +230,34 @@ void om_mekf_reset(om_mekf *f)
 
 om_status om_mekf_set_quat(om_mekf *f, om_quat q)
 {
-    mat6 m;
     om_real n;
-    if (f == NULL || !om_quat_isfinite(q)) {
+    if (f == NULL || f->cfg == NULL || !om_quat_isfinite(q)) {
         return OM_E_ARG;
     }
     n = om_quat_norm(q);
     if (!(n > OM_R(1e-6)) || !om_isfinite(n)) {
         return OM_E_ARG;
     }
-    f->q = om_quat_normalize(om_quat_to_ned(om_quat_normalize(q), f->cfg.frame));
-    cov_init(&f->cfg, m);
-    pack(m, f->P);
+    f->q = om_quat_normalize(om_quat_to_ned(om_quat_normalize(q), f->cfg->frame));
+    cov_init(f->cfg, f->P);
     f->state |= ST_INIT | ST_HEAD;
     return OM_OK;
 }
 
 om_status om_mekf_set_cov(om_mekf *f, om_real att_std_rad, om_real bias_std_rad_s)
 {
-    mat6 m;
-    int i, j;
+    int i;
     if (f == NULL || !om_isfinite(att_std_rad) || !om_isfinite(bias_std_rad_s) || !(att_std_rad > OM_R(0.0)) ||
         !(bias_std_rad_s > OM_R(0.0))) {
         return OM_E_ARG;
     }
-    for (i = 0; i < 6; i++) {
-        for (j = 0; j < 6; j++) {
-            m[i][j] = OM_R(0.0);
-        }
-        m[i][i] = i < 3 ? att_std_rad * att_std_rad : bias_std_rad_s * bias_std_rad_s;
+    for (i = 0; i < 21; i++) {
+        f->P[i] = OM_R(0.0);
     }
-    (void)condition(m);
-    pack(m, f->P);
+    for (i = 0; i < 6; i++) {
+        PE(f->P, i, i) = i < 3 ? att_std_rad * att_std_rad : bias_std_rad_s * bias_std_rad_s;
+    }
+    (void)condition(f->P);
     return OM_OK;
 }
 
@@ -276,87 +270,69 @@ om_status om_mekf_set_bias(om_mekf *f, om_vec3 bias)
     return OM_OK;
 }
 
-/* P <- Phi P Phi^T + Q with Phi = [[A, B], [0, I]] (block form, upper triangle) */
-static void propagate(om_mekf *f, mat6 m, om_vec3 w, om_real dt)
+/*
+ * Propagation over dt with w = w_meas - b (Markley 2003 Sec. IV; Crassidis & Junkins
+ * Sec. 7.2). Quaternion: q <- q (x) exp(w dt / 2) (om_quat_from_rotvec: series, no trig).
+ * Covariance, written out blockwise (no 6x6 products):
+ *   Phi = [[A, -dt I], [0, I]],  A = exp(-[w x] dt) = R(dq)^T (exact, orthogonal),
+ *   Paa <- A Paa A^T - dt (C + C^T) + dt^2 Pbb + Q11,   C = A Pab,
+ *   Pab <- C - dt Pbb + Q12,   Pbb <- Pbb + Q22,
+ * Q the Farrenkopf closed form (om_mekf.h). Phi12 is taken to first order: the exact
+ * -(I dt - [w x] c1 + [w x]^2 c2) differs by O(|w| dt^2), a relative 1e-2 of the step's
+ * coupling at 5 rad/s and 286 Hz (BROAD results unchanged to 0.01 deg). A itself is kept
+ * exact: the first-order I - [w x] dt is not orthogonal and inflates Paa by |w dt|^2 per
+ * step in fast rotation, measurably (BROAD 9D mean 2.28 -> 2.37 deg).
+ */
+static void propagate(om_mekf *f, om_vec3 w, om_real dt)
 {
+    const om_mekf_config *c = f->cfg;
+    om_real *P = f->P;
     om_quat dq = om_quat_from_rotvec(om_v3_scale(w, dt));
-    om_mat3 rd = om_quat_to_mat(dq); /* exp(W dt); A = rd^T */
-    om_real A[3][3], B[3][3], T[3][3], U[3][3];
-    om_real w2 = om_v3_dot(w, w), th = om_sqrt(w2) * dt, c1, c2;
-    om_real wv[3] = {w.x, w.y, w.z};
-    om_real sv2 = f->cfg.sigma_v_rad_s * f->cfg.sigma_v_rad_s, su2 = f->cfg.sigma_u_rad_s2 * f->cfg.sigma_u_rad_s2;
-    om_real sr2 = f->cfg.sigma_rel_sqrt_s * f->cfg.sigma_rel_sqrt_s * w2;
-    om_real q11 = (sv2 + sr2) * dt + su2 * dt * dt * dt / OM_R(3.0), q12 = -su2 * dt * dt * OM_R(0.5), q22 = su2 * dt;
-    int i, j, k;
-    f->q = om_quat_normalize(om_quat_mul(f->q, dq));
+    om_real w2 = om_v3_dot(w, w);
+    om_real sv2 = c->sigma_v_rad_s * c->sigma_v_rad_s + c->sigma_rel_sqrt_s * c->sigma_rel_sqrt_s * w2;
+    om_real su2 = c->sigma_u_rad_s2 * c->sigma_u_rad_s2, dt2 = dt * dt;
+    om_real q11 = sv2 * dt + su2 * dt2 * dt * (OM_R(1.0) / OM_R(3.0)), q12 = OM_R(-0.5) * su2 * dt2, q22 = su2 * dt;
+    om_mat3 rd = om_quat_to_mat(dq); /* exp([w x] dt); A = rd^T */
+    om_real T[3][3], C[3][3];
+    int i, j;
+    f->q = om_quat_mul(f->q, dq); /* normalised by the caller once per sample */
     /* the accelerometer low-pass is a vector fixed in inertial space: R(dq)^T l */
     f->acc_lp = om_v3(rd.m[0][0] * f->acc_lp.x + rd.m[1][0] * f->acc_lp.y + rd.m[2][0] * f->acc_lp.z,
                       rd.m[0][1] * f->acc_lp.x + rd.m[1][1] * f->acc_lp.y + rd.m[2][1] * f->acc_lp.z,
                       rd.m[0][2] * f->acc_lp.x + rd.m[1][2] * f->acc_lp.y + rd.m[2][2] * f->acc_lp.z);
-    /* Phi12 = -(I dt - W c1 + W^2 c2), c1 = (1-cos th)/|w|^2, c2 = (th - sin th)/|w|^3 */
-    if (th < OM_R(1e-2)) {
-        om_real d2 = dt * dt;
-        c1 = d2 * (OM_R(0.5) - th * th / OM_R(24.0));
-        c2 = d2 * dt * (OM_R(1.0) / OM_R(6.0) - th * th / OM_R(120.0));
-    } else {
-        om_real wn = om_sqrt(w2);
-        c1 = (OM_R(1.0) - om_cos(th)) / w2;
-        c2 = (th - om_sin(th)) / (w2 * wn);
-    }
-    for (i = 0; i < 3; i++) {
-        for (j = 0; j < 3; j++) {
-            /* W_ij = -eps_ijk w_k ; (W^2)_ij = w_i w_j - |w|^2 d_ij */
-            om_real wij = (i == j) ? OM_R(0.0) : (((j - i + 3) % 3 == 1) ? -wv[3 - i - j] : wv[3 - i - j]);
-            om_real w2ij = wv[i] * wv[j] - (i == j ? w2 : OM_R(0.0));
-            A[i][j] = rd.m[j][i];
-            B[i][j] = -((i == j ? dt : OM_R(0.0)) - wij * c1 + w2ij * c2);
+    /* T = A Paa, C = A Pab with A = R(dq)^T (rd^T); then T A^T, upper triangle */
+    for (j = 0; j < 3; j++) {
+        om_real a0 = PE(P, 0, j), a1 = PE(P, 1, j), a2 = PE(P, 2, j);
+        om_real b0 = PE(P, 0, 3 + j), b1 = PE(P, 1, 3 + j), b2 = PE(P, 2, 3 + j);
+        for (i = 0; i < 3; i++) {
+            T[i][j] = rd.m[0][i] * a0 + rd.m[1][i] * a1 + rd.m[2][i] * a2;
+            C[i][j] = rd.m[0][i] * b0 + rd.m[1][i] * b1 + rd.m[2][i] * b2;
         }
     }
-    /* T = A Paa + B Pba, U = A Pab + B Pbb */
-    for (i = 0; i < 3; i++) {
-        for (j = 0; j < 3; j++) {
-            om_real t = OM_R(0.0), u = OM_R(0.0);
-            for (k = 0; k < 3; k++) {
-                t += A[i][k] * m[k][j] + B[i][k] * m[3 + k][j];
-                u += A[i][k] * m[k][3 + j] + B[i][k] * m[3 + k][3 + j];
-            }
-            T[i][j] = t;
-            U[i][j] = u;
-        }
-    }
-    /* Paa = T A^T + U B^T + Q11 (upper), Pab = U + Q12, Pbb += Q22 */
     for (i = 0; i < 3; i++) {
         for (j = i; j < 3; j++) {
-            om_real s = OM_R(0.0);
-            for (k = 0; k < 3; k++) {
-                s += T[i][k] * A[j][k] + U[i][k] * B[j][k];
-            }
-            m[i][j] = s + (i == j ? q11 : OM_R(0.0));
+            om_real m = T[i][0] * rd.m[0][j] + T[i][1] * rd.m[1][j] + T[i][2] * rd.m[2][j];
+            PE(P, i, j) = m - dt * (C[i][j] + C[j][i]) + dt2 * PE(P, 3 + i, 3 + j) + (i == j ? q11 : OM_R(0.0));
         }
-        for (j = 0; j < 3; j++) {
-            m[i][3 + j] = U[i][j] + (i == j ? q12 : OM_R(0.0));
-        }
-        m[3 + i][3 + i] += q22;
     }
-    mirror(m);
-}
-
-static void inc(uint32_t *c)
-{
-    if (*c != 0xFFFFFFFFu) {
-        (*c)++;
+    for (i = 0; i < 3; i++) {
+        for (j = 0; j < 3; j++) {
+            PE(P, i, 3 + j) = C[i][j] - dt * PE(P, 3 + i, 3 + j) + (i == j ? q12 : OM_R(0.0));
+        }
+        PE(P, 3 + i, 3 + i) += q22;
     }
 }
 
 /* Tilt re-initialisation: rotate so that the predicted up v becomes the measured u. */
-static void relevel(om_mekf *f, mat6 m, om_vec3 u, om_vec3 v)
+static void relevel(om_mekf *f, om_vec3 u, om_vec3 v)
 {
     om_vec3 ax = om_v3_cross(u, v);
     om_real sn = om_v3_norm(ax), cs = om_v3_dot(u, v);
     om_real ang = om_atan2(sn, cs);
     om_vec3 d;
-    om_real va = f->cfg.p0_att_rad * f->cfg.p0_att_rad;
+    om_real va = f->cfg->p0_att_rad * f->cfg->p0_att_rad;
     int i, j;
+    om_real *P = f->P;
     if (sn > OM_R(1e-6)) {
         d = om_v3_scale(ax, ang / sn);
     } else {
@@ -368,10 +344,9 @@ static void relevel(om_mekf *f, mat6 m, om_vec3 u, om_vec3 v)
     f->q = om_quat_normalize(om_quat_mul(f->q, om_quat_from_rotvec(d)));
     for (i = 0; i < 3; i++) {
         for (j = 0; j < 6; j++) {
-            m[i][j] = OM_R(0.0);
-            m[j][i] = OM_R(0.0);
+            PE(P, i, j) = OM_R(0.0);
         }
-        m[i][i] = va;
+        PE(P, i, i) = va;
     }
     /* the learned field and the heading were referred to a wrong vertical: start again */
     om_attobs_field_reset(&f->field);
@@ -381,29 +356,30 @@ static void relevel(om_mekf *f, mat6 m, om_vec3 u, om_vec3 v)
 }
 
 /* returns 1 if the reading was used */
-static int acc_update(om_mekf *f, mat6 m, om_vec3 acc, om_real dt, uint32_t *fl)
+static int acc_update(om_mekf *f, om_vec3 acc, om_real dt, uint32_t *fl)
 {
     om_attobs_vec u;
-    uint32_t g = om_attobs_acc(&f->cfg.obs, acc, &u) & OM_ATTOBS_INVALID;
+    om_real *P = f->P;
+    uint32_t g = om_attobs_valid(acc) ? 0u : OM_ATTOBS_INVALID;
     if (g == 0u) {
-        om_real al = f->cfg.acc_tau_s > OM_R(0.0) ? dt / (f->cfg.acc_tau_s + dt) : OM_R(1.0);
+        om_real al = f->cfg->acc_tau_s > OM_R(0.0) ? dt / (f->cfg->acc_tau_s + dt) : OM_R(1.0);
         if (!(f->state & ST_LP)) {
             al = OM_R(1.0);
             f->state |= ST_LP;
         }
         f->acc_lp = om_v3_add(f->acc_lp, om_v3_scale(om_v3_sub(acc, f->acc_lp), al));
-        g = om_attobs_acc(&f->cfg.obs, f->acc_lp, &u);
-        if (f->cfg.acc_tau_s > OM_R(0.0) && dt > OM_R(0.0)) {
+        g = om_attobs_acc(&f->cfg->obs, f->acc_lp, &u);
+        if (f->cfg->acc_tau_s > OM_R(0.0) && dt > OM_R(0.0)) {
             /* ~2 tau/dt successive low-pass outputs share the same noise */
-            om_real nc = OM_R(2.0) * f->cfg.acc_tau_s / dt;
+            om_real nc = OM_R(2.0) * f->cfg->acc_tau_s / dt;
             u.var *= nc > OM_R(1.0) ? nc : OM_R(1.0);
         }
     }
     om_vec3 v, e1, e2, h1, h2;
     om_real z1, z2, s11, s12, s22, dx[6] = {0, 0, 0, 0, 0, 0};
-    int bad = 0;
+    int bad = 0, big;
     if (g != 0u) {
-        om_attobs_count(&f->stats.obs, 0, g);
+        count(&f->stats.obs, 0, g);
         *fl |= (g & OM_ATTOBS_INVALID) ? OM_MEKF_ACC_REJECTED : OM_MEKF_ACC_GATED;
         if (g & OM_ATTOBS_INVALID) {
             return 0;
@@ -418,35 +394,29 @@ static int acc_update(om_mekf *f, mat6 m, om_vec3 acc, om_real dt, uint32_t *fl)
     z1 = om_v3_dot(e1, u.u);
     z2 = om_v3_dot(e2, u.u);
     /* 2-dof NIS with S = H Paa H^T + r I */
-    {
-        om_vec3 p1 = om_v3(m[0][0] * h1.x + m[0][1] * h1.y + m[0][2] * h1.z,
-                           m[1][0] * h1.x + m[1][1] * h1.y + m[1][2] * h1.z,
-                           m[2][0] * h1.x + m[2][1] * h1.y + m[2][2] * h1.z);
-        om_vec3 p2 = om_v3(m[0][0] * h2.x + m[0][1] * h2.y + m[0][2] * h2.z,
-                           m[1][0] * h2.x + m[1][1] * h2.y + m[1][2] * h2.z,
-                           m[2][0] * h2.x + m[2][1] * h2.y + m[2][2] * h2.z);
+    big = om_v3_dot(u.u, v) < f->cos_relevel;
+    if (f->cfg->nis_acc > OM_R(0.0) || big) {
+        om_vec3 p1 = paa_mul(P, h1), p2 = paa_mul(P, h2);
+        om_real nis;
         s11 = om_v3_dot(h1, p1) + u.var;
         s12 = om_v3_dot(h1, p2);
         s22 = om_v3_dot(h2, p2) + u.var;
-    }
-    if (f->cfg.nis_acc > OM_R(0.0) || om_v3_dot(u.u, v) < om_cos(f->cfg.relevel_rad)) {
-        om_real nis = om_attobs_nis2(z1, z2, s11, s12, s22);
-        int big = om_v3_dot(u.u, v) < om_cos(f->cfg.relevel_rad);
-        if (big || om_attobs_nis_gate(nis, f->cfg.nis_acc) != 0u) {
-            om_attobs_count(&f->stats.obs, 0, big ? 0u : OM_ATTOBS_NIS);
+        nis = om_attobs_nis2(z1, z2, s11, s12, s22);
+        if (big || om_attobs_nis_gate(nis, f->cfg->nis_acc) != 0u) {
+            count(&f->stats.obs, 0, big ? 0u : OM_ATTOBS_NIS);
             *fl |= OM_MEKF_ACC_NIS;
             f->big_acc_s += dt;
-            if (f->big_acc_s > f->cfg.relevel_time_s) {
+            if (f->big_acc_s > f->cfg->relevel_time_s) {
                 f->big_acc_s = OM_R(0.0);
                 if (big) {
-                    relevel(f, m, u.u, v);
+                    relevel(f, u.u, v);
                 } else {
                     /* persistent inconsistency below the re-level angle: widen the attitude
                      * covariance by the observed misalignment so the next readings are used */
                     om_real e2v = z1 * z1 + z2 * z2;
-                    m[0][0] += e2v;
-                    m[1][1] += e2v;
-                    m[2][2] += e2v;
+                    PE(P, 0, 0) += e2v;
+                    PE(P, 1, 1) += e2v;
+                    PE(P, 2, 2) += e2v;
                     inc(&f->stats.relevels);
                     *fl |= OM_MEKF_RELEVEL;
                 }
@@ -455,13 +425,13 @@ static int acc_update(om_mekf *f, mat6 m, om_vec3 acc, om_real dt, uint32_t *fl)
         }
     }
     f->big_acc_s = OM_R(0.0);
-    if (!scalar_update(m, 0, h1, u.var, z1, NULL, dx)) {
+    if (!scalar_update(P, 0, h1, u.var, z1, NULL, dx)) {
         bad = 1;
-    } else if (!scalar_update(m, 0, h2, u.var, z2 - (h2.x * dx[0] + h2.y * dx[1] + h2.z * dx[2]), NULL, dx)) {
+    } else if (!scalar_update(P, 0, h2, u.var, z2 - (h2.x * dx[0] + h2.y * dx[1] + h2.z * dx[2]), NULL, dx)) {
         bad = 1;
     }
     if (bad) {
-        cov_reset(f, m);
+        cov_reset(f);
         return 0;
     }
     fold(f, dx);
@@ -469,35 +439,41 @@ static int acc_update(om_mekf *f, mat6 m, om_vec3 acc, om_real dt, uint32_t *fl)
     return 1;
 }
 
-static void mag_update(om_mekf *f, mat6 m, om_vec3 mag, uint32_t *fl)
+static void mag_update(om_mekf *f, om_vec3 mag, uint32_t *fl)
 {
     om_attobs_vec mv;
     om_attobs_heading hd;
+    om_real *P = f->P;
+    om_vec3 up = om_attobs_up(f->q), d;
     om_real dip, dtm = f->mag_dt_s, tilt, ph, dx[6] = {0, 0, 0, 0, 0, 0};
-    uint32_t g = om_attobs_mag(&f->cfg.obs, &f->field, mag, om_attobs_up(f->q), &mv, &dip);
+    uint32_t g = om_attobs_mag(&f->cfg->obs, &f->field, mag, up, &mv, &dip);
     if (g & OM_ATTOBS_INVALID) {
         /* exactly as if the reading had not been there (mag_dt_s keeps running) */
-        om_attobs_count(&f->stats.obs, 1, g);
+        count(&f->stats.obs, 1, g);
         *fl |= OM_MEKF_MAG_REJECTED;
         return;
     }
     f->mag_dt_s = OM_R(0.0);
-    om_attobs_field_learn(&f->field, &f->cfg.obs, g, mv.norm, dip, dtm, f->cfg.field_relearn_s);
+    om_attobs_field_learn(&f->field, &f->cfg->obs, g, mv.norm, dip, dtm, f->cfg->field_relearn_s);
     if (g != 0u) {
-        om_attobs_count(&f->stats.obs, 1, g);
+        count(&f->stats.obs, 1, g);
         f->mag_clean_s = OM_R(0.0);
         *fl |= OM_MEKF_MAG_DISTURB;
         return;
     }
     f->mag_clean_s += dtm;
-    if (f->mag_clean_s < f->cfg.mag_holdoff_s) {
+    if (f->mag_clean_s < f->cfg->mag_holdoff_s) {
         *fl |= OM_MEKF_MAG_DISTURB;
         return;
     }
-    f->mag_clean_s = f->cfg.mag_holdoff_s; /* saturate */
-    tilt = pos(OM_R(0.5) * (m[0][0] + m[1][1] + m[2][2]));
-    if (om_attobs_mag_heading(&f->cfg.obs, f->q, mag, OM_R(0.0), &hd) != OM_OK) {
-        om_attobs_count(&f->stats.obs, 1, OM_ATTOBS_DEGEN);
+    f->mag_clean_s = f->cfg->mag_holdoff_s; /* saturate */
+    /* H = d^T = (R^T (0,0,1))^T = -up^T (om_attobs_mag_heading); tilt uncertainty (the
+     * horizontal part of Paa) leaks into the levelled heading */
+    d = om_v3_scale(up, OM_R(-1.0));
+    ph = om_v3_dot(d, paa_mul(P, d));
+    tilt = pos(OM_R(0.5) * (P[0] + P[6] + P[11]) - OM_R(0.5) * ph);
+    if (om_attobs_mag_heading(&f->cfg->obs, f->q, mag, tilt, &hd) != OM_OK) {
+        count(&f->stats.obs, 1, OM_ATTOBS_DEGEN);
         *fl |= OM_MEKF_MAG_DEGEN;
         return;
     }
@@ -509,28 +485,19 @@ static void mag_update(om_mekf *f, mat6 m, om_vec3 mag, uint32_t *fl)
         *fl |= OM_MEKF_MAG_USED;
         return;
     }
-    ph = hd.h.x * (m[0][0] * hd.h.x + m[0][1] * hd.h.y + m[0][2] * hd.h.z) +
-         hd.h.y * (m[1][0] * hd.h.x + m[1][1] * hd.h.y + m[1][2] * hd.h.z) +
-         hd.h.z * (m[2][0] * hd.h.x + m[2][1] * hd.h.y + m[2][2] * hd.h.z);
-    /* tilt uncertainty (horizontal part of Paa) leaks into the levelled heading */
-    tilt = pos(tilt - OM_R(0.5) * ph);
-    if (om_attobs_mag_heading(&f->cfg.obs, f->q, mag, tilt, &hd) != OM_OK) {
-        return; /* cannot happen: same reading, same attitude */
-    }
-    if (f->cfg.nis_mag > OM_R(0.0) &&
-        om_attobs_nis_gate(om_attobs_nis_scalar(hd.y_rad, ph + hd.var_rad2), f->cfg.nis_mag) != 0u) {
-        om_attobs_count(&f->stats.obs, 1, OM_ATTOBS_NIS);
+    if (f->cfg->nis_mag > OM_R(0.0) &&
+        om_attobs_nis_gate(om_attobs_nis_scalar(hd.y_rad, ph + hd.var_rad2), f->cfg->nis_mag) != 0u) {
+        count(&f->stats.obs, 1, OM_ATTOBS_NIS);
         *fl |= OM_MEKF_MAG_NIS;
         f->big_mag_s += dtm;
-        if (f->big_mag_s > f->cfg.relevel_time_s) {
+        if (f->big_mag_s > f->cfg->relevel_time_s) {
             /* a clean field that keeps disagreeing: widen the heading variance by it */
             om_real e = hd.y_rad * hd.y_rad;
             int i, j;
+            const om_real hv[3] = {hd.h.x, hd.h.y, hd.h.z};
             for (i = 0; i < 3; i++) {
-                om_real hi = i == 0 ? hd.h.x : (i == 1 ? hd.h.y : hd.h.z);
-                for (j = 0; j < 3; j++) {
-                    om_real hj = j == 0 ? hd.h.x : (j == 1 ? hd.h.y : hd.h.z);
-                    m[i][j] += e * hi * hj;
+                for (j = i; j < 3; j++) {
+                    PE(P, i, j) += e * hv[i] * hv[j];
                 }
             }
             f->big_mag_s = OM_R(0.0);
@@ -540,8 +507,8 @@ static void mag_update(om_mekf *f, mat6 m, om_vec3 mag, uint32_t *fl)
         return;
     }
     f->big_mag_s = OM_R(0.0);
-    if (!scalar_update(m, 0, hd.h, hd.var_rad2, hd.y_rad, &hd.h, dx)) {
-        cov_reset(f, m);
+    if (!scalar_update(P, 0, hd.h, hd.var_rad2, hd.y_rad, &hd.h, dx)) {
+        cov_reset(f);
         return;
     }
     fold(f, dx);
@@ -549,16 +516,18 @@ static void mag_update(om_mekf *f, mat6 m, om_vec3 mag, uint32_t *fl)
 }
 
 /* zero-rate update: mean gyro over a rest window measures the bias directly */
-static void rest_update(om_mekf *f, mat6 m, om_vec3 w_meas, om_vec3 acc, int acc_ok, om_real dt, uint32_t *fl)
+static void rest_update(om_mekf *f, om_vec3 w_meas, om_vec3 acc, int acc_ok, om_real dt, uint32_t *fl)
 {
     om_vec3 wc = om_v3_sub(w_meas, f->b);
     int still;
-    if (f->cfg.rest_gyro_rad_s <= OM_R(0.0)) {
+    if (f->cfg->rest_gyro_rad_s <= OM_R(0.0)) {
         return;
     }
-    still = om_v3_norm(wc) < f->cfg.rest_gyro_rad_s;
-    if (acc_ok) {
-        still = still && om_v3_norm(om_v3_sub(acc, f->acc_lp)) < f->cfg.rest_acc_m_s2;
+    /* |x| < t as |x|^2 < t^2: no square roots */
+    still = om_v3_dot(wc, wc) < f->cfg->rest_gyro_rad_s * f->cfg->rest_gyro_rad_s;
+    if (acc_ok && still) {
+        om_vec3 da = om_v3_sub(acc, f->acc_lp);
+        still = om_v3_dot(da, da) < f->cfg->rest_acc_m_s2 * f->cfg->rest_acc_m_s2;
     }
     if (!still) {
         f->rest_s = OM_R(0.0);
@@ -567,17 +536,17 @@ static void rest_update(om_mekf *f, mat6 m, om_vec3 w_meas, om_vec3 acc, int acc
         return;
     }
     f->rest_s += dt;
-    if (f->rest_s < f->cfg.rest_time_s) {
+    if (f->rest_s < f->cfg->rest_time_s) {
         return;
     }
-    f->rest_s = f->cfg.rest_time_s; /* saturate */
+    f->rest_s = f->cfg->rest_time_s; /* saturate */
     *fl |= OM_MEKF_REST;
     f->rest_sum = om_v3_add(f->rest_sum, om_v3_scale(w_meas, dt));
     f->rest_win_s += dt;
     if (f->rest_win_s >= REST_WIN_S) {
         om_real T = f->rest_win_s;
         om_vec3 z = om_v3_scale(f->rest_sum, OM_R(1.0) / T);
-        om_real r = f->cfg.sigma_v_rad_s * f->cfg.sigma_v_rad_s / T;
+        om_real r = f->cfg->sigma_v_rad_s * f->cfg->sigma_v_rad_s / T;
         om_real dx[6] = {0, 0, 0, 0, 0, 0};
         om_vec3 e;
         int j, ok = 1;
@@ -585,10 +554,10 @@ static void rest_update(om_mekf *f, mat6 m, om_vec3 w_meas, om_vec3 acc, int acc
             om_real zj = j == 0 ? z.x : (j == 1 ? z.y : z.z);
             om_real bj = j == 0 ? f->b.x : (j == 1 ? f->b.y : f->b.z);
             e = om_v3(j == 0 ? OM_R(1.0) : OM_R(0.0), j == 1 ? OM_R(1.0) : OM_R(0.0), j == 2 ? OM_R(1.0) : OM_R(0.0));
-            ok = scalar_update(m, 3, e, r, zj - bj - dx[3 + j], NULL, dx);
+            ok = scalar_update(f->P, 3, e, r, zj - bj - dx[3 + j], NULL, dx);
         }
         if (!ok) {
-            cov_reset(f, m);
+            cov_reset(f);
         } else {
             fold(f, dx);
             inc(&f->stats.rest_updates);
@@ -605,10 +574,10 @@ static int try_init(om_mekf *f, const om_imu_sample *s, uint32_t *fl)
     om_quat q;
     om_status st;
     int mag_ok;
-    if (!(s->has & OM_HAS_ACC) || om_attobs_acc(&f->cfg.obs, s->acc_m_s2, &a) == OM_ATTOBS_INVALID) {
+    if (!(s->has & OM_HAS_ACC) || om_attobs_acc(&f->cfg->obs, s->acc_m_s2, &a) == OM_ATTOBS_INVALID) {
         return 0;
     }
-    mag_ok = f->cfg.use_mag && (s->has & OM_HAS_MAG) && om_attobs_mag(&f->cfg.obs, &f->field, s->mag_ut,
+    mag_ok = f->cfg->use_mag && (s->has & OM_HAS_MAG) && om_attobs_mag(&f->cfg->obs, &f->field, s->mag_ut,
                                                                        om_v3_scale(a.u, OM_R(1.0)), &mv, NULL) == 0u;
     st = om_quat_from_acc_mag(s->acc_m_s2, mag_ok ? &s->mag_ut : NULL, &q);
     if (st == OM_E_DEGENERATE || !om_quat_isfinite(q)) {
@@ -619,7 +588,7 @@ static int try_init(om_mekf *f, const om_imu_sample *s, uint32_t *fl)
     if (mag_ok && st == OM_OK) {
         f->state |= ST_HEAD;
         up = om_attobs_up(f->q);
-        om_attobs_field_learn(&f->field, &f->cfg.obs, 0u, mv.norm, om_attobs_dip(s->mag_ut, up), OM_R(0.0),
+        om_attobs_field_learn(&f->field, &f->cfg->obs, 0u, mv.norm, om_attobs_dip(s->mag_ut, up), OM_R(0.0),
                               OM_R(0.0));
     }
     f->acc_lp = s->acc_m_s2;
@@ -630,17 +599,16 @@ static int try_init(om_mekf *f, const om_imu_sample *s, uint32_t *fl)
 
 om_status om_mekf_update(om_mekf *f, const om_imu_sample *s)
 {
-    mat6 m;
     uint32_t fl = 0u;
     om_real dt = OM_R(0.0);
     om_vec3 w;
     int has_g, has_a, has_m, acc_valid = 0;
-    if (f == NULL || s == NULL) {
+    if (f == NULL || s == NULL || f->cfg == NULL) {
         return OM_E_ARG;
     }
     has_g = (s->has & OM_HAS_GYRO) != 0u;
     has_a = (s->has & OM_HAS_ACC) != 0u;
-    has_m = f->cfg.use_mag && (s->has & OM_HAS_MAG) != 0u;
+    has_m = f->cfg->use_mag && (s->has & OM_HAS_MAG) != 0u;
     if (has_g && (!om_v3_isfinite(s->gyro_rad_s) || !(om_fabs(s->gyro_rad_s.x) <= MAX_RATE_RAD_S) ||
                   !(om_fabs(s->gyro_rad_s.y) <= MAX_RATE_RAD_S) || !(om_fabs(s->gyro_rad_s.z) <= MAX_RATE_RAD_S))) {
         inc(&f->stats.input_rejected);
@@ -649,7 +617,7 @@ om_status om_mekf_update(om_mekf *f, const om_imu_sample *s)
     }
     if (f->state & ST_TIME) {
         dt = (om_real)(uint32_t)(s->t_us - f->t_prev) * OM_R(1e-6);
-        if (!(dt > OM_R(0.0)) || dt > f->cfg.max_dt_s) {
+        if (!(dt > OM_R(0.0)) || dt > f->cfg->max_dt_s) {
             f->t_prev = s->t_us;
             inc(&f->stats.input_rejected);
             f->flags = 0u;
@@ -672,29 +640,28 @@ om_status om_mekf_update(om_mekf *f, const om_imu_sample *s)
         return OM_OK;
     }
     f->flags = 0u; /* cov_reset() marks it during this update */
-    unpack(f->P, m);
     if (dt > OM_R(0.0) && (f->state & ST_GYRO)) {
         w = om_v3_sub(f->gyro, f->b);
-        propagate(f, m, w, dt);
+        propagate(f, w, dt);
         f->mag_dt_s += dt;
     }
+    f->q = om_quat_normalize(f->q);
     if (has_a) {
-        (void)acc_update(f, m, s->acc_m_s2, dt, &fl);
+        (void)acc_update(f, s->acc_m_s2, dt, &fl);
         acc_valid = !(fl & OM_MEKF_ACC_REJECTED);
     }
     if (has_m && f->big_acc_s > OM_R(0.0) && om_v3_isfinite(s->mag_ut)) {
         /* tilt in doubt (accelerometer inconsistent): a levelled heading would be wrong */
         fl |= OM_MEKF_MAG_DISTURB;
     } else if (has_m) {
-        mag_update(f, m, s->mag_ut, &fl);
+        mag_update(f, s->mag_ut, &fl);
     }
     if (has_g && dt > OM_R(0.0)) {
-        rest_update(f, m, s->gyro_rad_s, s->acc_m_s2, acc_valid, dt, &fl);
+        rest_update(f, s->gyro_rad_s, s->acc_m_s2, acc_valid, dt, &fl);
     }
-    if (!condition(m)) {
-        cov_reset(f, m);
+    if (!condition(f->P)) {
+        cov_reset(f);
     }
-    pack(m, f->P);
     fl |= f->flags;
     f->flags = (uint16_t)fl;
     if (fl & (OM_MEKF_ACC_REJECTED | OM_MEKF_ACC_GATED | OM_MEKF_ACC_NIS | OM_MEKF_MAG_REJECTED |
@@ -706,10 +673,10 @@ om_status om_mekf_update(om_mekf *f, const om_imu_sample *s)
 
 om_quat om_mekf_get_quat(const om_mekf *f)
 {
-    if (f == NULL) {
+    if (f == NULL || f->cfg == NULL) {
         return om_quat_identity();
     }
-    return om_quat_from_ned(f->q, f->cfg.frame);
+    return om_quat_from_ned(f->q, f->cfg->frame);
 }
 
 om_vec3 om_mekf_get_bias(const om_mekf *f)
@@ -723,7 +690,7 @@ om_mekf_stats om_mekf_get_stats(const om_mekf *f)
 {
     om_mekf_stats z;
     if (f == NULL) {
-        om_attobs_counters c = {0, 0, 0, 0, 0, 0, 0, 0};
+        om_mekf_counters c = {0, 0, 0, 0, 0, 0, 0, 0};
         z.obs = c;
         z.input_rejected = z.cov_resets = z.relevels = z.rest_updates = 0u;
         return z;

@@ -172,13 +172,13 @@ static void test_mekf_initialises_from_first_acc_mag(void)
 static void test_mekf_enu_frame_is_a_frame_change_only(void)
 {
     om_mekf a, b;
-    om_mekf_config c = cfg_default();
+    om_mekf_config c = cfg_default(), ce = cfg_default(); /* kept by pointer: one per filter */
     om_quat qt = om_quat_from_euler(OM_R(0.1), OM_R(0.2), OM_R(0.3));
     om_imu_sample s = make_sample(0u, qt, om_v3(OM_R(0.01), OM_R(0.0), OM_R(0.0)));
     int k;
     OM_CHECK(om_mekf_init(&a, &c) == OM_OK);
-    c.frame = OM_FRAME_ENU;
-    OM_CHECK(om_mekf_init(&b, &c) == OM_OK);
+    ce.frame = OM_FRAME_ENU;
+    OM_CHECK(om_mekf_init(&b, &ce) == OM_OK);
     for (k = 0; k < 50; k++) {
         s.t_us = (uint32_t)k * DT_US;
         step(&a, &s);

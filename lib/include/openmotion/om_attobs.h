@@ -124,6 +124,9 @@ om_vec3 om_attobs_mag_ref(const om_attobs_field *fld);
 om_real om_attobs_dip(om_vec3 m, om_vec3 up);
 
 /* ---- readings and gates ----------------------------------------------------- */
+/** 1 when a reading is usable as a direction (finite, 1e-6 < norm < 1e6, the validity test
+ *  of om_attobs_acc/om_attobs_mag), without computing its norm. */
+int om_attobs_valid(om_vec3 v);
 /** Check an accelerometer reading (valid = finite with 1e-6 < norm < 1e6). Fills *out when the
  *  vector is valid (even if gated).
  *  @return 0 (usable) or OM_ATTOBS_INVALID / OM_ATTOBS_ACC_GATE. */

@@ -87,7 +87,9 @@ extern "C" {
 #define OM_MEKF_MAG_USED     0x0800u  /**< heading update applied */
 #define OM_MEKF_MAG_DEGEN    0x1000u  /**< horizontal field too weak for a heading */
 
-/** Configuration; units in the names. Copied at init, validated (OM_E_ARG). */
+/** Configuration; units in the names. Validated at init (OM_E_ARG) and kept by pointer,
+ *  not copied: it must outlive the filter and not change while the filter runs
+ *  (`static om_mekf_config s_cfg = OM_MEKF_CONFIG_DEFAULT;`). */
 typedef struct om_mekf_config {
     om_frame frame;            /**< earth frame of get_quat/set_quat (default NED) */
     int use_mag;               /**< 1: 9D (magnetometer heading), 0: 6D */
@@ -126,18 +128,24 @@ typedef struct om_mekf_config {
             OM_R(0.5)                                                                     \
     }
 
-/** Counters (saturating), since init. */
+/** Per-reading rejection counters (saturating at 65535), since init. */
+typedef struct om_mekf_counters {
+    uint16_t acc_invalid, acc_gated, acc_nis;                          /**< accelerometer */
+    uint16_t mag_invalid, mag_norm, mag_dip, mag_nis, mag_degenerate;  /**< magnetometer */
+} om_mekf_counters;
+
+/** Counters (saturating at 65535), since init. */
 typedef struct om_mekf_stats {
-    om_attobs_counters obs;    /**< per-reading rejections (invalid, gates, NIS) */
-    uint32_t input_rejected;   /**< whole samples refused (bad dt, non-finite gyro) */
-    uint32_t cov_resets;       /**< covariance resets (innovation variance < R) */
-    uint32_t relevels;         /**< large-error tilt/heading re-initialisations */
-    uint32_t rest_updates;     /**< zero-rate bias updates */
+    om_mekf_counters obs;      /**< per-reading rejections (invalid, gates, NIS) */
+    uint16_t input_rejected;   /**< whole samples refused (bad dt, non-finite gyro) */
+    uint16_t cov_resets;       /**< covariance resets (innovation variance < R) */
+    uint16_t relevels;         /**< large-error tilt/heading re-initialisations */
+    uint16_t rest_updates;     /**< zero-rate bias updates */
 } om_mekf_stats;
 
 /** Filter state: caller-owned; all members private. */
 typedef struct om_mekf {
-    om_mekf_config cfg;
+    const om_mekf_config *cfg; /* the caller's config (kept by pointer: must outlive the filter) */
     om_quat q;               /* reference, sensor-to-NED */
     om_vec3 b;               /* gyro bias, rad/s */
     om_real P[21];           /* covariance of [a; db], packed upper triangle, row-major */
@@ -145,6 +153,7 @@ typedef struct om_mekf {
     om_vec3 acc_lp;          /* accelerometer low-pass, sensor frame, rotated with the gyro */
     om_vec3 rest_sum;        /* rest: sum of gyro readings x dt in the current window */
     om_real rest_s, rest_win_s, mag_dt_s, mag_clean_s, big_acc_s, big_mag_s;
+    om_real cos_relevel;     /* cos(cfg->relevel_rad) */
     om_attobs_field field;
     om_mekf_stats stats;
     uint32_t t_prev;
@@ -153,7 +162,8 @@ typedef struct om_mekf {
     uint8_t pad_;
 } om_mekf;
 
-/** Validate and copy cfg, reset the state. @return OM_OK or OM_E_ARG. */
+/** Validate cfg and keep the pointer (cfg must outlive f), reset the state.
+ *  @return OM_OK or OM_E_ARG. */
 om_status om_mekf_init(om_mekf *f, const om_mekf_config *cfg) OM_WARN_UNUSED;
 /** Back to uninitialised (next valid sample initialises), keeps the config. */
 void om_mekf_reset(om_mekf *f);
