@@ -27,7 +27,7 @@ struct Strength {
     double factor;  // multiplies every white-noise and bias-random-walk figure of the base preset
 };
 
-enum class Init { Paper, Uniform };
+enum class Init { Paper, Uniform, YawModes };
 
 // Scenario table: add a row to add a scenario.
 struct Scenario {
@@ -51,6 +51,10 @@ const Scenario SCENARIOS[] = {
      "as paper, with linear-acceleration bursts of 2-8 m/s^2"},
     {"multimodal", "smooth", "table1", {{"weak", 1}, {"moderate", 10}, {"strong", 100}}, Init::Uniform,
      "as paper, but the initial attitude is uniformly random (errors up to 180 deg)"},
+    {"heading-modes", "smooth", "consumer", {{"low", 0.5}, {"nominal", 1}, {"high", 3}}, Init::YawModes,
+     "multi-modal prior: the start is R_z(90 deg r) q_true(0), r uniform in 0..3 (heading known only up "
+     "to a 4-fold symmetric mounting); filters told so (FilterOptions::q0_yaw_modes = 4): pf spreads "
+     "its particles over the 4 modes, Kalman filters start at the given one; consumer noise x0.5/x1/x3"},
     {"consumer", "mixed", "consumer", {{"low", 0.5}, {"nominal", 1}, {"high", 3}}, Init::Paper,
      "phone-class MEMS (consumer preset, residual calibration errors) noise x0.5/x1/x3 on the mixed trajectory"},
 };
@@ -123,6 +127,11 @@ om_quat draw_init_error(uint64_t seed, Init mode, double &angle_deg)
     std::mt19937_64 g(seed * 0x9E3779B97F4A7C15ull + 0x5eed);
     auto uni = [&]() { return (static_cast<double>(g() >> 11) + 0.5) * (1.0 / 9007199254740992.0); };
     auto nrm = [&]() { return std::sqrt(-2.0 * std::log(uni())) * std::cos(2 * PI * uni()); };
+    if (mode == Init::YawModes) {
+        int r = static_cast<int>(g() % 4u);
+        angle_deg = 90.0 * (r == 3 ? 1 : r);
+        return om_quat_from_rotvec(om_v3(0, 0, static_cast<om_real>(r * PI / 2)));
+    }
     if (mode == Init::Uniform) {
         double w = nrm(), x = nrm(), y = nrm(), z = nrm();
         double n = std::sqrt(w * w + x * x + y * y + z * z);
@@ -305,6 +314,7 @@ int cmd_mc(int argc, char **argv)
                 opts.use_mag = use_mag;
                 opts.has_q0 = true;
                 opts.q0 = q0;
+                opts.q0_yaw_modes = sc->init == Init::YawModes ? 4 : 1;
                 auto f = om::find_filter(name)->make(opts, err);
                 if (!f) {
                     std::fprintf(stderr, "\nopenmotion mc: filter %s: %s\n", name.c_str(), err.c_str());

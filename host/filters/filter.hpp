@@ -19,6 +19,10 @@ struct FilterOptions {
     std::vector<std::pair<std::string, std::string>> params;  // --param NAME=VALUE, applied in order
     bool has_q0 = false;            // caller-given initial attitude (in `frame`)
     om_quat q0 = {1, 0, 0, 0};
+    // q0 known only up to a turn by a multiple of 360/K deg about the earth vertical (K-fold
+    // heading ambiguity, e.g. a symmetric mounting): filters that can hold a multi-modal prior
+    // (pf) spread it over the K modes; the others start at q0.
+    int q0_yaw_modes = 1;
 };
 
 class Filter {

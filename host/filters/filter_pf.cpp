@@ -91,7 +91,22 @@ std::unique_ptr<om::Filter> make(const om::FilterOptions &o, std::string &err)
         err = "pf: invalid parameter value (see openmotion filters)";
         return nullptr;
     }
-    if (o.has_q0 && om_pf_set_quat(&f->f, o.q0) != OM_OK) {
+    if (o.has_q0 && o.q0_yaw_modes > 1) {
+        // modes R_z(2 pi j / K) (x) q0, the turn about the earth vertical (z in NED and ENU)
+        if (o.q0_yaw_modes > static_cast<int>(OM_PF_MAX_MODES)) {
+            err = "pf: at most " + std::to_string(OM_PF_MAX_MODES) + " initial modes";
+            return nullptr;
+        }
+        std::vector<om_quat> m;
+        for (int j = 0; j < o.q0_yaw_modes; j++) {
+            om_real a = static_cast<om_real>(2.0 * 3.14159265358979323846 * j / o.q0_yaw_modes);
+            m.push_back(om_quat_mul(om_quat_from_rotvec(om_v3(0, 0, a)), o.q0));
+        }
+        if (om_pf_set_modes(&f->f, m.data(), m.size()) != OM_OK) {
+            err = "pf: invalid initial quaternion";
+            return nullptr;
+        }
+    } else if (o.has_q0 && om_pf_set_quat(&f->f, o.q0) != OM_OK) {
         err = "pf: invalid initial quaternion";
         return nullptr;
     }

@@ -99,10 +99,14 @@ static om_real k_form(const om_real k[10], om_quat q)
 
 /* ---- cloud drawing ---------------------------------------------------------- */
 
-static void draw_cloud(om_pf *f, om_real sig_att, om_vec3 bias)
+/* Draws the cloud around f->q (spread sig_att per axis, bias around `bias`). With k > 1 modes
+   (NED, mode[0] == f->q), particle i is centred on mode i mod k: p_i = GRP(q^* (x) mode_j (x) dq(e_i)),
+   the w >= 0 representative, so |p| <= 4 (180 deg) holds without a clamp; patt is then the cloud's
+   sample covariance (wide: the innovation gates let every mode meet the evidence). */
+static void draw_cloud(om_pf *f, om_real sig_att, om_vec3 bias, const om_quat *mode, uint32_t k)
 {
     uint32_t i;
-    om_real s2 = sig_att * sig_att;
+    om_real s2 = sig_att * sig_att, sp[6] = {OM_R(0.0), OM_R(0.0), OM_R(0.0), OM_R(0.0), OM_R(0.0), OM_R(0.0)};
     for (i = 0; i < f->n; i++) {
         om_pf_particle *p = &f->part[i];
         om_vec3 e = normal3(&f->rng, sig_att);
@@ -112,6 +116,12 @@ static void draw_cloud(om_pf *f, om_real sig_att, om_vec3 bias)
             e = om_v3_scale(e, GRP_MAX / m);
         }
         p->p[0] = e.x; p->p[1] = e.y; p->p[2] = e.z;
+        if (k > 1u) {
+            om_quat d = om_quat_mul(om_quat_mul(om_quat_conj(f->q), mode[i % k]), grp_to_quat(p->p));
+            quat_to_grp(om_quat_normalize(d), p->p);
+            sp[0] += p->p[0] * p->p[0]; sp[1] += p->p[0] * p->p[1]; sp[2] += p->p[0] * p->p[2];
+            sp[3] += p->p[1] * p->p[1]; sp[4] += p->p[1] * p->p[2]; sp[5] += p->p[2] * p->p[2];
+        }
         p->b[0] = b.x; p->b[1] = b.y; p->b[2] = b.z;
         p->lw = OM_R(0.0);
     }
@@ -121,6 +131,11 @@ static void draw_cloud(om_pf *f, om_real sig_att, om_vec3 bias)
     f->bias = bias;
     f->patt[0] = s2; f->patt[1] = OM_R(0.0); f->patt[2] = OM_R(0.0);
     f->patt[3] = s2; f->patt[4] = OM_R(0.0); f->patt[5] = s2;
+    if (k > 1u) {
+        for (i = 0; i < 6u; i++) {
+            f->patt[i] = sp[i] / (om_real)f->n; /* second moment about the reference: conservative */
+        }
+    }
     f->nis_reject_s = OM_R(0.0);
 }
 
@@ -143,7 +158,7 @@ static om_quat relevel(om_quat q, om_vec3 up_body, const om_vec3 *mag)
 
 static void reinit(om_pf *f)
 {
-    draw_cloud(f, f->cfg.sigma_reinit_rad, f->bias);
+    draw_cloud(f, f->cfg.sigma_reinit_rad, f->bias, NULL, 1u);
     inc(&f->stats.reinits);
     f->flags |= OM_PF_REINIT;
 }
@@ -234,18 +249,28 @@ void om_pf_reset(om_pf *f)
     f->stats = z;
 }
 
-om_status om_pf_set_quat(om_pf *f, om_quat q)
+om_status om_pf_set_quat(om_pf *f, om_quat q) { return om_pf_set_modes(f, &q, 1u); }
+
+om_status om_pf_set_modes(om_pf *f, const om_quat *modes, size_t k)
 {
-    om_real n2;
-    if (f == NULL || f->part == NULL || !om_quat_isfinite(q)) {
+    om_quat m[OM_PF_MAX_MODES];
+    size_t j;
+    if (f == NULL || f->part == NULL || modes == NULL || k < 1u || k > OM_PF_MAX_MODES || k > f->n) {
         return OM_E_ARG;
     }
-    n2 = om_quat_dot(q, q);
-    if (!om_isfinite(n2) || !(n2 > OM_R(1e-12))) {
-        return OM_E_ARG;
+    for (j = 0; j < k; j++) {
+        om_real n2;
+        if (!om_quat_isfinite(modes[j])) {
+            return OM_E_ARG;
+        }
+        n2 = om_quat_dot(modes[j], modes[j]);
+        if (!om_isfinite(n2) || !(n2 > OM_R(1e-12))) {
+            return OM_E_ARG;
+        }
+        m[j] = om_quat_canonical(om_quat_normalize(om_quat_to_ned(om_quat_normalize(modes[j]), f->cfg.frame)));
     }
-    f->q = om_quat_canonical(om_quat_normalize(om_quat_to_ned(om_quat_normalize(q), f->cfg.frame)));
-    draw_cloud(f, f->cfg.sigma_att0_rad, f->bias);
+    f->q = m[0];
+    draw_cloud(f, f->cfg.sigma_att0_rad, f->bias, m, (uint32_t)k);
     f->initialised = 1u;
     f->have_t = 0u;
     f->have_lp = 0u;
@@ -417,7 +442,7 @@ om_status om_pf_update(om_pf *f, const om_imu_sample *s)
             return OM_E_STATE;
         }
         f->q = om_quat_canonical(q0);
-        draw_cloud(f, cfg->sigma_att0_rad, om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0)));
+        draw_cloud(f, cfg->sigma_att0_rad, om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0)), NULL, 1u);
         if (cfg->use_mag) {
             om_real dip;
             uint32_t fl = om_attobs_mag(&cfg->obs, &f->field, s->mag_ut, om_attobs_up(f->q), &mv, &dip);
@@ -706,6 +731,11 @@ om_status om_pf_update(om_pf *f, const om_imu_sample *s)
            re-expression qbar^* (x) dq_i is folded into the next propagation through pend */
         f->q = om_quat_canonical(om_quat_normalize(om_quat_mul(qp, qbar)));
         f->pend = qbar;
+        if (qbar.w < OM_R(0.996)) {
+            /* the reference jumped > 10 deg (a mode of a multi-modal cloud won): the earth-frame
+               low-pass was accumulated in the old frame, restart it */
+            f->have_lp = 0u;
+        }
         if (f->neff < cfg->resample_frac * (om_real)f->n) {
             resample(f, pbar);
         }

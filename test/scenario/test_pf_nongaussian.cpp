@@ -1,14 +1,20 @@
-// test_pf_nongaussian.cpp - what the particle filter is for, measured: the simulator's
-// heavy-tailed magnetic-disturbance trajectory ("magheavy": Student-t(2) field bursts ~60 % of the
-// time), consumer preset, 285.714 Hz, fixed seeds, particle filter vs MEKF, each with its
-// defaults plus, for the PF, the heavy-tailed heading likelihood (1 - eps) N + eps U (eps = 0.3),
-// the non-Gaussian noise model a particle filter can use and a Kalman filter cannot.
+// test_pf_nongaussian.cpp - what the particle filter is for, measured against the MEKF on two
+// simulated non-Gaussian problems (consumer preset, 285.714 Hz, fixed seeds, defaults).
 //
-// Measured (float, 2026-12-13, RMSE after the first 10 s, seeds 1/2/3): pf 4.01/3.41/2.05 (mean
-// 3.16), pf+mixture 5.27/2.13/2.36 (3.25), mekf 3.04/1.64/1.26 (1.98) deg. The PF does NOT beat the
-// MEKF here (ratio 1.6): its defaults are tuned for BROAD's correlated errors (weak, slow
-// corrections), and the MEKF's gates already reject most bursts. The bounds pin the measured PF
-// error (x 1.3 + 0.3 deg; x 2 for the one-seed, 30 s quick run) so a regression shows.
+// 1. Multi-modal prior (the win). The initial heading is known only up to a 4-fold symmetry (a
+//    module that can be mounted in four orientations about the vertical): the start is
+//    R_z(90 deg r) (x) q_true(0), r = 0..3, on the smooth trajectory. The PF is given the four
+//    modes (FilterOptions::q0_yaw_modes = 4 -> om_pf_set_modes) and its first readings select the
+//    right one; the MEKF, whose Gaussian prior has one mode, starts at the given attitude and must
+//    converge from 90/180/270 deg. Scored by the RMSE of the total angle over the whole run (the
+//    error a user sees), mean over the runs. `openmotion mc --scenario heading-modes` is the same
+//    experiment with the paper's scores.
+// 2. Heavy-tailed magnetic bursts ("magheavy": Student-t(2) field bursts ~60 % of the time): the
+//    PF, even with its heavy-tailed heading likelihood (1 - eps) N + eps U, does NOT beat the MEKF
+//    (whose gates reject most bursts): pinned as a regression bound only.
+//
+// Measured (float, 2026-12-13): multi-modal: pf 3.39 vs mekf 7.13 deg whole-run RMSE (mean of 12
+// runs; pf better by 3.74 deg, 2.1x); magheavy: pf 3.16, pf+mixture 3.25, mekf 1.86 deg (pf loses).
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -21,41 +27,102 @@
 
 namespace {
 
-const double PF_MEAN = 3.16, PFM_MEAN = 3.25;  // measured means over seeds 1-3, 60 s, float
+const double PF_MEAN = 3.16, PFM_MEAN = 3.25;  // magheavy: measured means over seeds 1-3, 60 s, float
 
-double rmse_deg(const char *name, const om::sim::Output &o, bool mixture, bool &ok)
+bool quick_mode()
+{
+    const char *real = std::getenv("OM_REAL");
+    bool quick = std::getenv("OM_TEST_QUICK") != nullptr;
+    return quick || (real != nullptr && std::strcmp(real, "float") != 0);
+}
+
+// RMSE (deg) of the total angle from t >= t_from; err1 = the error at t = 1 s
+double rmse_deg(const char *name, const om::sim::Output &o, const om::FilterOptions &opt, double t_from, bool &ok,
+                double *err1 = nullptr)
 {
     const om::FilterInfo *fi = om::find_filter(name);
     ok = fi != nullptr;
     if (!ok) return 0;
-    om::FilterOptions opt;
-    opt.frame = OM_FRAME_NED;
-    if (mixture) opt.params.emplace_back("mag_outlier_prob", "0.3");
     std::string err;
     auto f = fi->make(opt, err);
     ok = f != nullptr;
     if (!ok) return 0;
     double s2 = 0;
     long n = 0;
+    bool got1 = false;
     for (size_t k = 0; k < o.samples.size(); k++) {
         om_status st = f->update(o.samples[k]);
         (void)st;
         om_quat q = f->quat();
         if (!om_quat_isfinite(q)) ok = false;
-        if (o.t[k] < 10.0) continue;  // after convergence from the first sample
         double e = static_cast<double>(om_quat_angle(q, o.truth_ned[k]));
+        if (err1 && !got1 && o.t[k] >= 1.0) {
+            *err1 = e * 180.0 / M_PI;
+            got1 = true;
+        }
+        if (o.t[k] < t_from) continue;
         s2 += e * e;
         n++;
     }
     return n > 0 ? std::sqrt(s2 / static_cast<double>(n)) * 180.0 / M_PI : 0;
 }
 
+void test_pf_beats_mekf_with_multimodal_heading_prior()
+{
+    if (om::find_filter("mekf") == nullptr) OM_SKIP("no mekf filter registered");
+    const bool quick = quick_mode();
+    const int seeds = quick ? 1 : 3;
+    double spf = 0, smk = 0;
+    int runs = 0;
+    for (int sd = 1; sd <= seeds; sd++) {
+        om::sim::Config c;
+        c.preset = "consumer";
+        c.trajectory = "smooth";
+        c.seconds = quick ? 30.0 : 60.0;
+        c.rate_hz = 285.714;
+        c.seed = static_cast<uint64_t>(sd);
+        om::sim::Output o;
+        std::string err;
+        OM_CHECK(om::sim::simulate(c, o, err));
+        for (int r = 0; r < 4; r++) {
+            om::FilterOptions opt;
+            opt.frame = OM_FRAME_NED;
+            opt.has_q0 = true;
+            opt.q0 = om_quat_normalize(
+                om_quat_mul(om_quat_from_rotvec(om_v3(0, 0, static_cast<om_real>(r * M_PI / 2))), o.truth_ned[0]));
+            opt.q0_yaw_modes = 4;
+            bool ok1, ok2;
+            double pf1 = 0, mk1 = 0;
+            double pf = rmse_deg("pf", o, opt, 0.0, ok1, &pf1), mk = rmse_deg("mekf", o, opt, 0.0, ok2, &mk1);
+            OM_CHECK(ok1 && ok2);
+            std::printf("  seed %d, start off by %3d deg: RMSE whole run pf %6.2f, mekf %6.2f deg; at 1 s pf %6.2f, "
+                        "mekf %6.2f deg\n",
+                        sd, 90 * r, pf, mk, pf1, mk1);
+            /* the mode is found from the first readings: at 1 s the PF is within its steady error
+               (measured 0.7-7.6 deg at 1 s, 1-5.4 deg RMSE) plus margin, whichever mode is true; the
+               MEKF is then still 21-51 deg off unless r = 0 */
+            OM_CHECK_LE(pf1, 15.0);
+            spf += pf;
+            smk += mk;
+            runs++;
+        }
+    }
+    spf /= runs;
+    smk /= runs;
+    std::printf("  mean over %d runs: pf %.2f deg, mekf %.2f deg: pf better by %.2f deg (mekf / pf = %.2f)\n", runs, spf,
+                smk, smk - spf, smk / spf);
+    /* the claim: the PF beats the MEKF here. Measured (float, seeds 1-3 x r 0-3, 60 s): pf 3.39, mekf
+       7.13 deg (ratio 0.48; pf better in 9 of 12 runs, worse only when the start is right, r = 0).
+       Bound pf <= 0.7 mekf: the PF's per-run RMSE spreads 1.1-5.4 deg (std ~1.5), so its mean over 12
+       runs has a std ~0.45 deg and the bound (5.0 deg) leaves ~3.5 std; the quick run (one seed,
+       30 s) weighs the MEKF's transient more, so its ratio is smaller still. */
+    OM_CHECK_LE(spf, 0.7 * smk);
+}
+
 void test_pf_vs_mekf_heavy_tailed_magnetic_disturbances()
 {
     if (om::find_filter("mekf") == nullptr) OM_SKIP("no mekf filter registered");
-    const char *real = std::getenv("OM_REAL");
-    bool quick = std::getenv("OM_TEST_QUICK") != nullptr;
-    if (real != nullptr && std::strcmp(real, "float") != 0) quick = true;
+    const bool quick = quick_mode();
     const int seeds = quick ? 1 : 3;
     double spf = 0, spfm = 0, smekf = 0;
     for (int sd = 1; sd <= seeds; sd++) {
@@ -68,9 +135,12 @@ void test_pf_vs_mekf_heavy_tailed_magnetic_disturbances()
         om::sim::Output o;
         std::string err;
         OM_CHECK(om::sim::simulate(c, o, err));
+        om::FilterOptions opt, optm;
+        opt.frame = optm.frame = OM_FRAME_NED;
+        optm.params.emplace_back("mag_outlier_prob", "0.3");
         bool ok1, ok2, ok3;
-        double pf = rmse_deg("pf", o, false, ok1), pfm = rmse_deg("pf", o, true, ok2),
-               mk = rmse_deg("mekf", o, false, ok3);
+        double pf = rmse_deg("pf", o, opt, 10.0, ok1), pfm = rmse_deg("pf", o, optm, 10.0, ok2),
+               mk = rmse_deg("mekf", o, opt, 10.0, ok3);
         OM_CHECK(ok1 && ok2 && ok3);
         std::printf("  seed %d: RMSE after 10 s: pf %.2f deg, pf+mixture %.2f deg, mekf %.2f deg\n", sd, pf, pfm, mk);
         spf += pf;
@@ -82,7 +152,7 @@ void test_pf_vs_mekf_heavy_tailed_magnetic_disturbances()
     smekf /= seeds;
     std::printf("  mean: pf %.2f, pf+mixture %.2f, mekf %.2f deg; pf+mixture / mekf = %.2f\n", spf, spfm, smekf,
                 spfm / smekf);
-    /* regression bounds on the measured means (see the header comment) */
+    /* regression bounds on the measured means (x 1.3 + 0.3 deg; x 2 for the one-seed 30 s quick run) */
     const double k = quick ? 2.0 : 1.3;
     OM_CHECK_LE(spf, k * PF_MEAN + 0.3);
     OM_CHECK_LE(spfm, k * PFM_MEAN + 0.3);
@@ -92,6 +162,7 @@ void test_pf_vs_mekf_heavy_tailed_magnetic_disturbances()
 
 int main()
 {
+    OM_RUN(test_pf_beats_mekf_with_multimodal_heading_prior);
     OM_RUN(test_pf_vs_mekf_heavy_tailed_magnetic_disturbances);
     OM_TEST_END("test_pf_nongaussian");
 }

@@ -544,12 +544,52 @@ static void test_pf_same_seed_same_output(void)
     OM_CHECK(same);
 }
 
+/* Multi-modal prior: the truth is one of four headings 90 deg apart (om_pf_set_modes). At rest the
+ * first readings weight the modes (the others' heading error is >= 90 deg: log-likelihood <= -1/var
+ * of the heading, var ~ (sigma_mag / B_h)^2 ~ 0.04 rad^2 -> <= -25 per reading), so after 1 s the
+ * estimate is at the true mode: within 3 deg (the cloud's sigma_att0 spread, 3 deg, with the
+ * static readings' noise averaging it down). Bad arguments are refused. */
+static void test_pf_set_modes_selects_the_true_mode(void)
+{
+    om_pf f;
+    om_pf_config c = cfg_matched();
+    sim_t s;
+    long k;
+    int j;
+    om_quat q0 = om_quat_from_euler(OM_R(0.1), OM_R(-0.2), OM_R(0.7)), m[4];
+    for (j = 0; j < 4; j++) {
+        /* the truth is mode 2: modes R_z(90 deg (j - 2)) q0 */
+        m[j] = om_quat_mul(om_quat_from_rotvec(om_v3(OM_R(0.0), OM_R(0.0), OM_R(1.5707963) * (om_real)(j - 2))), q0);
+    }
+    OM_CHECK(om_pf_init(&f, &c, g_buf, NP) == OM_OK);
+    OM_CHECK(om_pf_set_modes(NULL, m, 4u) == OM_E_ARG);
+    OM_CHECK(om_pf_set_modes(&f, NULL, 4u) == OM_E_ARG);
+    OM_CHECK(om_pf_set_modes(&f, m, 0u) == OM_E_ARG);
+    OM_CHECK(om_pf_set_modes(&f, m, OM_PF_MAX_MODES + 1u) == OM_E_ARG);
+    {
+        om_quat bad[2];
+        bad[0] = m[0];
+        bad[1] = om_q(OM_R(0.0), OM_R(0.0), OM_R(0.0), OM_R(0.0));
+        OM_CHECK(om_pf_set_modes(&f, bad, 2u) == OM_E_ARG);
+    }
+    OM_CHECK(om_pf_set_modes(&f, m, 4u) == OM_OK);
+    OM_CHECK(err_deg(&f, q0) > 170.0); /* the reference starts at modes[0], 180 deg off */
+    sim_init(&s, 5, q0, om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0)), 1);
+    for (k = 0; k < 285; k++) {
+        om_imu_sample x = sim_next(&s);
+        step(&f, &x);
+    }
+    OM_CHECK_LE(err_deg(&f, s.q), 3.0);
+    OM_CHECK(om_pf_get_stats(&f).reinits == 0u);
+}
+
 int main(void)
 {
     OM_RUN(test_pf_init_validates_config_and_buffer);
     OM_RUN(test_pf_rejects_set_quat_nan_and_zero);
     OM_RUN(test_pf_tracks_rotating_trajectory);
     OM_RUN(test_pf_converges_from_large_initial_error);
+    OM_RUN(test_pf_set_modes_selects_the_true_mode);
     OM_RUN(test_pf_neff_collapses_on_informative_reading_and_stays_in_range);
     OM_RUN(test_pf_resampling_preserves_weighted_mean);
     OM_RUN(test_pf_all_weights_underflow_reinitialises);

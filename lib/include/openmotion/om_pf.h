@@ -82,6 +82,8 @@ typedef struct om_pf_particle {
 #define OM_PF_DEFAULT_N 256u
 #define OM_PF_MIN_N 4u
 #define OM_PF_MAX_N 1000000u
+/** Most modes om_pf_set_modes() accepts. */
+#define OM_PF_MAX_MODES 8u
 
 /** Flags of the last update (OR-ed). */
 #define OM_PF_ACC_INVALID 0x001u  /**< accelerometer reading non-finite or zero: rejected */
@@ -191,6 +193,17 @@ void om_pf_reset(om_pf *f);
 /** @brief Caller-given attitude (cfg.frame): the cloud is drawn around it with sigma_att0_rad.
  *  @return OM_OK, OM_E_ARG (NULL, non-finite or zero quaternion). */
 om_status om_pf_set_quat(om_pf *f, om_quat q) OM_WARN_UNUSED;
+/**
+ * @brief Multi-modal caller-given prior (cfg.frame): the attitude is one of the k modes, equally
+ *        likely (e.g. a heading known only up to a symmetry of the mounting). Particle i is drawn
+ *        around mode i mod k with sigma_att0_rad; the first readings weight the modes, the
+ *        resampling keeps the one the evidence supports. A Kalman filter's Gaussian prior cannot
+ *        represent this; it must start at one mode. k = 1 is om_pf_set_quat().
+ * @param modes k quaternions (need not be unit); modes[0] is the reference until the first update
+ * @param k 1..OM_PF_MAX_MODES and <= N
+ * @return OM_OK, OM_E_ARG (NULL, k out of range, a non-finite or zero quaternion).
+ */
+om_status om_pf_set_modes(om_pf *f, const om_quat *modes, size_t k) OM_WARN_UNUSED;
 /**
  * @brief One IMU sample: propagate the cloud with the gyro, weight it with the usable readings,
  *        resample when degenerate.
