@@ -36,11 +36,14 @@ bool Usque::step(double dt, const Vector3d &w, const Vector3d *acc, const Vector
 {
     constexpr int n = 6, ns = 13;
     const double sv2 = p_.sigma_v * p_.sigma_v + p_.sigma_rel * p_.sigma_rel * w.squaredNorm(), su2 = p_.sigma_u * p_.sigma_u;
+    // discrete noise of the step (Farrenkopf), split in two halves: C&M's Q-bar = Q/2 is added
+    // before the sigma points are drawn and again after the propagation
     Mat6 Q = Mat6::Zero();
     Q.topLeftCorner<3, 3>() = (sv2 * dt + su2 * dt * dt * dt / 3.0) * Matrix3d::Identity();
     Q.topRightCorner<3, 3>() = -0.5 * su2 * dt * dt * Matrix3d::Identity();
     Q.bottomLeftCorner<3, 3>() = Q.topRightCorner<3, 3>();
     Q.bottomRightCorner<3, 3>() = su2 * dt * Matrix3d::Identity();
+    Q *= 0.5;
 
     const double c = n + p_.lambda;
     Eigen::LLT<Mat6> llt(c * (P + Q));
@@ -75,69 +78,63 @@ bool Usque::step(double dt, const Vector3d &w, const Vector3d *acc, const Vector
     const Eigen::Matrix<double, 6, ns> dX = X.colwise() - xm;
     Mat6 Pm = dX * W.asDiagonal() * dX.transpose() + Q;
 
-    // observations
+    // gravity: unscented update with the two components of the direction orthogonal to up
     const Matrix3d R0 = q0p.toRotationMatrix();
-    const Vector3d up = R0.transpose() * Vector3d(0, 0, -1), down = -up;
-    int m = (acc ? 2 : 0) + (mag ? 1 : 0);
+    const Vector3d up = R0.transpose() * Vector3d(0, 0, -1);
     Vec6 xp = xm;
     Vector3d lp = acc_lp;
-    if (m > 0) {
-        MatrixXd Y(m, ns);
-        VectorXd z(m), r(m);
-        int k = 0, km = -1;
-        if (acc) {
-            // low-pass of the accelerometer in the sensor frame, its state turned with the
-            // mean's gyro increment (a vector fixed in inertial space)
-            const Quaterniond e0 = expmap((w - bias) * dt);
-            lp = e0.conjugate() * acc_lp;
-            const double al = (have_lp && p_.acc_tau > 0) ? dt / (p_.acc_tau + dt) : 1.0;
-            lp += al * (*acc - lp);
-            // any orthonormal basis of the plane orthogonal to up gives the same update
-            Vector3d e1 = up.unitOrthogonal(), e2 = up.cross(e1);
-            for (int j = 0; j < ns; j++) {
-                const Vector3d g = dqs[j].conjugate() * up;  // R_j^T (0,0,-1)
-                Y(0, j) = e1.dot(g);
-                Y(1, j) = e2.dot(g);
-            }
-            const double an = lp.norm(), e = an - p_.gravity;
-            double var = (p_.sigma_acc * p_.sigma_acc + p_.acc_adapt * e * e) / (an * an);
-            if (p_.acc_tau > 0) var *= std::max(1.0, 2.0 * p_.acc_tau / dt);
-            const Vector3d u = lp / an;
-            z(0) = e1.dot(u);
-            z(1) = e2.dot(u);
-            r(0) = r(1) = var;
-            k = 2;
+    if (acc) {
+        // low-pass of the accelerometer in the sensor frame, its state turned with the
+        // mean's gyro increment (a vector fixed in inertial space)
+        const Quaterniond e0 = expmap((w - bias) * dt);
+        lp = e0.conjugate() * acc_lp;
+        const double al = (have_lp && p_.acc_tau > 0) ? dt / (p_.acc_tau + dt) : 1.0;
+        lp += al * (*acc - lp);
+        // any orthonormal basis of the plane orthogonal to up gives the same update
+        Vector3d e1 = up.unitOrthogonal(), e2 = up.cross(e1);
+        Eigen::Matrix<double, 2, ns> Y;
+        for (int j = 0; j < ns; j++) {
+            const Vector3d g = dqs[j].conjugate() * up;  // R_j^T (0,0,-1)
+            Y(0, j) = e1.dot(g);
+            Y(1, j) = e2.dot(g);
         }
-        if (mag) {
-            km = k;
-            for (int j = 0; j < ns; j++) {
-                // heading of the earth-frame error R0 dq_j R0^T: rotation about NED z
-                Quaterniond de = q0p * dqs[j] * q0p.conjugate();
-                if (de.w() < 0) de.coeffs() = -de.coeffs();
-                Y(k, j) = 2.0 * std::atan2(de.z(), de.w());
-            }
-            const Vector3d me = R0 * *mag;
-            const double mh2 = me.x() * me.x() + me.y() * me.y();
-            const Matrix3d Pa = Pm.topLeftCorner<3, 3>();
-            const double tilt = std::max(0.0, 0.5 * (Pa.trace() - down.dot(Pa * down)));
-            z(k) = -std::atan2(me.y(), me.x());
-            r(k) = p_.sigma_mag * p_.sigma_mag / mh2 + me.z() * me.z() / mh2 * tilt;
-        }
-        const VectorXd ym = Y * W;
-        const MatrixXd dY = Y.colwise() - ym;
-        const MatrixXd Pvv = dY * W.asDiagonal() * dY.transpose() + MatrixXd(r.asDiagonal());
-        const MatrixXd Pxy = dX * W.asDiagonal() * dY.transpose();
-        VectorXd nu = z - ym;
-        if (km >= 0) nu(km) = std::remainder(nu(km), 2.0 * M_PI);
-        Eigen::LLT<MatrixXd> lv(Pvv);
+        const double an = lp.norm(), e = an - p_.gravity;
+        double var = (p_.sigma_acc * p_.sigma_acc + p_.acc_adapt * e * e) / (an * an);
+        if (p_.acc_tau > 0) var *= std::max(1.0, 2.0 * p_.acc_tau / dt);
+        const Vector3d u = lp / an;
+        const Eigen::Vector2d z(e1.dot(u), e2.dot(u));
+        const Eigen::Vector2d ym = Y * W;
+        const Eigen::Matrix<double, 2, ns> dY = Y.colwise() - ym;
+        const Eigen::Matrix2d Pvv = dY * W.asDiagonal() * dY.transpose() + var * Eigen::Matrix2d::Identity();
+        const Eigen::Matrix<double, 6, 2> Pxy = dX * W.asDiagonal() * dY.transpose();
+        Eigen::LLT<Eigen::Matrix2d> lv(Pvv);
         if (lv.info() != Eigen::Success) return false;
-        MatrixXd K = lv.solve(Pxy.transpose()).transpose();  // Pxy Pvv^-1
-        if (km >= 0) {
-            K.block(0, km, 3, 1) = down * (down.transpose() * K.block(0, km, 3, 1));
-            K.block(3, km, 3, 1) = down * (down.transpose() * K.block(3, km, 3, 1));
-        }
-        xp = xm + K * nu;
-        Pm = Pm - K * Pxy.transpose() - Pxy * K.transpose() + K * Pvv * K.transpose();
+        const Eigen::Matrix<double, 6, 2> K = lv.solve(Pxy.transpose()).transpose();  // Pxy Pvv^-1
+        xp = xm + K * (z - ym);
+        Pm = Pm - K * Pvv * K.transpose();
+        Pm = 0.5 * (Pm + Pm.transpose());
+    }
+    // heading, after the gravity update: the reading levelled with the corrected attitude
+    // q1 = q0+ dq(dp+); linear scalar update of the error (y = down1 . (dp - dp+)), gain on the vertical
+    if (mag) {
+        const Quaterniond q1 = (q0p * grp2q(xp.head<3>())).normalized();
+        const Matrix3d R1 = q1.toRotationMatrix();
+        const Vector3d down = R1.transpose() * Vector3d(0, 0, 1);
+        const Vector3d me = R1 * *mag;
+        const double mh2 = me.x() * me.x() + me.y() * me.y();
+        const Matrix3d Pa = Pm.topLeftCorner<3, 3>();
+        const double tilt = std::max(0.0, 0.5 * (Pa.trace() - down.dot(Pa * down)));
+        const double y = -std::atan2(me.y(), me.x());
+        const double r = p_.sigma_mag * p_.sigma_mag / mh2 + me.z() * me.z() / mh2 * tilt;
+        Vec6 h = Vec6::Zero();
+        h.head<3>() = down;
+        const Vec6 b = Pm * h;
+        const double s = h.dot(b) + r;
+        Vec6 K = b / s;
+        K.head<3>() = down * down.dot(K.head<3>());
+        K.tail<3>() = down * down.dot(K.tail<3>());
+        xp += K * y;
+        Pm = Pm - K * b.transpose() - b * K.transpose() + s * K * K.transpose();
         Pm = 0.5 * (Pm + Pm.transpose());
     }
     if (acc) {

@@ -209,34 +209,6 @@ static om_quat exp_rot(om_vec3 w, om_real dt)
     return om_q(c, k * v.x, k * v.y, k * v.z);
 }
 
-/* 2 atan(z / w) of the w >= 0 representative: the rotation angle about an axis whose
- * quaternion component is z (the heading part of an earth-frame error). Series below
- * |z/w| < 0.125 (truncation t^11/11 < 1e-11). */
-static om_real half_angle(om_real z, om_real w)
-{
-    om_real t, t2;
-    if (w < OM_R(0.0)) {
-        w = -w;
-        z = -z;
-    }
-    if (om_fabs(z) < OM_R(0.125) * w) {
-        t = z / w;
-        t2 = t * t;
-        return OM_R(2.0) * t *
-               (OM_R(1.0) - t2 * (OM_R(1.0) / OM_R(3.0) -
-                                  t2 * (OM_R(1.0) / OM_R(5.0) -
-                                        t2 * (OM_R(1.0) / OM_R(7.0) - t2 * (OM_R(1.0) / OM_R(9.0))))));
-    }
-    return OM_R(2.0) * om_atan2(z, w);
-}
-
-static om_real wrap_pi(om_real a)
-{
-    while (a > OM_PI) a -= OM_R(2.0) * OM_PI;
-    while (a <= -OM_PI) a += OM_R(2.0) * OM_PI;
-    return a;
-}
-
 /* In-place lower Cholesky of the leading n x n block of a (row stride N): a = L L^T, L in the
  * lower triangle (upper left untouched). 0 if a is not numerically positive definite. */
 static int chol(om_real a[][N], int n)
@@ -257,39 +229,35 @@ static int chol(om_real a[][N], int n)
     return 1;
 }
 
-/* Cholesky of a small m x m SPD matrix (m <= 4, stride OM_USQUE_MMAX) */
-static int chol_m(om_real a[][OM_USQUE_MMAX], int n)
+/* One linear scalar update on the error state (x+ = f->xp, P+ = f->Pm): z = h . x[off..off+2]
+ * + v, var r, innovation y relative to x+. vert != 0: the attitude and the bias parts of the
+ * gain are projected on h (the heading-only magnetometer, h = earth down in the sensor frame,
+ * om_attobs_project_vertical). For any gain the general (Joseph) form
+ *   P+ = P - K b^T - b K^T + s K K^T,  b = P H^T, s = H P H^T + r
+ * keeps P consistent; it is P - K b^T for the optimal gain. 0 if s < r or not finite (P is
+ * no longer PSD along H): nothing changed. */
+static int scalar_update(om_usque *f, int off, om_vec3 h, om_real r, om_real y, int vert)
 {
-    int i, j, k;
-    for (j = 0; j < n; j++) {
-        om_real d = a[j][j];
-        for (k = 0; k < j; k++) d -= a[j][k] * a[j][k];
-        if (!(d > OM_R(0.0)) || !om_isfinite(d)) return 0;
-        d = om_sqrt(d);
-        a[j][j] = d;
-        for (i = j + 1; i < n; i++) {
-            om_real s = a[i][j];
-            for (k = 0; k < j; k++) s -= a[i][k] * a[j][k];
-            a[i][j] = s / d;
+    om_real b[N], kg[N], sv;
+    int i, j;
+    for (i = 0; i < N; i++) b[i] = f->Pm[i][off] * h.x + f->Pm[i][off + 1] * h.y + f->Pm[i][off + 2] * h.z;
+    sv = b[off] * h.x + b[off + 1] * h.y + b[off + 2] * h.z + r;
+    if (!(sv >= r) || !om_isfinite(sv)) return 0;
+    for (i = 0; i < N; i++) kg[i] = b[i] / sv;
+    if (vert) {
+        for (i = 0; i < N; i += 3) {
+            om_real p = kg[i] * h.x + kg[i + 1] * h.y + kg[i + 2] * h.z;
+            kg[i] = p * h.x;
+            kg[i + 1] = p * h.y;
+            kg[i + 2] = p * h.z;
         }
     }
+    for (i = 0; i < N; i++) {
+        for (j = 0; j <= i; j++)
+            f->Pm[i][j] = f->Pm[j][i] = f->Pm[i][j] + sv * kg[i] * kg[j] - kg[i] * b[j] - b[i] * kg[j];
+        f->xp[i] += kg[i] * y;
+    }
     return 1;
-}
-
-/* solve (L L^T) x = b in place, L from chol_m */
-static void chol_solve(om_real l[][OM_USQUE_MMAX], int n, om_real *b)
-{
-    int i, k;
-    for (i = 0; i < n; i++) {
-        om_real s = b[i];
-        for (k = 0; k < i; k++) s -= l[i][k] * b[k];
-        b[i] = s / l[i][i];
-    }
-    for (i = n - 1; i >= 0; i--) {
-        om_real s = b[i];
-        for (k = i + 1; k < n; k++) s -= l[k][i] * b[k];
-        b[i] = s / l[i][i];
-    }
 }
 
 /* Aborted step: nothing was committed, so quaternion, bias, covariance and timing are as
@@ -340,14 +308,13 @@ om_status om_usque_update(om_usque *f, const om_imu_sample *s)
     const om_usque_config *c;
     om_real dt, lam, sc, w0, wi, a, fg;
     om_real qa, qab, qb;
-    om_real *xm = f->xm, *xp = f->xp, *nu = f->nu, *ym = f->ym, *rdiag = f->rdiag;
-    int idx[OM_USQUE_MMAX];
+    om_real *xm = f->xm, *xp = f->xp, *nu = f->nu;
     om_vec3 gyro, nb, ub, e1, e2;
     om_quat e0, e0c, q0p, qn;
     om_attobs_vec av, mv;
     om_attobs_heading hd;
     uint32_t afl = 0, mfl = 0;
-    int i, j, k, m, have_acc = 0, have_mag = 0, use_acc, use_mag, im = -1, ia = -1, ns;
+    int i, j, k, have_acc = 0, have_mag = 0, use_acc;
     om_status ret = OM_OK;
 
     if (!f || !s) return OM_E_ARG;
@@ -419,15 +386,17 @@ om_status om_usque_update(om_usque *f, const om_imu_sample *s)
      * d(dth)/dt = -[w x] dth - dbeta - eta_v, d(dbeta)/dt = eta_u, whose covariance over dt
      * (the [w x] coupling neglected, |w dt| << 1; Farrenkopf's closed form) is
      *   Q = [ (sv^2 dt + su^2 dt^3 / 3) I   -(su^2 dt^2 / 2) I ;  -(su^2 dt^2 / 2) I   su^2 dt I ].
-     * C&M's Q-bar is the block-diagonal approximation of the same integral. */
+     * C&M's Q-bar (their Sec. III) is half of that integral (a trapezoidal split, dt/2): it
+     * is added once before the sigma points are drawn and once after their propagation, so
+     * the step adds Q in total. qa, qab, qb below are that half. */
     {
         /* a MEMS gyro's scale and misalignment errors add noise proportional to the rate */
         om_real w2 = om_v3_dot(gyro, gyro);
         om_real sv2 = c->sigma_v_rad_s * c->sigma_v_rad_s + c->sigma_rel_sqrt_s * c->sigma_rel_sqrt_s * w2;
         om_real su2 = c->sigma_u_rad_s2 * c->sigma_u_rad_s2;
-        qa = sv2 * dt + su2 * dt * dt * dt / OM_R(3.0);
-        qab = -OM_R(0.5) * su2 * dt * dt;
-        qb = su2 * dt;
+        qa = OM_R(0.5) * (sv2 * dt + su2 * dt * dt * dt / OM_R(3.0));
+        qab = -OM_R(0.25) * su2 * dt * dt;
+        qb = OM_R(0.5) * su2 * dt;
     }
 
     /* ---- sigma points: chi = x_hat +- columns of chol((n + lambda)(P + Q)) (C&M Sec. II) ---- */
@@ -529,21 +498,94 @@ om_status om_usque_update(om_usque *f, const om_imu_sample *s)
     ub = om_attobs_up(q0p); /* predicted up of sigma point 0 (sensor frame) */
     nb = om_v3(-ub.x, -ub.y, -ub.z);
 
-    /* ---- magnetometer: field gates at the predicted attitude, hold-off, heading ---- */
+    /* ---- gravity: unscented update with the two informative components of the direction
+     * u = a/|a| against R_i^T (0,0,-1) = dq_i^* ub dq_i of every sigma point (om_attobs.h) ---- */
+    for (i = 0; i < N; i++) xp[i] = xm[i];
+    if (use_acc) {
+        om_real y0 = OM_R(0.0), y1 = OM_R(0.0), s00, s01, s11, det, nis;
+        uint32_t g;
+        om_attobs_acc_basis(ub, &e1, &e2);
+        for (j = 0; j < NS; j++) {
+            om_vec3 gv = om_quat_rotate_inv(f->dq[j], ub);
+            om_real w = j == 0 ? w0 : wi;
+            f->gam[j][0] = om_v3_dot(e1, gv);
+            f->gam[j][1] = om_v3_dot(e2, gv);
+            y0 += w * f->gam[j][0];
+            y1 += w * f->gam[j][1];
+        }
+        s00 = s01 = s11 = OM_R(0.0);
+        for (i = 0; i < N; i++) f->Pxy[i][0] = f->Pxy[i][1] = OM_R(0.0);
+        for (j = 0; j < NS; j++) {
+            om_real w = j == 0 ? w0 : wi;
+            om_real g0 = f->gam[j][0] - y0, g1 = f->gam[j][1] - y1;
+            s00 += w * g0 * g0;
+            s01 += w * g0 * g1;
+            s11 += w * g1 * g1;
+            for (i = 0; i < N; i++) {
+                f->Pxy[i][0] += w * f->chi[j][i] * g0;
+                f->Pxy[i][1] += w * f->chi[j][i] * g1;
+            }
+        }
+        s00 += av.var;
+        s11 += av.var;
+        nu[0] = om_v3_dot(e1, av.u) - y0;
+        nu[1] = om_v3_dot(e2, av.u) - y1;
+        nis = om_attobs_nis2(nu[0], nu[1], s00, s01, s11);
+        g = om_attobs_nis_gate(nis, c->nis_acc);
+        afl |= g;
+        if (g) {
+            f->flags |= OM_USQUE_GATE_ACC_NIS;
+            f->acc_nis_s += dt;
+            ret = OM_PARTIAL;
+        } else {
+            /* K = Pxy Pvv^-1 (closed-form 2x2 inverse), x+ = x- + K nu,
+             * P+ = P- - K Pvv K^T = P- - K Pxy^T (C&M's update, optimal gain) */
+            om_real i00, i01, i11;
+            det = s00 * s11 - s01 * s01;
+            if (!(det > OM_R(0.0)) || !om_isfinite(det)) return numeric_abort(f);
+            i00 = s11 / det;
+            i01 = -s01 / det;
+            i11 = s00 / det;
+            for (i = 0; i < N; i++) {
+                om_real k0 = f->Pxy[i][0] * i00 + f->Pxy[i][1] * i01;
+                om_real k1 = f->Pxy[i][0] * i01 + f->Pxy[i][1] * i11;
+                f->K[i][0] = k0;
+                f->K[i][1] = k1;
+                xp[i] += k0 * nu[0] + k1 * nu[1];
+            }
+            for (i = 0; i < N; i++)
+                for (j = 0; j <= i; j++)
+                    f->Pm[i][j] = f->Pm[j][i] = f->Pm[i][j] - f->K[i][0] * f->Pxy[j][0] - f->K[i][1] * f->Pxy[j][1];
+            f->acc_nis_s = OM_R(0.0);
+            f->flags |= OM_USQUE_ACC_USED;
+        }
+    }
+
+    /* ---- magnetometer, after the gravity update (sequential, as the MEKF): the field gates
+     * and the levelled heading use the tilt the accelerometer has just corrected,
+     * q1 = q0+ (x) dq(dp+), and the tilt variance left after that update. While the gravity
+     * innovation is failing its test the tilt is in doubt and a levelled heading would be
+     * wrong: the reading waits (as in om_mekf). ---- */
     f->mag_dt_s += dt;
-    use_mag = 0;
     if (f->relearn_s > OM_R(0.0)) {
         f->relearn_s -= dt;
         om_attobs_field_reset(&f->field);
     }
-    if (have_mag) {
+    if (have_mag && f->acc_nis_s > OM_R(0.0)) {
+        f->flags |= OM_USQUE_GATE_MAG;
+        ret = OM_PARTIAL;
+    } else if (have_mag) {
+        om_quat q1 = om_quat_normalize(om_quat_mul(q0p, grp_to_quat(xp, a, fg)));
+        om_vec3 d = om_attobs_up(q1);
+        om_real tv, pd[3], ph;
+        int used = 0;
+        d = om_v3(-d.x, -d.y, -d.z);
+        for (i = 0; i < 3; i++) pd[i] = f->Pm[i][0] * d.x + f->Pm[i][1] * d.y + f->Pm[i][2] * d.z;
+        ph = pd[0] * d.x + pd[1] * d.y + pd[2] * d.z;
         /* tilt variance: attitude variance off the vertical axis, averaged per axis */
-        om_real tv = OM_R(0.5) * (f->Pm[0][0] + f->Pm[1][1] + f->Pm[2][2] -
-                                  (nb.x * (f->Pm[0][0] * nb.x + f->Pm[0][1] * nb.y + f->Pm[0][2] * nb.z) +
-                                   nb.y * (f->Pm[1][0] * nb.x + f->Pm[1][1] * nb.y + f->Pm[1][2] * nb.z) +
-                                   nb.z * (f->Pm[2][0] * nb.x + f->Pm[2][1] * nb.y + f->Pm[2][2] * nb.z)));
+        tv = OM_R(0.5) * (f->Pm[0][0] + f->Pm[1][1] + f->Pm[2][2] - ph);
         if (tv < OM_R(0.0)) tv = OM_R(0.0);
-        mfl = mag_check_learn(f, q0p, s->mag_ut, f->mag_dt_s, tv, &mv);
+        mfl = mag_check_learn(f, q1, s->mag_ut, f->mag_dt_s, tv, &mv);
         if (mfl & (OM_ATTOBS_MAG_NORM | OM_ATTOBS_MAG_DIP)) {
             f->mag_clean_s = OM_R(0.0);
         } else {
@@ -554,159 +596,32 @@ om_status om_usque_update(om_usque *f, const om_imu_sample *s)
             f->flags |= OM_USQUE_GATE_MAG;
         } else if (f->mag_clean_s < c->mag_holdoff_s) {
             f->flags |= OM_USQUE_GATE_MAG; /* disturbance hold-off (not an om_attobs counter) */
+        } else if (om_attobs_mag_heading(&c->obs, q1, s->mag_ut, tv, &hd) != OM_OK) {
+            mfl |= OM_ATTOBS_DEGEN;
+            f->flags |= OM_USQUE_MAG_DEGEN;
         } else {
-            if (om_attobs_mag_heading(&c->obs, q0p, s->mag_ut, tv, &hd) != OM_OK) {
-                mfl |= OM_ATTOBS_DEGEN;
-                f->flags |= OM_USQUE_MAG_DEGEN;
-            } else {
-                use_mag = 1;
-            }
-        }
-        if (!use_mag) ret = OM_PARTIAL;
-    }
-
-    /* ---- predicted observations of every sigma point ---- */
-    m = 0;
-    if (use_acc) {
-        /* gravity direction u = a/|a| against R_i^T (0,0,-1) = dq_i^* ub dq_i; only its two
-         * components orthogonal to ub carry attitude information (om_attobs.h) */
-        ia = m;
-        om_attobs_acc_basis(ub, &e1, &e2);
-        for (j = 0; j < NS; j++) {
-            om_vec3 g = om_quat_rotate_inv(f->dq[j], ub);
-            f->gam[j][m] = om_v3_dot(e1, g);
-            f->gam[j][m + 1] = om_v3_dot(e2, g);
-        }
-        rdiag[m] = rdiag[m + 1] = av.var;
-        nu[m] = om_v3_dot(e1, av.u);
-        nu[m + 1] = om_v3_dot(e2, av.u);
-        m += 2;
-    }
-    if (use_mag) {
-        /* heading of the earth-frame error q0+ dq_i q0+^-1 about earth down: its quaternion
-         * z component is (nb . dq_i vector); om_attobs's y is the same angle measured */
-        im = m;
-        for (j = 0; j < NS; j++) {
-            om_quat d = f->dq[j];
-            f->gam[j][m] = half_angle(d.x * nb.x + d.y * nb.y + d.z * nb.z, d.w);
-        }
-        rdiag[m] = hd.var_rad2;
-        nu[m] = hd.y_rad;
-        m += 1;
-    }
-
-    for (i = 0; i < N; i++) xp[i] = xm[i];
-    if (m > 0) {
-        for (k = 0; k < m; k++) {
-            om_real acc_s = OM_R(0.0);
-            for (j = 1; j < NS; j++) acc_s += f->gam[j][k];
-            ym[k] = w0 * f->gam[0][k] + wi * acc_s;
-        }
-        for (j = 0; j < NS; j++)
-            for (k = 0; k < m; k++) f->gam[j][k] -= ym[k];
-        for (k = 0; k < m; k++) {
-            for (i = 0; i <= k; i++) {
-                om_real acc_s = OM_R(0.0);
-                for (j = 1; j < NS; j++) acc_s += f->gam[j][k] * f->gam[j][i];
-                f->Pvv[k][i] = f->Pvv[i][k] = w0 * f->gam[0][k] * f->gam[0][i] + wi * acc_s;
-            }
-            f->Pvv[k][k] += rdiag[k];
-            for (i = 0; i < N; i++) {
-                om_real acc_s = OM_R(0.0);
-                for (j = 1; j < NS; j++) acc_s += f->chi[j][i] * f->gam[j][k];
-                f->Pxy[i][k] = w0 * f->chi[0][i] * f->gam[0][k] + wi * acc_s;
-            }
-        }
-        for (k = 0; k < m; k++) nu[k] -= ym[k];
-        if (im >= 0) nu[im] = wrap_pi(nu[im]);
-
-        /* ---- innovation gates: NIS against chi-square per observation ---- */
-        ns = 0;
-        if (ia >= 0) {
-            om_real nis = om_attobs_nis2(nu[ia], nu[ia + 1], f->Pvv[ia][ia], f->Pvv[ia][ia + 1],
-                                         f->Pvv[ia + 1][ia + 1]);
-            uint32_t g = om_attobs_nis_gate(nis, c->nis_acc);
-            afl |= g;
-            if (g) {
-                f->flags |= OM_USQUE_GATE_ACC_NIS;
-                f->acc_nis_s += dt;
-                ret = OM_PARTIAL;
-            } else {
-                f->acc_nis_s = OM_R(0.0);
-                idx[ns++] = ia;
-                idx[ns++] = ia + 1;
-                f->flags |= OM_USQUE_ACC_USED;
-            }
-        }
-        if (im >= 0) {
-            uint32_t g = om_attobs_nis_gate(om_attobs_nis_scalar(nu[im], f->Pvv[im][im]), c->nis_mag);
+            /* the heading is linear in the error state to first order, y = d . (dp - dp+)
+             * (om_attobs.h): its unscented transform is the linear update up to O(|dp|^3), so
+             * the exact linear Kalman update is used on (x+, P+), gain kept on the vertical */
+            uint32_t g = om_attobs_nis_gate(om_attobs_nis_scalar(hd.y_rad, ph + hd.var_rad2), c->nis_mag);
             mfl |= g;
             if (g) {
                 f->flags |= OM_USQUE_GATE_MAG_NIS;
                 f->mag_nis_s += dt;
-                ret = OM_PARTIAL;
             } else {
+                if (!scalar_update(f, 0, d, hd.var_rad2, hd.y_rad, 1)) return numeric_abort(f);
                 f->mag_nis_s = OM_R(0.0);
-                idx[ns++] = im;
                 f->flags |= OM_USQUE_MAG_USED;
+                used = 1;
             }
         }
-
-        if (ns > 0) {
-            /* K = Pxy Pvv^-1 on the accepted rows; the heading column's attitude part is
-             * projected on the earth vertical (om_attobs_project_vertical) so that the
-             * magnetometer can only turn the estimate about the vertical. With a non-optimal
-             * gain the general form P+ = P- - K Pxy^T - Pxy K^T + K Pvv K^T keeps P consistent
-             * (it equals P- - K Pvv K^T for the optimal gain, C&M's update). The bias part is kept
-             * vertical too, so a disturbed field cannot bend the horizontal bias either. */
-            om_real r[OM_USQUE_MMAX], kv[OM_USQUE_MMAX];
-            int km = -1;
-            for (i = 0; i < ns; i++) {
-                if (idx[i] == im) km = i;
-                for (k = 0; k < ns; k++) f->Lv[i][k] = f->Pvv[idx[i]][idx[k]];
-            }
-            if (!chol_m(f->Lv, ns)) return numeric_abort(f);
-            for (i = 0; i < N; i++) {
-                for (k = 0; k < ns; k++) r[k] = f->Pxy[i][idx[k]];
-                chol_solve(f->Lv, ns, r);
-                for (k = 0; k < ns; k++) f->K[i][k] = r[k];
-            }
-            if (km >= 0) { /* attitude and bias parts of the heading gain: vertical only */
-                for (i = 0; i < N; i += 3) {
-                    om_real p = f->K[i][km] * nb.x + f->K[i + 1][km] * nb.y + f->K[i + 2][km] * nb.z;
-                    f->K[i][km] = p * nb.x;
-                    f->K[i + 1][km] = p * nb.y;
-                    f->K[i + 2][km] = p * nb.z;
-                }
-            }
-            for (i = 0; i < N; i++) {
-                om_real acc_s = OM_R(0.0);
-                for (k = 0; k < ns; k++) acc_s += f->K[i][k] * nu[idx[k]];
-                xp[i] = xm[i] + acc_s;
-            }
-            /* Pm <- Pm - K Pxy^T - Pxy K^T + (K Pvv) K^T, lower triangle then mirrored */
-            for (i = 0; i < N; i++) {
-                for (k = 0; k < ns; k++) {
-                    om_real acc_s = OM_R(0.0);
-                    for (j = 0; j < ns; j++) acc_s += f->K[i][j] * f->Pvv[idx[j]][idx[k]];
-                    kv[k] = acc_s;
-                }
-                for (j = 0; j <= i; j++) {
-                    om_real acc_s = OM_R(0.0);
-                    for (k = 0; k < ns; k++)
-                        acc_s += kv[k] * f->K[j][k] - f->K[i][k] * f->Pxy[j][idx[k]] -
-                                 f->Pxy[i][idx[k]] * f->K[j][k];
-                    f->L[i][j] = acc_s; /* L is free scratch now */
-                }
-            }
-            for (i = 0; i < N; i++)
-                for (j = 0; j <= i; j++) f->Pm[i][j] = f->Pm[j][i] = f->Pm[i][j] + f->L[i][j];
-        }
+        if (!used) ret = OM_PARTIAL;
     }
 
     /* ---- rest: the mean gyro over each 0.1 s window of a detected rest measures the bias
-     * directly (zero-rate update, z = beta + noise, var sv^2 / T). Linear in the state, so
-     * the exact Kalman update on (xp, Pm) is used, no sigma points (same model as om_mekf). */
+     * directly (zero-rate update, z = beta + noise, var sv^2 / T per axis). Linear in the
+     * state with diagonal noise: three sequential scalar updates are the exact vector Kalman
+     * update on (x+, P+), no sigma points (same model as om_mekf). */
     if (c->rest_gyro_rad_s > OM_R(0.0) && (s->has & OM_HAS_GYRO)) {
         om_vec3 wc = om_v3(gyro.x - f->bias[0], gyro.y - f->bias[1], gyro.z - f->bias[2]);
         int still = om_v3_norm(wc) < c->rest_gyro_rad_s;
@@ -720,30 +635,16 @@ om_status om_usque_update(om_usque *f, const om_imu_sample *s)
             f->rest_sum = om_v3_add(f->rest_sum, om_v3_scale(gyro, dt));
             f->rest_win_s += dt;
             if (f->rest_win_s >= OM_R(0.1)) {
-                /* Lv and K are free scratch once the vector update is done */
                 om_real r = c->sigma_v_rad_s * c->sigma_v_rad_s / f->rest_win_s;
-                om_real zb[3];
-                om_real(*l)[OM_USQUE_MMAX] = f->Lv;
-                om_real(*kk)[OM_USQUE_MMAX] = f->K;
-                zb[0] = f->rest_sum.x / f->rest_win_s - xp[3];
-                zb[1] = f->rest_sum.y / f->rest_win_s - xp[4];
-                zb[2] = f->rest_sum.z / f->rest_win_s - xp[5];
-                for (i = 0; i < 3; i++)
-                    for (k = 0; k < 3; k++) l[i][k] = f->Pm[3 + i][3 + k] + (i == k ? r : OM_R(0.0));
-                if (!chol_m(l, 3)) return numeric_abort(f);
-                for (i = 0; i < N; i++) { /* K = P H^T S^-1, H = [0 I] */
-                    om_real row[OM_USQUE_MMAX];
-                    for (k = 0; k < 3; k++) row[k] = f->Pm[i][3 + k];
-                    chol_solve(l, 3, row);
-                    for (k = 0; k < 3; k++) kk[i][k] = row[k];
+                om_real zm[3];
+                zm[0] = f->rest_sum.x / f->rest_win_s;
+                zm[1] = f->rest_sum.y / f->rest_win_s;
+                zm[2] = f->rest_sum.z / f->rest_win_s;
+                for (k = 0; k < 3; k++) {
+                    om_vec3 e = om_v3(k == 0 ? OM_R(1.0) : OM_R(0.0), k == 1 ? OM_R(1.0) : OM_R(0.0),
+                                      k == 2 ? OM_R(1.0) : OM_R(0.0));
+                    if (!scalar_update(f, 3, e, r, zm[k] - xp[3 + k], 0)) return numeric_abort(f);
                 }
-                for (i = 0; i < N; i++) xp[i] += kk[i][0] * zb[0] + kk[i][1] * zb[1] + kk[i][2] * zb[2];
-                /* P <- P - K H P, the lower triangle mirrored (exactly symmetric) */
-                for (i = 0; i < N; i++)
-                    for (j = 0; j <= i; j++)
-                        f->L[i][j] = kk[i][0] * f->Pm[3][j] + kk[i][1] * f->Pm[4][j] + kk[i][2] * f->Pm[5][j];
-                for (i = 0; i < N; i++)
-                    for (j = 0; j <= i; j++) f->Pm[i][j] = f->Pm[j][i] = f->Pm[i][j] - f->L[i][j];
                 f->rest_win_s = OM_R(0.0);
                 f->rest_sum = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
                 if (f->stats.rest_updates != 0xFFFFFFFFu) f->stats.rest_updates++;

@@ -3,8 +3,8 @@
 // and as the mean. Skipped when $OM_SHARED/data/broad is absent.
 //
 // Measured with the defaults (float, 2026-12-13, tools/broad.sh usque [--no-mag]): 9D mean
-// total 2.42 deg, 6D mean inclination 0.98 deg (per trial in MEASURED below; MEKF on the same
-// build: 2.33 / 1.02). Bounds: mean <= measured + 0.15 deg (real regressions seen while tuning
+// total 2.28 deg, 6D mean inclination 0.87 deg (per trial in MEASURED below; MEKF on the same
+// build: 2.28 / 0.87). Bounds: mean <= measured + 0.15 deg (real regressions seen while tuning
 // moved the mean by >= 0.1 deg); per trial <= 1.25 x measured + 0.3 deg (one trial may move with
 // a harmless change, not by a lot). The double build rounds differently but runs the same
 // algorithm: same bounds. Under OM_TEST_QUICK only the first three trials run (per-trial bounds).
@@ -26,10 +26,10 @@ struct Measured {
     double total_9d, incl_6d;
 };
 const Measured MEASURED[] = {
-    {"01_", 1.19, 0.81}, {"06_", 3.66, 0.81}, {"08_", 3.17, 1.83}, {"10_", 1.28, 0.31}, {"15_", 2.73, 1.01},
-    {"21_", 4.50, 1.93}, {"24_", 1.38, 0.61}, {"26_", 1.91, 0.56}, {"28_", 2.54, 1.39}, {"32_", 1.81, 0.57},
+    {"01_", 1.39, 0.81}, {"06_", 3.62, 0.80}, {"08_", 3.01, 1.74}, {"10_", 0.93, 0.21}, {"15_", 2.16, 0.47},
+    {"21_", 4.61, 1.69}, {"24_", 1.25, 0.60}, {"26_", 1.82, 0.56}, {"28_", 2.23, 1.24}, {"32_", 1.78, 0.55},
 };
-const double MEAN_TOTAL_9D = 2.42, MEAN_INCL_6D = 0.98;
+const double MEAN_TOTAL_9D = 2.28, MEAN_INCL_6D = 0.87;
 
 om::Scores run(const om::Log &log, bool use_mag)
 {

@@ -10,14 +10,18 @@
  *
  * One update (the paper's Sec. III, in this library's Hamilton convention):
  *  1. Q from sigma_v / sigma_u for the actual dt; sigma points
- *     chi = x_hat +- columns of chol((n + lambda)(P + Q)), n = 6.
+ *     chi = x_hat +- columns of chol((n + lambda)(P + Q/2)), n = 6.
  *  2. Each sigma point -> error quaternion (GRP inverse) -> q_hat (x) dq_i, propagated with its
  *     own bias-corrected rate omega - beta_i; back to GRPs relative to the propagated sigma 0.
- *  3. Predicted mean and covariance (+ Q), predicted observations of every sigma point
+ *  3. Predicted mean and covariance (+ Q), predicted gravity observation of every sigma point
  *     (the two informative components of the gravity direction, from the gyro-rotated
- *     accelerometer low-pass; the magnetometer as a heading-only observation, whose gain is
- *     kept on the earth vertical for attitude and bias), cross-covariance, innovation gates
- *     (om_attobs: |a|, |m|, dip, NIS), gain, update. At rest, zero-rate bias updates.
+ *     accelerometer low-pass), cross-covariance, innovation gates (om_attobs: |a|, NIS),
+ *     gain, update. Then, sequentially as in the MEKF, the magnetometer at the attitude the
+ *     gravity update has corrected (gates |m|, dip, NIS; skipped while the gravity innovation
+ *     fails its test): a heading-only observation, linear in the error state to first order,
+ *     so the exact linear update is used, its gain kept on the earth vertical for attitude and
+ *     bias. At rest, zero-rate bias updates. Q here is the discrete noise of the step; as in
+ *     C&M, half of it is added before the sigma points and half after the propagation.
  *  4. Error reset: the mean GRP is folded into the quaternion and zeroed.
  * A failed Cholesky factorisation (or a non-finite result) aborts the step: quaternion,
  * bias and covariance stay exactly as before the call (OM_E_NUMERIC, counted).
@@ -96,12 +100,12 @@ typedef struct om_usque_config {
  *  noise), the paper's GRP a = 1, f = 2(a + 1) and lambda = 1. */
 #define OM_USQUE_OBS_DEFAULT                                                                 \
     {                                                                                        \
-        OM_GRAVITY_M_S2, OM_R(0.1), OM_R(1.0), OM_R(2.0), OM_R(50.0), OM_R(0.07), OM_R(0.25), \
+        OM_GRAVITY_M_S2, OM_R(0.1), OM_R(0.0), OM_R(2.0), OM_R(50.0), OM_R(0.07), OM_R(0.25), \
             OM_R(20.0), OM_R(2.0)                                                            \
     }
 #define OM_USQUE_CONFIG_DEFAULT                                                                \
     {                                                                                          \
-        OM_FRAME_NED, 1, OM_R(2e-4), OM_R(3e-5), OM_R(0.005), OM_USQUE_OBS_DEFAULT, OM_R(3.0), \
+        OM_FRAME_NED, 1, OM_R(2e-4), OM_R(3e-5), OM_R(0.005), OM_USQUE_OBS_DEFAULT, OM_R(2.5), \
             OM_CHI2_2DOF_999, OM_CHI2_1DOF_999, OM_R(1.0), OM_R(0.0), OM_R(1.0), OM_R(0.2),     \
             OM_R(0.01), OM_R(0.5), OM_R(0.2), OM_R(0.0), OM_R(0.035), OM_R(0.5), OM_R(1.5),     \
             OM_R(1.5), OM_R(1.0)                                                               \
