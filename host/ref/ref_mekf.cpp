@@ -67,7 +67,10 @@ void Mekf::update(double dt, const V3 &gyro, const V3 &acc, const V3 &mag)
         M6 Pn = Phi * P_ * Phi.transpose() + Q;
         P_ = 0.5 * (Pn + Pn.transpose());
     }
-    // accelerometer: u = a/|a| = v + [v x] dtheta, v = R^T (0,0,-1); one 3-vector update
+    // accelerometer: u = a/|a| = v + [v x] dtheta, v = R^T (0,0,-1); one 3-vector update.
+    // Both measurements are linearised at the propagated q (one reset per sample, as the C
+    // filter): the heading innovation is corrected by the accelerometer's pending dx.
+    Eigen::Matrix<double, 6, 1> dx = Eigen::Matrix<double, 6, 1>::Zero();
     {
         double an = acc.norm();
         V3 u = acc / an;
@@ -80,11 +83,15 @@ void Mekf::update(double dt, const V3 &gyro, const V3 &acc, const V3 &mag)
         Eigen::MatrixXd R = r * Eigen::Matrix3d::Identity();
         Eigen::Matrix3d S = H * P_ * H.transpose() + R;
         Eigen::Matrix<double, 6, 3> K = P_ * H.transpose() * S.inverse();
-        Eigen::Matrix<double, 6, 1> dx = K * (u - v);
+        dx = K * (u - v);
         joseph(K, H, R);
-        fold(dx);
     }
     if (p_.use_mag) {
+        if (dx.head<3>().squaredNorm() > 1e-4) {
+            // gross accelerometer correction: re-linearise before the heading (om_mekf.c RELIN_RAD2)
+            fold(dx);
+            dx.setZero();
+        }
         M3 Rm = q_.toRotationMatrix();
         V3 m = Rm * mag;  // levelled
         double mh2 = m.x() * m.x() + m.y() * m.y();
@@ -103,10 +110,10 @@ void Mekf::update(double dt, const V3 &gyro, const V3 &acc, const V3 &mag)
         K.tail<3>() = d * d.dot(K.tail<3>());
         Eigen::MatrixXd R(1, 1);
         R(0, 0) = r;
-        Eigen::Matrix<double, 6, 1> dx = K * y;
+        dx += K * (y - (H * dx)(0));
         joseph(K, H, R);
-        fold(dx);
     }
+    fold(dx);
 }
 
 }  // namespace ref

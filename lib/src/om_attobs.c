@@ -63,26 +63,21 @@ om_real om_attobs_dip(om_vec3 m, om_vec3 up)
 int om_attobs_valid(om_vec3 v)
 {
     /* the norm bounds of check_vec on |v|^2 (1e-12 and 1e12 are normal floats): no sqrt */
-    om_real n2;
-    if (!om_v3_isfinite(v)) {
-        return 0;
-    }
-    n2 = om_v3_dot(v, v);
-    return om_isfinite(n2) && n2 > OM_R(1e-12) && n2 < OM_R(1e12);
+    /* a NaN or Inf component makes |v|^2 NaN or Inf: both fail the range test */
+    om_real n2 = om_v3_dot(v, v);
+    return n2 > OM_R(1e-12) && n2 < OM_R(1e12);
 }
 
 static uint32_t check_vec(om_vec3 v, om_attobs_vec *out)
 {
-    om_real n;
-    if (!om_v3_isfinite(v)) {
-        return OM_ATTOBS_INVALID;
-    }
-    n = om_v3_norm(v);
+    om_real n2 = om_v3_dot(v, v), n;
     /* a norm that overflows or underflows to 0 carries no direction; beyond 1e6 (1e5 g,
-     * 1 T) no accelerometer or magnetometer reads: a corrupted word, not a measurement */
-    if (!om_isfinite(n) || !(n > OM_R(1e-6)) || !(n < OM_R(1e6))) {
+     * 1 T) no accelerometer or magnetometer reads: a corrupted word, not a measurement.
+     * Tested on |v|^2 (1e-12 < |v|^2 < 1e12), which a NaN or Inf component also fails. */
+    if (!(n2 > OM_R(1e-12)) || !(n2 < OM_R(1e12))) {
         return OM_ATTOBS_INVALID;
     }
+    n = om_sqrt(n2);
     out->u = om_v3_scale(v, OM_R(1.0) / n);
     out->norm = n;
     return 0u;

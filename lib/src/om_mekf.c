@@ -18,6 +18,12 @@
 #define VAR_BIAS_MAX OM_R(1.0)
 /* rest detection: time constant of the accelerometer low-pass, s; zero-rate update window, s */
 #define REST_WIN_S OM_R(0.1)
+/* Re-linearisation: the accelerometer correction of a sample is folded into q before the
+ * heading update only when it exceeds 0.01 rad, where the neglected second-order term of
+ * the heading prediction (~|dx|^2 = 1e-4 rad) reaches a tenth of the heading noise;
+ * otherwise both use the same linearisation point and the sequential updates equal the
+ * batch update (one reset per sample). */
+#define RELIN_RAD2 OM_R(1e-4)
 
 /* packed upper-triangle index of (i, j), i <= j; P is only ever used in this form (no
  * 6x6 temporaries: the update's stack is a few vectors) */
@@ -42,10 +48,14 @@ static void cov_init(const om_mekf_config *c, om_real P[21])
 static int condition(om_real P[21])
 {
     int i, k;
+    om_real sum = OM_R(0.0);
+    /* one test for all 21: a NaN or Inf anywhere makes the sum non-finite (Inf - Inf =
+     * NaN); finite entries cannot overflow it (|P_ij| <= sqrt(P_ii P_jj) <= 10) */
     for (i = 0; i < 21; i++) {
-        if (!om_isfinite(P[i])) {
-            return 0;
-        }
+        sum += P[i];
+    }
+    if (!om_isfinite(sum)) {
+        return 0;
     }
     for (i = 0; i < 6; i++) {
         om_real lo = i < 3 ? VAR_ATT_MIN : VAR_BIAS_MIN;
@@ -144,20 +154,26 @@ static int scalar_update(om_real P[21], int off, om_vec3 h, om_real r, om_real y
     return 1;
 }
 
+static void clear(om_real dx[6])
+{
+    int i;
+    for (i = 0; i < 6; i++) {
+        dx[i] = OM_R(0.0);
+    }
+}
+
 /* q <- q (x) [a/2; 1]/sqrt(1+|a|^2/4) (2 x Gibbs reset, Markley 2003), b <- b + db */
 static void fold(om_mekf *f, om_real dx[6])
 {
     om_quat d = om_q(OM_R(1.0), OM_R(0.5) * dx[0], OM_R(0.5) * dx[1], OM_R(0.5) * dx[2]);
     om_vec3 nb = om_v3(f->b.x + dx[3], f->b.y + dx[4], f->b.z + dx[5]);
     om_quat nq = om_quat_normalize(om_quat_mul(f->q, d));
-    int i;
-    if (om_quat_isfinite(nq) && om_v3_isfinite(nb)) {
+    /* a NaN/Inf in any of the 7 makes their sum non-finite */
+    if (om_isfinite(nq.w + nq.x + nq.y + nq.z + nb.x + nb.y + nb.z)) {
         f->q = nq;
         f->b = nb;
     }
-    for (i = 0; i < 6; i++) {
-        dx[i] = OM_R(0.0);
-    }
+    clear(dx);
 }
 
 static om_real pos(om_real x) { return x > OM_R(0.0) ? x : OM_R(0.0); }
@@ -356,7 +372,7 @@ static void relevel(om_mekf *f, om_vec3 u, om_vec3 v)
 }
 
 /* returns 1 if the reading was used */
-static int acc_update(om_mekf *f, om_vec3 acc, om_real dt, uint32_t *fl)
+static int acc_update(om_mekf *f, om_vec3 acc, om_real dt, uint32_t *fl, om_real dx[6])
 {
     om_attobs_vec u;
     om_real *P = f->P;
@@ -376,7 +392,7 @@ static int acc_update(om_mekf *f, om_vec3 acc, om_real dt, uint32_t *fl)
         }
     }
     om_vec3 v, e1, e2, h1, h2;
-    om_real z1, z2, s11, s12, s22, dx[6] = {0, 0, 0, 0, 0, 0};
+    om_real z1, z2, s11, s12, s22;
     int bad = 0, big;
     if (g != 0u) {
         count(&f->stats.obs, 0, g);
@@ -432,26 +448,26 @@ static int acc_update(om_mekf *f, om_vec3 acc, om_real dt, uint32_t *fl)
     }
     if (bad) {
         cov_reset(f);
+        clear(dx);
         return 0;
     }
-    fold(f, dx);
     *fl |= OM_MEKF_ACC_USED;
     return 1;
 }
 
-static void mag_update(om_mekf *f, om_vec3 mag, uint32_t *fl)
+static int mag_update(om_mekf *f, om_vec3 mag, uint32_t *fl, om_real dx[6])
 {
     om_attobs_vec mv;
     om_attobs_heading hd;
     om_real *P = f->P;
     om_vec3 up = om_attobs_up(f->q), d;
-    om_real dip, dtm = f->mag_dt_s, tilt, ph, dx[6] = {0, 0, 0, 0, 0, 0};
+    om_real dip, dtm = f->mag_dt_s, tilt, ph, y;
     uint32_t g = om_attobs_mag(&f->cfg->obs, &f->field, mag, up, &mv, &dip);
     if (g & OM_ATTOBS_INVALID) {
         /* exactly as if the reading had not been there (mag_dt_s keeps running) */
         count(&f->stats.obs, 1, g);
         *fl |= OM_MEKF_MAG_REJECTED;
-        return;
+        return 0;
     }
     f->mag_dt_s = OM_R(0.0);
     om_attobs_field_learn(&f->field, &f->cfg->obs, g, mv.norm, dip, dtm, f->cfg->field_relearn_s);
@@ -459,12 +475,12 @@ static void mag_update(om_mekf *f, om_vec3 mag, uint32_t *fl)
         count(&f->stats.obs, 1, g);
         f->mag_clean_s = OM_R(0.0);
         *fl |= OM_MEKF_MAG_DISTURB;
-        return;
+        return 0;
     }
     f->mag_clean_s += dtm;
     if (f->mag_clean_s < f->cfg->mag_holdoff_s) {
         *fl |= OM_MEKF_MAG_DISTURB;
-        return;
+        return 0;
     }
     f->mag_clean_s = f->cfg->mag_holdoff_s; /* saturate */
     /* H = d^T = (R^T (0,0,1))^T = -up^T (om_attobs_mag_heading); tilt uncertainty (the
@@ -475,7 +491,7 @@ static void mag_update(om_mekf *f, om_vec3 mag, uint32_t *fl)
     if (om_attobs_mag_heading(&f->cfg->obs, f->q, mag, tilt, &hd) != OM_OK) {
         count(&f->stats.obs, 1, OM_ATTOBS_DEGEN);
         *fl |= OM_MEKF_MAG_DEGEN;
-        return;
+        return 0;
     }
     if (!(f->state & ST_HEAD)) {
         /* first heading: set it directly (an earth-frame yaw), no filtering */
@@ -483,16 +499,19 @@ static void mag_update(om_mekf *f, om_vec3 mag, uint32_t *fl)
             om_q(om_cos(OM_R(0.5) * hd.y_rad), OM_R(0.0), OM_R(0.0), om_sin(OM_R(0.5) * hd.y_rad)), f->q));
         f->state |= ST_HEAD;
         *fl |= OM_MEKF_MAG_USED;
-        return;
+        return 0;
     }
+    /* the heading predicted after this step's accelerometer correction (not folded yet):
+     * same linearisation point for every scalar of the sample */
+    y = hd.y_rad - om_v3_dot(hd.h, om_v3(dx[0], dx[1], dx[2]));
     if (f->cfg->nis_mag > OM_R(0.0) &&
-        om_attobs_nis_gate(om_attobs_nis_scalar(hd.y_rad, ph + hd.var_rad2), f->cfg->nis_mag) != 0u) {
+        om_attobs_nis_gate(om_attobs_nis_scalar(y, ph + hd.var_rad2), f->cfg->nis_mag) != 0u) {
         count(&f->stats.obs, 1, OM_ATTOBS_NIS);
         *fl |= OM_MEKF_MAG_NIS;
         f->big_mag_s += dtm;
         if (f->big_mag_s > f->cfg->relevel_time_s) {
             /* a clean field that keeps disagreeing: widen the heading variance by it */
-            om_real e = hd.y_rad * hd.y_rad;
+            om_real e = y * y;
             int i, j;
             const om_real hv[3] = {hd.h.x, hd.h.y, hd.h.z};
             for (i = 0; i < 3; i++) {
@@ -504,15 +523,16 @@ static void mag_update(om_mekf *f, om_vec3 mag, uint32_t *fl)
             inc(&f->stats.relevels);
             *fl |= OM_MEKF_RELEVEL;
         }
-        return;
+        return 0;
     }
     f->big_mag_s = OM_R(0.0);
-    if (!scalar_update(P, 0, hd.h, hd.var_rad2, hd.y_rad, &hd.h, dx)) {
+    if (!scalar_update(P, 0, hd.h, hd.var_rad2, y, &hd.h, dx)) {
         cov_reset(f);
-        return;
+        clear(dx);
+        return 0;
     }
-    fold(f, dx);
     *fl |= OM_MEKF_MAG_USED;
+    return 1;
 }
 
 /* zero-rate update: mean gyro over a rest window measures the bias directly */
@@ -602,14 +622,16 @@ om_status om_mekf_update(om_mekf *f, const om_imu_sample *s)
     uint32_t fl = 0u;
     om_real dt = OM_R(0.0);
     om_vec3 w;
-    int has_g, has_a, has_m, acc_valid = 0;
+    int has_g, has_a, has_m, acc_valid = 0, used = 0;
+    om_real dx[6] = {0, 0, 0, 0, 0, 0};
     if (f == NULL || s == NULL || f->cfg == NULL) {
         return OM_E_ARG;
     }
     has_g = (s->has & OM_HAS_GYRO) != 0u;
     has_a = (s->has & OM_HAS_ACC) != 0u;
     has_m = f->cfg->use_mag && (s->has & OM_HAS_MAG) != 0u;
-    if (has_g && (!om_v3_isfinite(s->gyro_rad_s) || !(om_fabs(s->gyro_rad_s.x) <= MAX_RATE_RAD_S) ||
+    /* |w_i| <= max is false for NaN too: no separate finiteness test */
+    if (has_g && (!(om_fabs(s->gyro_rad_s.x) <= MAX_RATE_RAD_S) ||
                   !(om_fabs(s->gyro_rad_s.y) <= MAX_RATE_RAD_S) || !(om_fabs(s->gyro_rad_s.z) <= MAX_RATE_RAD_S))) {
         inc(&f->stats.input_rejected);
         f->flags = 0u;
@@ -647,14 +669,22 @@ om_status om_mekf_update(om_mekf *f, const om_imu_sample *s)
     }
     f->q = om_quat_normalize(f->q);
     if (has_a) {
-        (void)acc_update(f, s->acc_m_s2, dt, &fl);
+        used = acc_update(f, s->acc_m_s2, dt, &fl, dx);
         acc_valid = !(fl & OM_MEKF_ACC_REJECTED);
     }
     if (has_m && f->big_acc_s > OM_R(0.0) && om_v3_isfinite(s->mag_ut)) {
         /* tilt in doubt (accelerometer inconsistent): a levelled heading would be wrong */
         fl |= OM_MEKF_MAG_DISTURB;
     } else if (has_m) {
-        mag_update(f, s->mag_ut, &fl);
+        if (used && dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2] > RELIN_RAD2) {
+            /* a large correction (convergence from a gross error): re-linearise before the
+             * heading, whose prediction is not linear over such an angle */
+            fold(f, dx);
+        }
+        used |= mag_update(f, s->mag_ut, &fl, dx);
+    }
+    if (used) {
+        fold(f, dx); /* one multiplicative reset per sample */
     }
     if (has_g && dt > OM_R(0.0)) {
         rest_update(f, s->gyro_rad_s, s->acc_m_s2, acc_valid, dt, &fl);

@@ -49,7 +49,11 @@
  * positive definite). An innovation variance smaller than the measurement variance means P
  * is no longer positive semi-definite: the update is skipped, P reset to its initial value
  * and the reset counted.
- * After each sample's updates the error is folded into the reference (multiplicative
+ * All scalar updates of a sample share one linearisation point (the propagated q), so
+ * the sequence equals the batch update (Markley 2003; Crassidis & Junkins Sec. 7.2);
+ * only an accelerometer correction above 0.01 rad (convergence from a gross error) is
+ * folded before the heading update, which is then re-linearised.
+ * After each sample's updates the error is folded into the reference once (multiplicative
  * reset): q <- q (x) [a/2; 1]/sqrt(1 + |a|^2/4), b <- b + db, a <- 0 (P unchanged to first
  * order, Markley 2003 Sec. III).
  *
