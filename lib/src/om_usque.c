@@ -238,9 +238,11 @@ static int chol(om_real a[][N], int n)
  * no longer PSD along H): nothing changed. */
 static int scalar_update(om_usque *f, int off, om_vec3 h, om_real r, om_real y, int vert)
 {
+    om_real(*restrict pm)[N] = f->Pm;
+    om_real *restrict xp = f->xp;
     om_real b[N], kg[N], sv;
     int i, j;
-    for (i = 0; i < N; i++) b[i] = f->Pm[i][off] * h.x + f->Pm[i][off + 1] * h.y + f->Pm[i][off + 2] * h.z;
+    for (i = 0; i < N; i++) b[i] = pm[i][off] * h.x + pm[i][off + 1] * h.y + pm[i][off + 2] * h.z;
     sv = b[off] * h.x + b[off + 1] * h.y + b[off + 2] * h.z + r;
     if (!(sv >= r) || !om_isfinite(sv)) return 0;
     for (i = 0; i < N; i++) kg[i] = b[i] / sv;
@@ -254,8 +256,8 @@ static int scalar_update(om_usque *f, int off, om_vec3 h, om_real r, om_real y, 
     }
     for (i = 0; i < N; i++) {
         for (j = 0; j <= i; j++)
-            f->Pm[i][j] = f->Pm[j][i] = f->Pm[i][j] + sv * kg[i] * kg[j] - kg[i] * b[j] - b[i] * kg[j];
-        f->xp[i] += kg[i] * y;
+            pm[i][j] = pm[j][i] = pm[i][j] + sv * kg[i] * kg[j] - kg[i] * b[j] - b[i] * kg[j];
+        xp[i] += kg[i] * y;
     }
     return 1;
 }
@@ -303,18 +305,406 @@ static uint32_t mag_check_learn(om_usque *f, om_quat q, om_vec3 mag, om_real dt_
     return fl;
 }
 
+/* The update is split in stages that are kept out of line (GCC/Clang: noinline): the worst
+ * stack of om_usque_update is then the deepest single stage, not the sum of all their locals
+ * (issue 7 goal: <= 512 B on Cortex-M4F). Portable C needs no inlining control, so elsewhere
+ * the macro is empty. */
+#if defined(__GNUC__)
+#define NOINLINE __attribute__((noinline))
+#else
+#define NOINLINE
+#endif
+
+/* First sample with a valid acc (+ mag): attitude from om_quat_from_acc_mag, P0. */
+static NOINLINE om_status start(om_usque *f, const om_imu_sample *s, int have_acc, int have_mag, om_status ret)
+{
+    om_quat q0;
+    om_attobs_vec mv;
+    int um = f->cfg.use_mag;
+    if (!f->inited) {
+        if (!have_acc || (um && !have_mag)) return OM_E_NODATA;
+        if (om_quat_from_acc_mag(s->acc_m_s2, um ? &s->mag_ut : (const om_vec3 *)0, &q0) < 0) return OM_E_NODATA;
+        f->q = om_quat_normalize(q0);
+        set_p0(f);
+        f->bias[0] = f->bias[1] = f->bias[2] = OM_R(0.0);
+        f->acc_lp = s->acc_m_s2;
+        f->have_lp = 1;
+        f->inited = 1;
+        f->flags |= OM_USQUE_INIT;
+    } /* else: the first sample after set_quat only starts the clock */
+    if (have_mag) (void)mag_check_learn(f, f->q, s->mag_ut, OM_R(0.0), f->P[0][0], &mv);
+    f->have_t = 1;
+    f->t_prev = s->t_us;
+    if (s->has & OM_HAS_GYRO) f->last_gyro = s->gyro_rad_s;
+    return ret;
+}
+
+/* ---- sigma points and propagation (C&M Sec. II-III) -----------------------------------
+ * Q for this dt: the attitude error obeys d(dth)/dt = -[w x] dth - dbeta - eta_v,
+ * d(dbeta)/dt = eta_u, whose covariance over dt (the [w x] coupling neglected, |w dt| << 1;
+ * Farrenkopf's closed form) is
+ *   Q = [ (sv^2 dt + su^2 dt^3 / 3) I   -(su^2 dt^2 / 2) I ;  -(su^2 dt^2 / 2) I   su^2 dt I ].
+ * C&M's Q-bar (their Sec. III) is half of that integral (a trapezoidal split, dt/2): it is
+ * added once before the sigma points are drawn and once after their propagation, so the step
+ * adds Q in total. qa, qab, qb below are that half.
+ * Sigma points chi = x_hat +- columns of chol((n + lambda)(P + Q-bar)). Sigma point i:
+ * q_i = q_hat (x) dq_i, q_i+ = q_i (x) e(omega - beta_i), dq_i+ = (q_0+)^-1 (x) q_i+
+ * = e_0^-1 (x) dq_i (x) e_i (q_hat cancels exactly). Structure used: the +-column pair shares
+ * |dp|, so one GRP inverse serves both (the vector part changes sign); the Cholesky factor is
+ * lower triangular, so the three bias columns have dp = 0, dq_i = 1 exactly. Fills xm, Pm,
+ * chi (deviations from xm), dq, qp = q_0+, e0. 0 if the factorisation fails. */
+static NOINLINE int predict(om_usque *f, om_vec3 gyro, om_real dt)
+{
+    const om_usque_config *c = &f->cfg;
+    om_real(*restrict L)[N] = f->L;
+    om_real(*restrict chi)[N] = f->chi;
+    om_real(*restrict Pm)[N] = f->Pm;
+    om_real *restrict xm = f->xm;
+    om_real qa, qab, qb, sc, w0, wi, a = c->grp_a, fg = f->f_grp;
+    om_quat e0c;
+    int i, j, k, col;
+    {
+        /* a MEMS gyro's scale and misalignment errors add noise proportional to the rate */
+        om_real w2 = om_v3_dot(gyro, gyro);
+        om_real sv2 = c->sigma_v_rad_s * c->sigma_v_rad_s + c->sigma_rel_sqrt_s * c->sigma_rel_sqrt_s * w2;
+        om_real su2 = c->sigma_u_rad_s2 * c->sigma_u_rad_s2;
+        qa = OM_R(0.5) * (sv2 * dt + su2 * dt * dt * dt / OM_R(3.0));
+        qab = -OM_R(0.25) * su2 * dt * dt;
+        qb = OM_R(0.5) * su2 * dt;
+    }
+    sc = c->lambda + (om_real)N;
+    for (i = 0; i < N; i++)
+        for (j = 0; j <= i; j++) L[i][j] = sc * f->P[i][j];
+    for (i = 0; i < 3; i++) {
+        L[i][i] += sc * qa;
+        L[i + 3][i + 3] += sc * qb;
+        L[i + 3][i] += sc * qab;
+    }
+    if (!chol(L, N)) return 0;
+
+    f->e0 = exp_rot(om_v3(gyro.x - f->bias[0], gyro.y - f->bias[1], gyro.z - f->bias[2]), dt);
+    e0c = om_quat_conj(f->e0);
+    f->qp = om_quat_normalize(om_quat_mul(f->q, f->e0));
+    for (k = 0; k < 3; k++) {
+        chi[0][k] = OM_R(0.0);
+        chi[0][k + 3] = f->bias[k];
+    }
+    f->dq[0] = om_quat_identity();
+    for (col = 0; col < N; col++) {
+        om_real p[3];
+        om_quat dqc = om_quat_identity();
+        int sg;
+        for (i = 0; i < 3; i++) p[i] = i >= col ? L[i][col] : OM_R(0.0);
+        if (col < 3) dqc = grp_to_quat(p, a, fg);
+        for (sg = 0; sg < 2; sg++) {
+            om_real *x = chi[1 + col + sg * N];
+            om_quat ej, d;
+            for (i = 3; i < N; i++) {
+                om_real v = i >= col ? L[i][col] : OM_R(0.0);
+                x[i] = chi[0][i] + (sg ? -v : v);
+            }
+            ej = exp_rot(om_v3(gyro.x - x[3], gyro.y - x[4], gyro.z - x[5]), dt);
+            d = col < 3 ? om_quat_mul(e0c, om_quat_mul(dqc, ej)) : om_quat_mul(e0c, ej);
+            f->dq[1 + col + sg * N] = d;
+            quat_to_grp(d, a, fg, x);
+            dqc.x = -dqc.x; /* the - sigma point: dp -> -dp, same |dp| */
+            dqc.y = -dqc.y;
+            dqc.z = -dqc.z;
+        }
+    }
+
+    /* predicted mean and covariance (+ Q-bar), weights lambda/(n+lambda), 1/(2(n+lambda)) */
+    w0 = c->lambda / sc;
+    wi = OM_R(0.5) / sc;
+    for (i = 0; i < N; i++) {
+        om_real acc_s = OM_R(0.0);
+        for (j = 1; j < NS; j++) acc_s += chi[j][i];
+        xm[i] = w0 * chi[0][i] + wi * acc_s;
+    }
+    for (j = 0; j < NS; j++)
+        for (i = 0; i < N; i++) chi[j][i] -= xm[i]; /* deviations from here on */
+    for (i = 0; i < N; i++) {
+        for (k = 0; k <= i; k++) {
+            om_real acc_s = OM_R(0.0);
+            for (j = 1; j < NS; j++) acc_s += chi[j][i] * chi[j][k];
+            Pm[i][k] = w0 * chi[0][i] * chi[0][k] + wi * acc_s;
+        }
+    }
+    for (i = 0; i < 3; i++) {
+        Pm[i][i] += qa;
+        Pm[i + 3][i + 3] += qb;
+        Pm[i + 3][i] += qab;
+    }
+    for (i = 0; i < N; i++)
+        for (k = i + 1; k < N; k++) Pm[i][k] = Pm[k][i];
+    for (i = 0; i < N; i++) f->xp[i] = xm[i];
+    return 1;
+}
+
+/* ---- accelerometer: low-pass in the sensor frame, the state rotated with the gyro increment
+ * of sigma point 0 (l <- R(e0)^T l): gravity, fixed in inertial space, passes unchanged, linear
+ * acceleration (zero mean over any back-and-forth motion) averages out (VQF's idea, Laidig &
+ * Seel 2023; same model as om_mekf). ~2 tau/dt successive outputs share one noise sample, so
+ * the per-sample variance is scaled by that count. Then the unscented gravity update with the
+ * two informative components of u = l/|l| against R_i^T (0,0,-1) = dq_i^* ub dq_i of every
+ * sigma point (om_attobs.h). Returns the om_attobs flags of the reading (0: used), -1 on a
+ * numeric failure. */
+static NOINLINE long acc_stage(om_usque *f, const om_imu_sample *s, int have_acc, om_real dt)
+{
+    const om_usque_config *c = &f->cfg;
+    const om_real(*restrict chi)[N] = (const om_real(*)[N])f->chi;
+    om_real(*restrict Pm)[N] = f->Pm;
+    om_real(*restrict K)[OM_USQUE_MMAX] = f->K;
+    om_real(*restrict gam)[OM_USQUE_MMAX] = f->gam;
+    om_real *restrict xp = f->xp;
+    om_real px[N][2];
+    om_real sc = c->lambda + (om_real)N, w0 = c->lambda / sc, wi = OM_R(0.5) / sc;
+    om_real y0 = OM_R(0.0), y1 = OM_R(0.0), s00 = OM_R(0.0), s01 = OM_R(0.0), s11 = OM_R(0.0), det, nu0, nu1;
+    om_vec3 lp, ub, e1, e2;
+    om_attobs_vec av;
+    uint32_t afl;
+    int i, j;
+
+    f->acc_lp = om_quat_rotate_inv(f->e0, f->acc_lp);
+    if (!have_acc) return 0;
+    {
+        om_real al = c->acc_tau_s > OM_R(0.0) ? dt / (c->acc_tau_s + dt) : OM_R(1.0);
+        if (!f->have_lp) al = OM_R(1.0);
+        lp = om_v3_add(f->acc_lp, om_v3_scale(om_v3_sub(s->acc_m_s2, f->acc_lp), al));
+    }
+    afl = om_attobs_acc(&c->obs, lp, &av);
+    if (afl & OM_ATTOBS_INVALID) { /* the low-pass overflowed: restart it from this reading */
+        lp = s->acc_m_s2;
+        afl = om_attobs_acc(&c->obs, lp, &av);
+    }
+    f->acc_lp = lp;
+    f->have_lp = 1;
+    if (c->acc_tau_s > OM_R(0.0)) {
+        om_real nc = OM_R(2.0) * c->acc_tau_s / dt;
+        av.var *= nc > OM_R(1.0) ? nc : OM_R(1.0);
+    }
+    if (afl) {
+        f->flags |= OM_USQUE_GATE_ACC;
+        return (long)afl;
+    }
+
+    ub = om_attobs_up(f->qp); /* predicted up of sigma point 0 (sensor frame) */
+    om_attobs_acc_basis(ub, &e1, &e2);
+    for (i = 0; i < N; i++) px[i][0] = px[i][1] = OM_R(0.0);
+    for (j = 0; j < NS; j++) {
+        om_vec3 gv = om_quat_rotate_inv(f->dq[j], ub);
+        om_real w = j == 0 ? w0 : wi;
+        om_real g0 = om_v3_dot(e1, gv), g1 = om_v3_dot(e2, gv);
+        gam[j][0] = g0;
+        gam[j][1] = g1;
+        y0 += w * g0;
+        y1 += w * g1;
+    }
+    for (j = 0; j < NS; j++) {
+        om_real w = j == 0 ? w0 : wi;
+        om_real g0 = gam[j][0] - y0, g1 = gam[j][1] - y1;
+        s00 += w * g0 * g0;
+        s01 += w * g0 * g1;
+        s11 += w * g1 * g1;
+        g0 *= w;
+        g1 *= w;
+        for (i = 0; i < N; i++) {
+            px[i][0] += chi[j][i] * g0;
+            px[i][1] += chi[j][i] * g1;
+        }
+    }
+    s00 += av.var;
+    s11 += av.var;
+    nu0 = om_v3_dot(e1, av.u) - y0;
+    nu1 = om_v3_dot(e2, av.u) - y1;
+    afl = om_attobs_nis_gate(om_attobs_nis2(nu0, nu1, s00, s01, s11), c->nis_acc);
+    if (afl) {
+        f->flags |= OM_USQUE_GATE_ACC_NIS;
+        f->acc_nis_s += dt;
+        return (long)afl;
+    }
+    /* K = Pxy Pvv^-1 (closed-form 2x2 inverse), x+ = x- + K nu,
+     * P+ = P- - K Pvv K^T = P- - K Pxy^T (C&M's update, optimal gain) */
+    det = s00 * s11 - s01 * s01;
+    if (!(det > OM_R(0.0)) || !om_isfinite(det)) return -1;
+    {
+        om_real i00 = s11 / det, i01 = -s01 / det, i11 = s00 / det;
+        for (i = 0; i < N; i++) {
+            om_real k0 = px[i][0] * i00 + px[i][1] * i01;
+            om_real k1 = px[i][0] * i01 + px[i][1] * i11;
+            K[i][0] = k0;
+            K[i][1] = k1;
+            xp[i] += k0 * nu0 + k1 * nu1;
+        }
+    }
+    for (i = 0; i < N; i++)
+        for (j = 0; j <= i; j++)
+            Pm[i][j] = Pm[j][i] = Pm[i][j] - K[i][0] * px[j][0] - K[i][1] * px[j][1];
+    f->acc_nis_s = OM_R(0.0);
+    f->flags |= OM_USQUE_ACC_USED;
+    return 0;
+}
+
+/* ---- magnetometer, after the gravity update (sequential, as the MEKF): the field gates and
+ * the levelled heading use the tilt the accelerometer has just corrected, q1 = q0+ (x) dq(dp+),
+ * and the tilt variance left after that update. Returns the om_attobs flags (0 with *used set
+ * when applied), -1 on a numeric failure. */
+static NOINLINE long mag_stage(om_usque *f, om_vec3 mag, int *used)
+{
+    const om_usque_config *c = &f->cfg;
+    om_quat q1 = om_quat_normalize(om_quat_mul(f->qp, grp_to_quat(f->xp, c->grp_a, f->f_grp)));
+    om_vec3 d = om_attobs_up(q1);
+    om_real tv, ph;
+    om_attobs_vec mv;
+    om_attobs_heading hd;
+    uint32_t mfl;
+    int i;
+    d = om_v3(-d.x, -d.y, -d.z); /* earth down in the sensor frame */
+    ph = OM_R(0.0);
+    for (i = 0; i < 3; i++) {
+        om_real di = i == 0 ? d.x : (i == 1 ? d.y : d.z);
+        ph += di * (f->Pm[i][0] * d.x + f->Pm[i][1] * d.y + f->Pm[i][2] * d.z);
+    }
+    /* tilt variance: attitude variance off the vertical axis, averaged per axis */
+    tv = OM_R(0.5) * (f->Pm[0][0] + f->Pm[1][1] + f->Pm[2][2] - ph);
+    if (tv < OM_R(0.0)) tv = OM_R(0.0);
+    mfl = mag_check_learn(f, q1, mag, f->mag_dt_s, tv, &mv);
+    if (mfl & (OM_ATTOBS_MAG_NORM | OM_ATTOBS_MAG_DIP)) {
+        f->mag_clean_s = OM_R(0.0);
+    } else {
+        f->mag_clean_s += f->mag_dt_s;
+    }
+    f->mag_dt_s = OM_R(0.0);
+    if (mfl || f->mag_clean_s < c->mag_holdoff_s) { /* gated, or the disturbance hold-off */
+        f->flags |= OM_USQUE_GATE_MAG;
+        return (long)mfl;
+    }
+    if (om_attobs_mag_heading(&c->obs, q1, mag, tv, &hd) != OM_OK) {
+        f->flags |= OM_USQUE_MAG_DEGEN;
+        return (long)OM_ATTOBS_DEGEN;
+    }
+    /* the heading is linear in the error state to first order, y = d . (dp - dp+)
+     * (om_attobs.h): its unscented transform is the linear update up to O(|dp|^3), so the
+     * exact linear Kalman update is used on (x+, P+), gain kept on the vertical */
+    mfl = om_attobs_nis_gate(om_attobs_nis_scalar(hd.y_rad, ph + hd.var_rad2), c->nis_mag);
+    if (mfl) {
+        f->flags |= OM_USQUE_GATE_MAG_NIS;
+        return (long)mfl;
+    }
+    if (!scalar_update(f, 0, d, hd.var_rad2, hd.y_rad, 1)) return -1;
+    f->flags |= OM_USQUE_MAG_USED;
+    *used = 1;
+    return 0;
+}
+
+/* ---- rest: the mean gyro over each 0.1 s window of a detected rest measures the bias
+ * directly (zero-rate update, z = beta + noise, var sv^2 / T per axis). Linear in the state
+ * with diagonal noise: three sequential scalar updates are the exact vector Kalman update on
+ * (x+, P+), no sigma points (same model as om_mekf). 0 on a numeric failure. */
+static NOINLINE int rest_stage(om_usque *f, const om_imu_sample *s, om_vec3 gyro, int have_acc, om_real dt)
+{
+    const om_usque_config *c = &f->cfg;
+    om_vec3 wc = om_v3(gyro.x - f->bias[0], gyro.y - f->bias[1], gyro.z - f->bias[2]);
+    int k, still = om_v3_norm(wc) < c->rest_gyro_rad_s;
+    if (have_acc) still = still && om_v3_norm(om_v3_sub(s->acc_m_s2, f->acc_lp)) < c->rest_acc_m_s2;
+    if (!still) {
+        f->rest_s = f->rest_win_s = OM_R(0.0);
+        f->rest_sum = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
+        return 1;
+    }
+    if ((f->rest_s += dt) < c->rest_time_s) return 1;
+    f->rest_s = c->rest_time_s;
+    f->flags |= OM_USQUE_REST;
+    f->rest_sum = om_v3_add(f->rest_sum, om_v3_scale(gyro, dt));
+    f->rest_win_s += dt;
+    if (f->rest_win_s >= OM_R(0.1)) {
+        om_real r = c->sigma_v_rad_s * c->sigma_v_rad_s / f->rest_win_s, iw = OM_R(1.0) / f->rest_win_s;
+        for (k = 0; k < 3; k++) {
+            om_vec3 e = om_v3(k == 0 ? OM_R(1.0) : OM_R(0.0), k == 1 ? OM_R(1.0) : OM_R(0.0),
+                              k == 2 ? OM_R(1.0) : OM_R(0.0));
+            om_real z = (k == 0 ? f->rest_sum.x : (k == 1 ? f->rest_sum.y : f->rest_sum.z)) * iw;
+            if (!scalar_update(f, 3, e, r, z - f->xp[3 + k], 0)) return 0;
+        }
+        f->rest_win_s = OM_R(0.0);
+        f->rest_sum = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
+        if (f->stats.rest_updates != 0xFFFFFFFFu) f->stats.rest_updates++;
+    }
+    return 1;
+}
+
+/* ---- error reset (C&M Sec. III): fold the mean GRP into the quaternion, zero it; variance
+ * floors/ceilings; commit. 0 if anything is not finite (nothing committed). */
+static NOINLINE int commit(om_usque *f)
+{
+    om_quat qn = om_quat_mul(f->qp, grp_to_quat(f->xp, f->cfg.grp_a, f->f_grp));
+    om_real sum = OM_R(0.0);
+    int i, j;
+    if (!om_quat_isfinite(qn)) return 0;
+    /* one test for all: a NaN or an infinity anywhere (or an overflowing sum) makes the sum
+     * non-finite; Pm is exactly symmetric, so its lower triangle is all of it */
+    for (i = 0; i < N; i++) {
+        sum += f->xp[i];
+        for (j = 0; j <= i; j++) sum += f->Pm[i][j];
+    }
+    if (!om_isfinite(sum)) return 0;
+    for (i = 0; i < N; i++) {
+        om_real lo = i < 3 ? P_ATT_MIN : P_BIAS_MIN, hi = i < 3 ? P_ATT_MAX : P_BIAS_MAX;
+        om_real d = f->Pm[i][i];
+        if (!(d > OM_R(0.0))) return 0;
+        if (d > hi) { /* D P D congruence keeps P positive definite */
+            om_real sdev = om_sqrt(hi / d);
+            for (j = 0; j < N; j++) {
+                f->Pm[i][j] *= sdev;
+                f->Pm[j][i] *= sdev;
+            }
+        } else if (d < lo) {
+            f->Pm[i][i] = lo;
+        }
+    }
+    f->q = om_quat_normalize(qn);
+    for (i = 0; i < 3; i++) f->bias[i] = f->xp[i + 3];
+    for (i = 0; i < N; i++)
+        for (j = 0; j < N; j++) f->P[i][j] = f->Pm[i][j];
+    return 1;
+}
+
+/* persistent innovation rejection while the physical checks pass: the estimate, not the
+ * sensor, is wrong (e.g. started upside down). Re-open the covariance it concerns. */
+static NOINLINE void recover(om_usque *f)
+{
+    om_real r2 = f->cfg.recover_att_rad * f->cfg.recover_att_rad;
+    int i, j;
+    if (f->acc_nis_s > f->cfg.recover_s) {
+        for (i = 0; i < 3; i++)
+            if (f->P[i][i] < r2) f->P[i][i] = r2;
+        f->acc_nis_s = OM_R(0.0);
+        /* the field's dip was learned with the wrong tilt: learn it again once the tilt has
+         * had time to converge (the field is forgotten for the next 2 recover_s) */
+        f->relearn_s = OM_R(2.0) * f->cfg.recover_s;
+        f->stats.recoveries++;
+        f->flags |= OM_USQUE_RECOVER;
+    }
+    if (f->mag_nis_s > f->cfg.recover_s) { /* heading only: P += r^2 nb nb^T, nb = earth down */
+        om_vec3 u = om_attobs_up(f->qp);
+        om_real v[3];
+        v[0] = -u.x;
+        v[1] = -u.y;
+        v[2] = -u.z;
+        for (i = 0; i < 3; i++)
+            for (j = 0; j < 3; j++) f->P[i][j] += r2 * v[i] * v[j];
+        f->mag_nis_s = OM_R(0.0);
+        f->stats.recoveries++;
+        f->flags |= OM_USQUE_RECOVER;
+    }
+}
+
 om_status om_usque_update(om_usque *f, const om_imu_sample *s)
 {
     const om_usque_config *c;
-    om_real dt, lam, sc, w0, wi, a, fg;
-    om_real qa, qab, qb;
-    om_real *xm = f->xm, *xp = f->xp, *nu = f->nu;
-    om_vec3 gyro, nb, ub, e1, e2;
-    om_quat e0, e0c, q0p, qn;
-    om_attobs_vec av, mv;
-    om_attobs_heading hd;
-    uint32_t afl = 0, mfl = 0;
-    int i, j, k, have_acc = 0, have_mag = 0, use_acc;
+    om_real dt;
+    om_vec3 gyro;
+    long afl = 0, mfl = 0;
+    int have_acc = 0, have_mag = 0;
     om_status ret = OM_OK;
 
     if (!f || !s) return OM_E_ARG;
@@ -328,10 +718,9 @@ om_status om_usque_update(om_usque *f, const om_imu_sample *s)
         return OM_E_INPUT;
     }
     if (s->has & OM_HAS_ACC) {
-        afl = om_attobs_acc(&c->obs, s->acc_m_s2, &av);
-        if (afl & OM_ATTOBS_INVALID) {
+        if (om_attobs_acc(&c->obs, s->acc_m_s2, (om_attobs_vec *)0) & OM_ATTOBS_INVALID) {
             f->flags |= OM_USQUE_REJECT_ACC;
-            om_attobs_count(&f->stats.obs, 0, afl);
+            om_attobs_count(&f->stats.obs, 0, OM_ATTOBS_INVALID);
             ret = OM_PARTIAL;
         } else {
             have_acc = 1;
@@ -346,33 +735,7 @@ om_status om_usque_update(om_usque *f, const om_imu_sample *s)
             ret = OM_PARTIAL;
         }
     }
-
-    /* ---- initialisation from the first valid acc (+ mag) ---- */
-    if (!f->inited) {
-        om_quat q0;
-        if (!have_acc || (c->use_mag && !have_mag)) return OM_E_NODATA;
-        if (om_quat_from_acc_mag(s->acc_m_s2, c->use_mag ? &s->mag_ut : (const om_vec3 *)0, &q0) < 0)
-            return OM_E_NODATA;
-        f->q = om_quat_normalize(q0);
-        set_p0(f);
-        f->bias[0] = f->bias[1] = f->bias[2] = OM_R(0.0);
-        if (have_mag) (void)mag_check_learn(f, f->q, s->mag_ut, OM_R(0.0), f->P[0][0], &mv);
-        f->acc_lp = s->acc_m_s2;
-        f->have_lp = 1;
-        f->inited = 1;
-        f->have_t = 1;
-        f->t_prev = s->t_us;
-        if (s->has & OM_HAS_GYRO) f->last_gyro = s->gyro_rad_s;
-        f->flags |= OM_USQUE_INIT;
-        return ret;
-    }
-    if (!f->have_t) { /* first sample after set_quat only starts the clock */
-        f->have_t = 1;
-        f->t_prev = s->t_us;
-        if (s->has & OM_HAS_GYRO) f->last_gyro = s->gyro_rad_s;
-        if (have_mag) (void)mag_check_learn(f, f->q, s->mag_ut, OM_R(0.0), f->P[0][0], &mv);
-        return ret;
-    }
+    if (!f->inited || !f->have_t) return start(f, s, have_acc, have_mag, ret);
     dt = (om_real)(uint32_t)(s->t_us - f->t_prev) * OM_R(1e-6);
     if (!(dt > OM_R(0.0)) || dt > c->max_dt_s) {
         f->t_prev = s->t_us; /* timing restarts */
@@ -382,333 +745,42 @@ om_status om_usque_update(om_usque *f, const om_imu_sample *s)
     }
     gyro = (s->has & OM_HAS_GYRO) ? s->gyro_rad_s : f->last_gyro; /* zero-order hold */
 
-    /* ---- discrete process noise for this dt: the attitude error obeys
-     * d(dth)/dt = -[w x] dth - dbeta - eta_v, d(dbeta)/dt = eta_u, whose covariance over dt
-     * (the [w x] coupling neglected, |w dt| << 1; Farrenkopf's closed form) is
-     *   Q = [ (sv^2 dt + su^2 dt^3 / 3) I   -(su^2 dt^2 / 2) I ;  -(su^2 dt^2 / 2) I   su^2 dt I ].
-     * C&M's Q-bar (their Sec. III) is half of that integral (a trapezoidal split, dt/2): it
-     * is added once before the sigma points are drawn and once after their propagation, so
-     * the step adds Q in total. qa, qab, qb below are that half. */
-    {
-        /* a MEMS gyro's scale and misalignment errors add noise proportional to the rate */
-        om_real w2 = om_v3_dot(gyro, gyro);
-        om_real sv2 = c->sigma_v_rad_s * c->sigma_v_rad_s + c->sigma_rel_sqrt_s * c->sigma_rel_sqrt_s * w2;
-        om_real su2 = c->sigma_u_rad_s2 * c->sigma_u_rad_s2;
-        qa = OM_R(0.5) * (sv2 * dt + su2 * dt * dt * dt / OM_R(3.0));
-        qab = -OM_R(0.25) * su2 * dt * dt;
-        qb = OM_R(0.5) * su2 * dt;
-    }
+    if (!predict(f, gyro, dt)) return numeric_abort(f);
+    afl = acc_stage(f, s, have_acc, dt);
+    if (afl < 0) return numeric_abort(f);
+    if (afl) ret = OM_PARTIAL;
 
-    /* ---- sigma points: chi = x_hat +- columns of chol((n + lambda)(P + Q)) (C&M Sec. II) ---- */
-    lam = c->lambda;
-    sc = lam + (om_real)N;
-    for (i = 0; i < N; i++)
-        for (j = 0; j <= i; j++) f->L[i][j] = sc * f->P[i][j];
-    for (i = 0; i < 3; i++) {
-        f->L[i][i] += sc * qa;
-        f->L[i + 3][i + 3] += sc * qb;
-        f->L[i + 3][i] += sc * qab;
-    }
-    if (!chol(f->L, N)) return numeric_abort(f);
-
-    a = c->grp_a;
-    fg = f->f_grp;
-    for (k = 0; k < 3; k++) {
-        f->chi[0][k] = OM_R(0.0);
-        f->chi[0][k + 3] = f->bias[k];
-    }
-    for (j = 0; j < N; j++) {
-        for (i = 0; i < N; i++) {
-            om_real v = i >= j ? f->L[i][j] : OM_R(0.0);
-            f->chi[1 + j][i] = f->chi[0][i] + v;
-            f->chi[1 + N + j][i] = f->chi[0][i] - v;
-        }
-    }
-
-    /* ---- propagation. Sigma point i: q_i = q_hat (x) dq_i, q_i+ = q_i (x) e(omega - beta_i),
-     * dq_i+ = (q_0+)^-1 (x) q_i+ = e_0^-1 (x) dq_i (x) e_i (q_hat cancels exactly) ---- */
-    e0 = exp_rot(om_v3(gyro.x - f->bias[0], gyro.y - f->bias[1], gyro.z - f->bias[2]), dt);
-    e0c = om_quat_conj(e0);
-    q0p = om_quat_normalize(om_quat_mul(f->q, e0));
-    f->dq[0] = om_quat_identity();
-    for (j = 1; j < NS; j++) {
-        om_real *x = f->chi[j];
-        om_quat dqj = grp_to_quat(x, a, fg);
-        om_quat ej = exp_rot(om_v3(gyro.x - x[3], gyro.y - x[4], gyro.z - x[5]), dt);
-        om_quat d = om_quat_mul(e0c, om_quat_mul(dqj, ej));
-        f->dq[j] = d;
-        quat_to_grp(d, a, fg, x);
-    }
-
-    /* ---- predicted mean and covariance (+ Q), weights lambda/(n+lambda), 1/(2(n+lambda)) ---- */
-    w0 = lam / sc;
-    wi = OM_R(0.5) / sc;
-    for (i = 0; i < N; i++) {
-        om_real acc_s = OM_R(0.0);
-        for (j = 1; j < NS; j++) acc_s += f->chi[j][i];
-        xm[i] = w0 * f->chi[0][i] + wi * acc_s;
-    }
-    for (j = 0; j < NS; j++)
-        for (i = 0; i < N; i++) f->chi[j][i] -= xm[i]; /* deviations from here on */
-    for (i = 0; i < N; i++) {
-        for (k = 0; k <= i; k++) {
-            om_real acc_s = OM_R(0.0);
-            for (j = 1; j < NS; j++) acc_s += f->chi[j][i] * f->chi[j][k];
-            f->Pm[i][k] = w0 * f->chi[0][i] * f->chi[0][k] + wi * acc_s;
-        }
-    }
-    for (i = 0; i < 3; i++) {
-        f->Pm[i][i] += qa;
-        f->Pm[i + 3][i + 3] += qb;
-        f->Pm[i + 3][i] += qab;
-    }
-    for (i = 0; i < N; i++)
-        for (k = i + 1; k < N; k++) f->Pm[i][k] = f->Pm[k][i];
-
-    /* ---- accelerometer: low-pass in the sensor frame, the state rotated with the gyro
-     * increment of sigma point 0 (l <- R(e0)^T l): gravity, fixed in inertial space, passes
-     * unchanged, linear acceleration (zero mean over any back-and-forth motion) averages out
-     * (VQF's idea, Laidig & Seel 2023; same model as om_mekf). ~2 tau/dt successive outputs
-     * share one noise sample, so the per-sample variance is scaled by that count. ---- */
-    f->acc_lp = om_quat_rotate_inv(e0, f->acc_lp);
-    use_acc = 0;
-    if (have_acc) {
-        om_real al = c->acc_tau_s > OM_R(0.0) ? dt / (c->acc_tau_s + dt) : OM_R(1.0);
-        om_vec3 lp;
-        if (!f->have_lp) al = OM_R(1.0);
-        lp = om_v3_add(f->acc_lp, om_v3_scale(om_v3_sub(s->acc_m_s2, f->acc_lp), al));
-        afl = om_attobs_acc(&c->obs, lp, &av);
-        if (afl & OM_ATTOBS_INVALID) { /* the low-pass overflowed: restart it from this reading */
-            lp = s->acc_m_s2;
-            afl = om_attobs_acc(&c->obs, lp, &av);
-        }
-        f->acc_lp = lp;
-        f->have_lp = 1;
-        if (c->acc_tau_s > OM_R(0.0)) {
-            om_real nc = OM_R(2.0) * c->acc_tau_s / dt;
-            av.var *= nc > OM_R(1.0) ? nc : OM_R(1.0);
-        }
-        use_acc = afl == 0u;
-        if (!use_acc) {
-            f->flags |= OM_USQUE_GATE_ACC;
-            ret = OM_PARTIAL;
-        }
-    }
-
-    ub = om_attobs_up(q0p); /* predicted up of sigma point 0 (sensor frame) */
-    nb = om_v3(-ub.x, -ub.y, -ub.z);
-
-    /* ---- gravity: unscented update with the two informative components of the direction
-     * u = a/|a| against R_i^T (0,0,-1) = dq_i^* ub dq_i of every sigma point (om_attobs.h) ---- */
-    for (i = 0; i < N; i++) xp[i] = xm[i];
-    if (use_acc) {
-        om_real y0 = OM_R(0.0), y1 = OM_R(0.0), s00, s01, s11, det, nis;
-        uint32_t g;
-        om_attobs_acc_basis(ub, &e1, &e2);
-        for (j = 0; j < NS; j++) {
-            om_vec3 gv = om_quat_rotate_inv(f->dq[j], ub);
-            om_real w = j == 0 ? w0 : wi;
-            f->gam[j][0] = om_v3_dot(e1, gv);
-            f->gam[j][1] = om_v3_dot(e2, gv);
-            y0 += w * f->gam[j][0];
-            y1 += w * f->gam[j][1];
-        }
-        s00 = s01 = s11 = OM_R(0.0);
-        for (i = 0; i < N; i++) f->Pxy[i][0] = f->Pxy[i][1] = OM_R(0.0);
-        for (j = 0; j < NS; j++) {
-            om_real w = j == 0 ? w0 : wi;
-            om_real g0 = f->gam[j][0] - y0, g1 = f->gam[j][1] - y1;
-            s00 += w * g0 * g0;
-            s01 += w * g0 * g1;
-            s11 += w * g1 * g1;
-            for (i = 0; i < N; i++) {
-                f->Pxy[i][0] += w * f->chi[j][i] * g0;
-                f->Pxy[i][1] += w * f->chi[j][i] * g1;
-            }
-        }
-        s00 += av.var;
-        s11 += av.var;
-        nu[0] = om_v3_dot(e1, av.u) - y0;
-        nu[1] = om_v3_dot(e2, av.u) - y1;
-        nis = om_attobs_nis2(nu[0], nu[1], s00, s01, s11);
-        g = om_attobs_nis_gate(nis, c->nis_acc);
-        afl |= g;
-        if (g) {
-            f->flags |= OM_USQUE_GATE_ACC_NIS;
-            f->acc_nis_s += dt;
-            ret = OM_PARTIAL;
-        } else {
-            /* K = Pxy Pvv^-1 (closed-form 2x2 inverse), x+ = x- + K nu,
-             * P+ = P- - K Pvv K^T = P- - K Pxy^T (C&M's update, optimal gain) */
-            om_real i00, i01, i11;
-            det = s00 * s11 - s01 * s01;
-            if (!(det > OM_R(0.0)) || !om_isfinite(det)) return numeric_abort(f);
-            i00 = s11 / det;
-            i01 = -s01 / det;
-            i11 = s00 / det;
-            for (i = 0; i < N; i++) {
-                om_real k0 = f->Pxy[i][0] * i00 + f->Pxy[i][1] * i01;
-                om_real k1 = f->Pxy[i][0] * i01 + f->Pxy[i][1] * i11;
-                f->K[i][0] = k0;
-                f->K[i][1] = k1;
-                xp[i] += k0 * nu[0] + k1 * nu[1];
-            }
-            for (i = 0; i < N; i++)
-                for (j = 0; j <= i; j++)
-                    f->Pm[i][j] = f->Pm[j][i] = f->Pm[i][j] - f->K[i][0] * f->Pxy[j][0] - f->K[i][1] * f->Pxy[j][1];
-            f->acc_nis_s = OM_R(0.0);
-            f->flags |= OM_USQUE_ACC_USED;
-        }
-    }
-
-    /* ---- magnetometer, after the gravity update (sequential, as the MEKF): the field gates
-     * and the levelled heading use the tilt the accelerometer has just corrected,
-     * q1 = q0+ (x) dq(dp+), and the tilt variance left after that update. While the gravity
-     * innovation is failing its test the tilt is in doubt and a levelled heading would be
-     * wrong: the reading waits (as in om_mekf). ---- */
     f->mag_dt_s += dt;
     if (f->relearn_s > OM_R(0.0)) {
         f->relearn_s -= dt;
         om_attobs_field_reset(&f->field);
     }
     if (have_mag && f->acc_nis_s > OM_R(0.0)) {
+        /* the gravity innovation is failing its test: the tilt is in doubt and a levelled
+         * heading would be wrong; the reading waits (as in om_mekf) */
         f->flags |= OM_USQUE_GATE_MAG;
         ret = OM_PARTIAL;
     } else if (have_mag) {
-        om_quat q1 = om_quat_normalize(om_quat_mul(q0p, grp_to_quat(xp, a, fg)));
-        om_vec3 d = om_attobs_up(q1);
-        om_real tv, pd[3], ph;
         int used = 0;
-        d = om_v3(-d.x, -d.y, -d.z);
-        for (i = 0; i < 3; i++) pd[i] = f->Pm[i][0] * d.x + f->Pm[i][1] * d.y + f->Pm[i][2] * d.z;
-        ph = pd[0] * d.x + pd[1] * d.y + pd[2] * d.z;
-        /* tilt variance: attitude variance off the vertical axis, averaged per axis */
-        tv = OM_R(0.5) * (f->Pm[0][0] + f->Pm[1][1] + f->Pm[2][2] - ph);
-        if (tv < OM_R(0.0)) tv = OM_R(0.0);
-        mfl = mag_check_learn(f, q1, s->mag_ut, f->mag_dt_s, tv, &mv);
-        if (mfl & (OM_ATTOBS_MAG_NORM | OM_ATTOBS_MAG_DIP)) {
-            f->mag_clean_s = OM_R(0.0);
-        } else {
-            f->mag_clean_s += f->mag_dt_s;
-        }
-        f->mag_dt_s = OM_R(0.0);
-        if (mfl) {
-            f->flags |= OM_USQUE_GATE_MAG;
-        } else if (f->mag_clean_s < c->mag_holdoff_s) {
-            f->flags |= OM_USQUE_GATE_MAG; /* disturbance hold-off (not an om_attobs counter) */
-        } else if (om_attobs_mag_heading(&c->obs, q1, s->mag_ut, tv, &hd) != OM_OK) {
-            mfl |= OM_ATTOBS_DEGEN;
-            f->flags |= OM_USQUE_MAG_DEGEN;
-        } else {
-            /* the heading is linear in the error state to first order, y = d . (dp - dp+)
-             * (om_attobs.h): its unscented transform is the linear update up to O(|dp|^3), so
-             * the exact linear Kalman update is used on (x+, P+), gain kept on the vertical */
-            uint32_t g = om_attobs_nis_gate(om_attobs_nis_scalar(hd.y_rad, ph + hd.var_rad2), c->nis_mag);
-            mfl |= g;
-            if (g) {
-                f->flags |= OM_USQUE_GATE_MAG_NIS;
-                f->mag_nis_s += dt;
-            } else {
-                if (!scalar_update(f, 0, d, hd.var_rad2, hd.y_rad, 1)) return numeric_abort(f);
-                f->mag_nis_s = OM_R(0.0);
-                f->flags |= OM_USQUE_MAG_USED;
-                used = 1;
-            }
+        mfl = mag_stage(f, s->mag_ut, &used);
+        if (mfl < 0) return numeric_abort(f);
+        if ((uint32_t)mfl & OM_ATTOBS_NIS) {
+            f->mag_nis_s += dt;
+        } else if (used) {
+            f->mag_nis_s = OM_R(0.0);
         }
         if (!used) ret = OM_PARTIAL;
     }
+    if (c->rest_gyro_rad_s > OM_R(0.0) && (s->has & OM_HAS_GYRO) && !rest_stage(f, s, gyro, have_acc, dt))
+        return numeric_abort(f);
+    if (!commit(f)) return numeric_abort(f);
 
-    /* ---- rest: the mean gyro over each 0.1 s window of a detected rest measures the bias
-     * directly (zero-rate update, z = beta + noise, var sv^2 / T per axis). Linear in the
-     * state with diagonal noise: three sequential scalar updates are the exact vector Kalman
-     * update on (x+, P+), no sigma points (same model as om_mekf). */
-    if (c->rest_gyro_rad_s > OM_R(0.0) && (s->has & OM_HAS_GYRO)) {
-        om_vec3 wc = om_v3(gyro.x - f->bias[0], gyro.y - f->bias[1], gyro.z - f->bias[2]);
-        int still = om_v3_norm(wc) < c->rest_gyro_rad_s;
-        if (have_acc) still = still && om_v3_norm(om_v3_sub(s->acc_m_s2, f->acc_lp)) < c->rest_acc_m_s2;
-        if (!still) {
-            f->rest_s = f->rest_win_s = OM_R(0.0);
-            f->rest_sum = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
-        } else if ((f->rest_s += dt) >= c->rest_time_s) {
-            f->rest_s = c->rest_time_s;
-            f->flags |= OM_USQUE_REST;
-            f->rest_sum = om_v3_add(f->rest_sum, om_v3_scale(gyro, dt));
-            f->rest_win_s += dt;
-            if (f->rest_win_s >= OM_R(0.1)) {
-                om_real r = c->sigma_v_rad_s * c->sigma_v_rad_s / f->rest_win_s;
-                om_real zm[3];
-                zm[0] = f->rest_sum.x / f->rest_win_s;
-                zm[1] = f->rest_sum.y / f->rest_win_s;
-                zm[2] = f->rest_sum.z / f->rest_win_s;
-                for (k = 0; k < 3; k++) {
-                    om_vec3 e = om_v3(k == 0 ? OM_R(1.0) : OM_R(0.0), k == 1 ? OM_R(1.0) : OM_R(0.0),
-                                      k == 2 ? OM_R(1.0) : OM_R(0.0));
-                    if (!scalar_update(f, 3, e, r, zm[k] - xp[3 + k], 0)) return numeric_abort(f);
-                }
-                f->rest_win_s = OM_R(0.0);
-                f->rest_sum = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
-                if (f->stats.rest_updates != 0xFFFFFFFFu) f->stats.rest_updates++;
-            }
-        }
-    }
-
-    /* ---- error reset (C&M Sec. III): fold the mean GRP into the quaternion, zero it ---- */
-    qn = om_quat_mul(q0p, grp_to_quat(xp, a, fg));
-    if (!om_quat_isfinite(qn)) return numeric_abort(f);
-    qn = om_quat_normalize(qn);
-    for (i = 0; i < N; i++) {
-        om_real lo = i < 3 ? P_ATT_MIN : P_BIAS_MIN, hi = i < 3 ? P_ATT_MAX : P_BIAS_MAX;
-        om_real d = f->Pm[i][i];
-        if (!om_isfinite(xp[i]) || !(d > OM_R(0.0)) || !om_isfinite(d)) return numeric_abort(f);
-        for (j = 0; j < N; j++)
-            if (!om_isfinite(f->Pm[i][j])) return numeric_abort(f);
-        if (d > hi) { /* D P D congruence keeps P positive definite */
-            om_real sdev = om_sqrt(hi / d);
-            for (j = 0; j < N; j++) {
-                f->Pm[i][j] *= sdev;
-                f->Pm[j][i] *= sdev;
-            }
-        } else if (d < lo) {
-            f->Pm[i][i] = lo;
-        }
-    }
-
-    /* ---- commit ---- */
-    f->q = qn;
-    for (i = 0; i < 3; i++) f->bias[i] = xp[i + 3];
-    for (i = 0; i < N; i++)
-        for (j = 0; j < N; j++) f->P[i][j] = f->Pm[i][j];
     f->t_prev = s->t_us;
     f->last_gyro = gyro;
     f->fail_prev = 0;
     if (f->stats.updates != 0xFFFFFFFFu) f->stats.updates++;
-    if (have_acc) om_attobs_count(&f->stats.obs, 0, afl);
-    if (have_mag) om_attobs_count(&f->stats.obs, 1, mfl);
-
-    /* persistent innovation rejection while the physical checks pass: the estimate, not the
-     * sensor, is wrong (e.g. started upside down). Re-open the covariance it concerns. */
-    if (f->acc_nis_s > c->recover_s) {
-        om_real r2 = c->recover_att_rad * c->recover_att_rad;
-        for (i = 0; i < 3; i++)
-            if (f->P[i][i] < r2) f->P[i][i] = r2;
-        f->acc_nis_s = OM_R(0.0);
-        /* the field's dip was learned with the wrong tilt: learn it again once the tilt has
-         * had time to converge (the field is forgotten for the next 2 recover_s) */
-        f->relearn_s = OM_R(2.0) * c->recover_s;
-        f->stats.recoveries++;
-        f->flags |= OM_USQUE_RECOVER;
-    }
-    if (f->mag_nis_s > c->recover_s) { /* heading only: P += r^2 nb nb^T */
-        om_real r2 = c->recover_att_rad * c->recover_att_rad;
-        om_real v[3];
-        v[0] = nb.x;
-        v[1] = nb.y;
-        v[2] = nb.z;
-        for (i = 0; i < 3; i++)
-            for (j = 0; j < 3; j++) f->P[i][j] += r2 * v[i] * v[j];
-        f->mag_nis_s = OM_R(0.0);
-        f->stats.recoveries++;
-        f->flags |= OM_USQUE_RECOVER;
-    }
+    if (have_acc) om_attobs_count(&f->stats.obs, 0, (uint32_t)afl);
+    if (have_mag) om_attobs_count(&f->stats.obs, 1, (uint32_t)mfl);
+    recover(f);
     return ret;
 }

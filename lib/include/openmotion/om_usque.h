@@ -33,7 +33,8 @@
  * flagged (OM_PARTIAL). The measurement model (om_attobs.h) and its defaults are shared with
  * the MEKF (om_mekf.h). Persistent innovation-only rejection re-opens the covariance (tilt:
  * attitude block, with the field re-learned; heading: about the vertical), counted.
- * Large temporaries live in the struct; stack per update (Cortex-M4F, -Os): 464 B frame.
+ * Large temporaries live in the struct; the update runs in out-of-line stages, so its worst
+ * stack (Cortex-M4F, -Os, make size) is one stage deep: 512 B; sizeof(om_usque) 1484 B there.
  */
 #ifndef OM_USQUE_H
 #define OM_USQUE_H
@@ -49,8 +50,9 @@ extern "C" {
 #define OM_USQUE_N 6
 /** Number of sigma points, 2n + 1. */
 #define OM_USQUE_NSIG 13
-/** Largest stacked observation: 2 informative gravity components + heading. */
-#define OM_USQUE_MMAX 3
+/** Observation stacked in the unscented update: the 2 informative gravity components (the
+ *  heading and the zero-rate bias observations are linear scalar updates). */
+#define OM_USQUE_MMAX 2
 
 /* flags of the last update (om_usque_get_flags) */
 #define OM_USQUE_INIT         0x0001u  /**< attitude initialised from this sample */
@@ -135,12 +137,9 @@ typedef struct om_usque {
     om_real gam[OM_USQUE_NSIG][OM_USQUE_MMAX];   /* predicted observations */
     om_quat dq[OM_USQUE_NSIG];                   /* propagated error quaternions */
     om_real Pm[OM_USQUE_N][OM_USQUE_N];          /* predicted covariance */
-    om_real Pxy[OM_USQUE_N][OM_USQUE_MMAX];
-    om_real Pvv[OM_USQUE_MMAX][OM_USQUE_MMAX];
     om_real K[OM_USQUE_N][OM_USQUE_MMAX];
-    om_real Lv[OM_USQUE_MMAX][OM_USQUE_MMAX];   /* Cholesky factor of the innovation covariance */
     om_real xm[OM_USQUE_N], xp[OM_USQUE_N];      /* predicted / updated error-state mean */
-    om_real nu[OM_USQUE_MMAX], ym[OM_USQUE_MMAX], rdiag[OM_USQUE_MMAX];
+    om_quat qp, e0;                              /* propagated sigma point 0, its gyro increment */
     om_attobs_field field;                       /* learned earth field */
     om_vec3 acc_lp;                              /* gyro-rotated accelerometer low-pass */
     om_vec3 last_gyro;
