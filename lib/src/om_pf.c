@@ -6,6 +6,14 @@
 
 #define GRP_MAX OM_R(3.9) /* |p| = 4 is 180 deg; 3.9 is 177 deg */
 
+/* The update is split into phases that are not inlined into each other, so the stack is the
+   deepest phase, not their sum (scratch lives in f->scr). */
+#if defined(__GNUC__)
+#define NOINLINE __attribute__((noinline))
+#else
+#define NOINLINE
+#endif
+
 /* ---- small helpers ---------------------------------------------------------- */
 
 /* GRP (a = 1, f = 4) -> unit quaternion, exact: ((16 - |p|^2), 8 p) / (16 + |p|^2) */
@@ -99,14 +107,11 @@ static om_real k_form(const om_real k[10], om_quat q)
 
 /* ---- cloud drawing ---------------------------------------------------------- */
 
-/* Draws the cloud around f->q (spread sig_att per axis, bias around `bias`). With k > 1 modes
-   (NED, mode[0] == f->q), particle i is centred on mode i mod k: p_i = GRP(q^* (x) mode_j (x) dq(e_i)),
-   the w >= 0 representative, so |p| <= 4 (180 deg) holds without a clamp; patt is then the cloud's
-   sample covariance (wide: the innovation gates let every mode meet the evidence). */
-static void draw_cloud(om_pf *f, om_real sig_att, om_vec3 bias, const om_quat *mode, uint32_t k)
+/* Draws the cloud around f->q (spread sig_att per axis, bias around `bias`). */
+static NOINLINE void draw_cloud(om_pf *f, om_real sig_att, om_vec3 bias)
 {
     uint32_t i;
-    om_real s2 = sig_att * sig_att, sp[6] = {OM_R(0.0), OM_R(0.0), OM_R(0.0), OM_R(0.0), OM_R(0.0), OM_R(0.0)};
+    om_real s2 = sig_att * sig_att;
     for (i = 0; i < f->n; i++) {
         om_pf_particle *p = &f->part[i];
         om_vec3 e = normal3(&f->rng, sig_att);
@@ -116,12 +121,6 @@ static void draw_cloud(om_pf *f, om_real sig_att, om_vec3 bias, const om_quat *m
             e = om_v3_scale(e, GRP_MAX / m);
         }
         p->p[0] = e.x; p->p[1] = e.y; p->p[2] = e.z;
-        if (k > 1u) {
-            om_quat d = om_quat_mul(om_quat_mul(om_quat_conj(f->q), mode[i % k]), grp_to_quat(p->p));
-            quat_to_grp(om_quat_normalize(d), p->p);
-            sp[0] += p->p[0] * p->p[0]; sp[1] += p->p[0] * p->p[1]; sp[2] += p->p[0] * p->p[2];
-            sp[3] += p->p[1] * p->p[1]; sp[4] += p->p[1] * p->p[2]; sp[5] += p->p[2] * p->p[2];
-        }
         p->b[0] = b.x; p->b[1] = b.y; p->b[2] = b.z;
         p->lw = OM_R(0.0);
     }
@@ -131,34 +130,48 @@ static void draw_cloud(om_pf *f, om_real sig_att, om_vec3 bias, const om_quat *m
     f->bias = bias;
     f->patt[0] = s2; f->patt[1] = OM_R(0.0); f->patt[2] = OM_R(0.0);
     f->patt[3] = s2; f->patt[4] = OM_R(0.0); f->patt[5] = s2;
-    if (k > 1u) {
-        for (i = 0; i < 6u; i++) {
-            f->patt[i] = sp[i] / (om_real)f->n; /* second moment about the reference: conservative */
-        }
-    }
     f->nis_reject_s = OM_R(0.0);
 }
 
-/* Tilt from a gravity reading (and heading from a field reading, when given), else the yaw of q:
-   where a cloud that the evidence has rejected for nis_lockout_s is redrawn. */
-static om_quat relevel(om_quat q, om_vec3 up_body, const om_vec3 *mag)
+/* k > 1 modes (NED, mode[0] == f->q): particle i of the drawn cloud is moved to mode i mod k,
+   p_i = GRP(q^* (x) mode_j (x) dq(p_i)), the w >= 0 representative, so |p| <= 4 (180 deg) holds
+   without a clamp; patt becomes the cloud's second moment about the reference (wide: the
+   innovation gates let every mode meet the evidence). */
+static void spread_modes(om_pf *f, const om_quat *mode, uint32_t k)
 {
-    om_quat r;
-    om_real roll, pitch, yaw, r0, p0;
-    if (mag != NULL && om_quat_from_acc_mag(up_body, mag, &r) == OM_OK) {
-        return om_quat_canonical(r);
+    uint32_t i, j;
+    om_real *sp = f->patt;
+    for (j = 0; j < 6u; j++) {
+        sp[j] = OM_R(0.0);
     }
-    if (om_quat_from_acc_mag(up_body, NULL, &r) != OM_OK) {
-        return q;
+    for (i = 0; i < f->n; i++) {
+        om_pf_particle *p = &f->part[i];
+        om_quat d = om_quat_mul(om_quat_mul(om_quat_conj(f->q), mode[i % k]), grp_to_quat(p->p));
+        quat_to_grp(om_quat_normalize(d), p->p);
+        sp[0] += p->p[0] * p->p[0]; sp[1] += p->p[0] * p->p[1]; sp[2] += p->p[0] * p->p[2];
+        sp[3] += p->p[1] * p->p[1]; sp[4] += p->p[1] * p->p[2]; sp[5] += p->p[2] * p->p[2];
     }
-    om_quat_to_euler(r, &r0, &p0, NULL);
-    om_quat_to_euler(q, &roll, &pitch, &yaw);
-    return om_quat_canonical(om_quat_from_euler(r0, p0, yaw));
+    for (j = 0; j < 6u; j++) {
+        sp[j] /= (om_real)f->n;
+    }
+}
+
+/* The tilt of q corrected to a gravity reading (up_body, unit, body frame) by the shortest
+   rotation in the earth frame, which turns about a horizontal axis and so keeps the heading:
+   a (x) q with a = (1 + v.t, v x t) normalised, v = R(q) up_body, t = NED up (0, 0, -1). */
+static NOINLINE om_quat tilt_align(om_quat q, om_vec3 up_body)
+{
+    om_vec3 v = om_quat_rotate(q, up_body);
+    om_quat a = om_q(OM_R(1.0) - v.z, -v.y, v.x, OM_R(0.0));
+    if (!(a.w > OM_R(1e-6))) {
+        a = om_q(OM_R(0.0), OM_R(1.0), OM_R(0.0), OM_R(0.0)); /* upside down: any horizontal half turn */
+    }
+    return om_quat_canonical(om_quat_normalize(om_quat_mul(om_quat_normalize(a), q)));
 }
 
 static void reinit(om_pf *f)
 {
-    draw_cloud(f, f->cfg.sigma_reinit_rad, f->bias, NULL, 1u);
+    draw_cloud(f, f->cfg.sigma_reinit_rad, f->bias);
     inc(&f->stats.reinits);
     f->flags |= OM_PF_REINIT;
 }
@@ -270,7 +283,10 @@ om_status om_pf_set_modes(om_pf *f, const om_quat *modes, size_t k)
         m[j] = om_quat_canonical(om_quat_normalize(om_quat_to_ned(om_quat_normalize(modes[j]), f->cfg.frame)));
     }
     f->q = m[0];
-    draw_cloud(f, f->cfg.sigma_att0_rad, f->bias, m, (uint32_t)k);
+    draw_cloud(f, f->cfg.sigma_att0_rad, f->bias);
+    if (k > 1u) {
+        spread_modes(f, m, (uint32_t)k);
+    }
     f->initialised = 1u;
     f->have_t = 0u;
     f->have_lp = 0u;
@@ -280,10 +296,10 @@ om_status om_pf_set_modes(om_pf *f, const om_quat *modes, size_t k)
 /* ---- resampling ------------------------------------------------------------------ */
 
 /* Systematic resampling (A, alg. 2) in place, then Liu-West shrink + jitter (LW sec. 3). */
-static void resample(om_pf *f, const om_real pbar[3])
+static NOINLINE void resample(om_pf *f, const om_real pbar[3])
 {
     uint32_t i, j, n = f->n, dst;
-    om_real c[21], l[21], cum, u0, nn = (om_real)n, h = f->cfg.roughen_h;
+    om_real *c = f->scr.c, *l = f->scr.l, cum, u0, nn = (om_real)n, h = f->cfg.roughen_h;
     om_real a = om_sqrt(OM_R(1.0) - h * h);
     om_real xb[6];
     int r, k, m;
@@ -389,24 +405,358 @@ static void resample(om_pf *f, const om_real pbar[3])
 
 /* ---- update -------------------------------------------------------------------------- */
 
+/* The field's magnitude and dip from the first reading (separate frame: see first_sample). */
+static NOINLINE void learn_first_field(om_pf *f, om_vec3 mag)
+{
+    om_real dip;
+    om_attobs_vec mv;
+    uint32_t fl = om_attobs_mag(&f->cfg.obs, &f->field, mag, om_attobs_up(f->q), &mv, &dip);
+    om_attobs_field_learn(&f->field, &f->cfg.obs, fl, mv.norm, dip, OM_R(0.0), f->cfg.mag_relearn_s);
+}
+
+/* First usable sample: attitude from gravity (and the field when 9D), cloud around it. */
+static NOINLINE om_status first_sample(om_pf *f, const om_imu_sample *s, int has_acc, int has_mag)
+{
+    const om_pf_config *cfg = &f->cfg;
+    om_quat q0;
+    if (!has_acc || !om_attobs_valid(s->acc_m_s2)) {
+        f->flags = has_acc ? OM_PF_ACC_INVALID : 0u;
+        return OM_E_STATE;
+    }
+    if (cfg->use_mag && (!has_mag || om_quat_from_acc_mag(s->acc_m_s2, &s->mag_ut, &q0) != OM_OK)) {
+        f->flags = has_mag ? OM_PF_MAG_INVALID : 0u;
+        return OM_E_STATE;
+    }
+    if (!cfg->use_mag && om_quat_from_acc_mag(s->acc_m_s2, NULL, &q0) != OM_OK) {
+        return OM_E_STATE;
+    }
+    f->q = om_quat_canonical(q0);
+    draw_cloud(f, cfg->sigma_att0_rad, om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0)));
+    if (cfg->use_mag) {
+        learn_first_field(f, s->mag_ut);
+    }
+    if ((s->has & OM_HAS_GYRO) != 0u) {
+        f->last_gyro = s->gyro_rad_s;
+        f->have_gyro = 1u;
+    }
+    f->initialised = 1u;
+    f->have_t = 1u;
+    f->t_prev = s->t_us;
+    f->mag_dt_s = OM_R(0.0);
+    f->acc_dt_s = OM_R(0.0);
+    f->acc_lp = om_quat_rotate(f->q, s->acc_m_s2);
+    f->have_lp = 1u;
+    f->acc_rest_lp = s->acc_m_s2;
+    f->rest_s = OM_R(0.0);
+    f->flags = OM_PF_INITIALISED;
+    return OM_OK;
+}
+
+/* Nominal propagation q- = q (x) exp((omega - b) dt / 2); the particles' chart change
+   L = exp(-a/2) (x) pend^*; this step's noise levels. */
+static NOINLINE void predict(om_pf *f, om_vec3 gyro, om_real dt)
+{
+    const om_pf_config *cfg = &f->cfg;
+    om_pf_scratch *w = &f->scr;
+    om_quat da = om_quat_from_rotvec(om_v3_scale(om_v3_sub(gyro, f->bias), dt));
+    om_real wn = cfg->gyro_scale_noise_rthz * om_v3_norm(gyro), qn;
+    w->qp = om_quat_normalize(om_quat_mul(f->q, da));
+    w->lq = om_quat_mul(om_quat_conj(da), om_quat_conj(f->pend));
+    w->sg = om_sqrt((cfg->gyro_noise_rad_s_rthz * cfg->gyro_noise_rad_s_rthz + wn * wn) * dt);
+    f->brw_s += dt;
+    w->sb = OM_R(0.0);
+    if (f->brw_s >= BRW_BLOCK_S) {
+        w->sb = cfg->bias_rw_rad_s2_rthz * om_sqrt(f->brw_s);
+        f->brw_s = OM_R(0.0);
+    }
+    f->mag_dt_s += dt;
+    f->acc_dt_s += dt;
+    /* predicted attitude-error covariance for the innovation gates: cloud + gyro noise */
+    qn = w->sg * w->sg;
+    f->patt[0] += qn; f->patt[3] += qn; f->patt[5] += qn;
+}
+
+/* Accelerometer: validity, earth-frame low-pass, |a| gate, 2-dof innovation gate; adds its
+   K to scr.k. Returns the reading's OM_ATTOBS_* flags (0: used). */
+static NOINLINE uint32_t observe_acc(om_pf *f, const om_imu_sample *s, om_vec3 up)
+{
+    const om_pf_config *cfg = &f->cfg;
+    om_pf_scratch *w = &f->scr;
+    om_attobs_vec av;
+    uint32_t afl = om_attobs_acc(&cfg->obs, s->acc_m_s2, &av);
+    if ((afl & OM_ATTOBS_INVALID) == 0u && cfg->acc_lp_tau_s > OM_R(0.0)) {
+        /* earth-frame low-pass (VQF): linear acceleration averages out in NED, gravity does not */
+        om_vec3 ae = om_quat_rotate(w->qp, s->acc_m_s2);
+        if (!f->have_lp) {
+            f->acc_lp = ae;
+            f->have_lp = 1u;
+        } else {
+            om_real al = f->acc_dt_s / (cfg->acc_lp_tau_s + f->acc_dt_s);
+            f->acc_lp = om_v3_add(f->acc_lp, om_v3_scale(om_v3_sub(ae, f->acc_lp), al));
+        }
+        f->acc_dt_s = OM_R(0.0);
+        afl = om_attobs_acc(&cfg->obs, om_quat_rotate_inv(w->qp, f->acc_lp), &av);
+    }
+    if (afl == 0u && cfg->acc_nis_gate > OM_R(0.0)) {
+        om_vec3 e1, e2, h1, h2;
+        const om_real *P = f->patt;
+        om_real s00, s01, s11;
+        om_attobs_acc_basis(up, &e1, &e2);
+        h1 = om_v3_cross(e1, up);
+        h2 = om_v3_cross(e2, up);
+        /* S = H P H^T + var I, P packed {00,01,02,11,12,22} */
+        s00 = quad3(P, h1, h1) + av.var;
+        s01 = quad3(P, h1, h2);
+        s11 = quad3(P, h2, h2) + av.var;
+        afl = om_attobs_nis_gate(om_attobs_nis2(om_v3_dot(e1, av.u), om_v3_dot(e2, av.u), s00, s01, s11),
+                                 cfg->acc_nis_gate);
+        if (afl != 0u) {
+            /* a run of innovation rejections longer than nis_lockout_s means the cloud, not the
+               reading, is wrong: bypass the gate until a reading passes it again */
+            f->nis_reject_s += w->dt;
+            if (cfg->nis_lockout_s > OM_R(0.0) && f->nis_reject_s > cfg->nis_lockout_s) {
+                afl = 0u;
+                w->bypass = 1u;
+            }
+        } else {
+            f->nis_reject_s = OM_R(0.0);
+        }
+    }
+    if (afl == 0u) {
+        w->kacc = OM_R(1.0) / av.var;
+        k_add(w->k, up, av.u, w->kacc);
+        w->acc_u = av.u;
+        w->use_acc = 1u;
+    }
+    return afl;
+}
+
+/* Magnetometer: validity, field gates, heading-only observation, 1-dof innovation gate; adds
+   its K to scr.k (or scr.kk for the mixture likelihood). Returns its OM_ATTOBS_* flags. */
+static NOINLINE uint32_t observe_mag(om_pf *f, const om_imu_sample *s, om_vec3 up)
+{
+    const om_pf_config *cfg = &f->cfg;
+    om_pf_scratch *w = &f->scr;
+    om_real dip = OM_R(0.0);
+    om_attobs_heading hd;
+    om_attobs_vec mv;
+    om_vec3 down = om_v3_scale(up, OM_R(-1.0));
+    uint32_t mfl = om_attobs_mag(&cfg->obs, &f->field, s->mag_ut, up, &mv, &dip);
+    f->mag_gap_s = f->mag_dt_s;
+    if ((mfl & OM_ATTOBS_INVALID) == 0u) {
+        om_attobs_field_learn(&f->field, &cfg->obs, mfl, mv.norm, dip, f->mag_dt_s, cfg->mag_relearn_s);
+        f->mag_dt_s = OM_R(0.0);
+    }
+    if (mfl == 0u) {
+        const om_real *P = f->patt;
+        om_real pdd = quad3(P, down, down);
+        om_real tilt = OM_R(0.5) * (P[0] + P[3] + P[5] - pdd);
+        if (om_attobs_mag_heading(&cfg->obs, w->qp, s->mag_ut, tilt, &hd) != OM_OK) {
+            mfl = OM_ATTOBS_DEGEN;
+        } else if (cfg->mag_nis_gate > OM_R(0.0)) {
+            mfl = om_attobs_nis_gate(om_attobs_nis_scalar(hd.y_rad, pdd + hd.var_rad2), cfg->mag_nis_gate);
+            if (mfl != 0u) {
+                f->mag_nis_reject_s += f->mag_gap_s;
+                if (cfg->nis_lockout_s > OM_R(0.0) && f->mag_nis_reject_s > cfg->nis_lockout_s) {
+                    mfl = 0u; /* heading lock-out: bypass, as for gravity */
+                    w->bypass = 1u;
+                }
+            } else {
+                f->mag_nis_reject_s = OM_R(0.0);
+            }
+        }
+    }
+    if (mfl == 0u) {
+        /* heading only: horizontal part of m in the nominal frame against north */
+        om_vec3 mh = om_v3_sub(s->mag_ut, om_v3_scale(down, om_v3_dot(s->mag_ut, down)));
+        om_vec3 mhu, north;
+        om_mat3 rm = om_quat_to_mat(w->qp);
+        north = om_v3(rm.m[0][0], rm.m[0][1], rm.m[0][2]); /* R^T (1,0,0) */
+        if (om_v3_normalize(mh, OM_R(0.0), &mhu) == OM_OK) {
+            w->kmag = OM_R(1.0) / hd.var_rad2;
+            if (cfg->mag_outlier_prob > OM_R(0.0)) {
+                /* (1-eps) N(psi; 0, var) + eps / (2 pi), relative to the Gaussian's peak */
+                w->mix = cfg->mag_outlier_prob / (OM_R(1.0) - cfg->mag_outlier_prob) *
+                         om_sqrt(hd.var_rad2 / (OM_R(2.0) * OM_PI));
+                k_add(w->kk, north, mhu, w->kmag);
+            } else {
+                k_add(w->k, north, mhu, w->kmag);
+            }
+            w->use_mag = 1u;
+        } else {
+            mfl = OM_ATTOBS_DEGEN;
+        }
+    }
+    return mfl;
+}
+
+/* One pass: propagate each particle exactly (CC eq. 20-22 with the bootstrap proposal), weight
+   it, accumulate the weighted sums for the mean (reference reset) and covariance. */
+static NOINLINE void weigh(om_pf *f, om_vec3 gyro)
+{
+    om_pf_scratch *w = &f->scr;
+    const om_real dt = w->dt, sg = w->sg, sb = w->sb, krest = w->krest, kmag = w->kmag, mix = w->mix;
+    const om_real lw_off = f->lw_off, kacc = w->kacc;
+    const int obs = w->use_acc || w->use_mag;
+    const om_quat lq = w->lq;
+    om_real s0 = OM_R(0.0), s2 = OM_R(0.0), lwmax = OM_R(-1e30);
+    uint32_t i, j;
+    w->sq = om_q(OM_R(0.0), OM_R(0.0), OM_R(0.0), OM_R(0.0));
+    w->sbias = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
+    for (j = 0; j < 3u; j++) {
+        w->sp[j] = OM_R(0.0);
+    }
+    for (j = 0; j < 6u; j++) {
+        w->spp[j] = OM_R(0.0);
+    }
+    for (i = 0; i < f->n; i++) {
+        om_pf_particle *p = &f->part[i];
+        om_vec3 c;
+        om_quat d = om_quat_mul(lq, grp_to_quat(p->p));
+        om_real wi, lw = p->lw - lw_off;
+        c = om_v3_scale(om_v3(gyro.x - p->b[0], gyro.y - p->b[1], gyro.z - p->b[2]), dt);
+        c = om_v3_add(c, normal3(&f->rng, sg));
+        d = om_quat_mul(d, dq_small(c));
+        if (d.w < OM_R(0.0)) {
+            d = om_q(-d.w, -d.x, -d.y, -d.z);
+        }
+        if (sb > OM_R(0.0)) {
+            om_vec3 nb = normal3(&f->rng, sb);
+            p->b[0] += nb.x; p->b[1] += nb.y; p->b[2] += nb.z;
+        }
+        if (krest > OM_R(0.0)) {
+            /* zero-rate likelihood: omega = b + N(0, rest_sigma^2) */
+            om_real ex = gyro.x - p->b[0], ey = gyro.y - p->b[1], ez = gyro.z - p->b[2];
+            lw -= krest * (ex * ex + ey * ey + ez * ez);
+        }
+        if (obs) {
+            /* log-likelihood relative to a perfect fit: r.Rb - 1 <= 0 per observation */
+            lw += k_form(w->k, d) - kacc - (mix > OM_R(0.0) ? OM_R(0.0) : kmag);
+            if (mix > OM_R(0.0)) {
+                lw += om_log(om_exp(k_form(w->kk, d) - kmag) + mix);
+            }
+        }
+        if (lw > lwmax) {
+            lwmax = lw;
+        }
+        p->lw = lw;
+        wi = om_exp(lw);
+        quat_to_grp(d, p->p);
+        s0 += wi;
+        s2 += wi * wi;
+        w->sq.w += wi * d.w; w->sq.x += wi * d.x; w->sq.y += wi * d.y; w->sq.z += wi * d.z;
+        w->sbias.x += wi * p->b[0]; w->sbias.y += wi * p->b[1]; w->sbias.z += wi * p->b[2];
+        w->sp[0] += wi * p->p[0]; w->sp[1] += wi * p->p[1]; w->sp[2] += wi * p->p[2];
+        w->spp[0] += wi * p->p[0] * p->p[0]; w->spp[1] += wi * p->p[0] * p->p[1];
+        w->spp[2] += wi * p->p[0] * p->p[2]; w->spp[3] += wi * p->p[1] * p->p[1];
+        w->spp[4] += wi * p->p[1] * p->p[2]; w->spp[5] += wi * p->p[2] * p->p[2];
+    }
+    w->s0 = s0;
+    w->s2 = s2;
+    w->lwmax = lwmax;
+}
+
+/* Every weight underflowed (no particle explains the reading) or something went non-finite:
+   redraw around the last good estimate, propagated; this update's readings are dropped. */
+static NOINLINE void recover(om_pf *f, const om_imu_sample *s)
+{
+    om_pf_scratch *w = &f->scr;
+    f->q = w->qp;
+    if (w->bypass) {
+        /* a gate was lifted because the cloud kept disagreeing with the evidence: redraw it
+           around the re-levelled estimate (tilt from gravity when used, heading from the field
+           when used, the rest kept) */
+        om_vec3 up_b = w->use_acc ? w->acc_u : om_attobs_up(w->qp);
+        om_quat r;
+        if (w->use_mag && om_quat_from_acc_mag(up_b, &s->mag_ut, &r) == OM_OK) {
+            f->q = om_quat_canonical(r);
+        } else {
+            f->q = tilt_align(w->qp, up_b);
+        }
+        om_attobs_field_reset(&f->field); /* its dip was measured with the wrong attitude */
+    }
+    if (!om_v3_isfinite(f->bias)) {
+        f->bias = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
+    }
+    reinit(f);
+}
+
+/* Weighted mean and covariance; reference reset; resampling when N_eff is low. */
+static NOINLINE void commit(om_pf *f)
+{
+    om_pf_scratch *w = &f->scr;
+    om_real inv = OM_R(1.0) / w->s0, pbar[3];
+    om_quat qbar = om_quat_normalize(w->sq);
+    uint32_t i;
+    f->lw_off = om_log(w->s0);
+    /* when every weight is tiny (all log-weights near reinit_loglik) s0^2 and s2 underflow to 0
+       and the quotient is NaN: taken as N (no resampling; the next update renormalises) */
+    f->neff = w->s0 * w->s0 / w->s2;
+    if (!(f->neff <= (om_real)f->n)) {
+        f->neff = (om_real)f->n;
+    }
+    f->bias = om_v3_scale(w->sbias, inv);
+    pbar[0] = w->sp[0] * inv; pbar[1] = w->sp[1] * inv; pbar[2] = w->sp[2] * inv;
+    f->patt[0] = w->spp[0] * inv - pbar[0] * pbar[0];
+    f->patt[1] = w->spp[1] * inv - pbar[0] * pbar[1];
+    f->patt[2] = w->spp[2] * inv - pbar[0] * pbar[2];
+    f->patt[3] = w->spp[3] * inv - pbar[1] * pbar[1];
+    f->patt[4] = w->spp[4] * inv - pbar[1] * pbar[2];
+    f->patt[5] = w->spp[5] * inv - pbar[2] * pbar[2];
+    for (i = 0; i < 6u; i++) {
+        if (!om_isfinite(f->patt[i])) {
+            f->patt[i] = OM_R(0.0);
+        }
+    }
+    if (f->patt[0] < OM_R(0.0)) { f->patt[0] = OM_R(0.0); }
+    if (f->patt[3] < OM_R(0.0)) { f->patt[3] = OM_R(0.0); }
+    if (f->patt[5] < OM_R(0.0)) { f->patt[5] = OM_R(0.0); }
+    /* reference reset to the weighted mean (CC sec. III): q = q- (x) qbar; the particles'
+       re-expression qbar^* (x) dq_i is folded into the next propagation through pend */
+    f->q = om_quat_canonical(om_quat_normalize(om_quat_mul(w->qp, qbar)));
+    f->pend = qbar;
+    if (qbar.w < OM_R(0.996)) {
+        /* the reference jumped > 10 deg (a mode of a multi-modal cloud won): the earth-frame
+           low-pass was accumulated in the old frame, restart it */
+        f->have_lp = 0u;
+    }
+    if (f->neff < f->cfg.resample_frac * (om_real)f->n) {
+        resample(f, pbar);
+    }
+}
+
+/* Rest detection: small bias-corrected rate and steady accelerometer for rest_time_s. */
+static NOINLINE void detect_rest(om_pf *f, const om_imu_sample *s, om_vec3 gyro, int acc_valid)
+{
+    const om_pf_config *cfg = &f->cfg;
+    om_real dt = f->scr.dt;
+    int still = om_v3_norm(om_v3_sub(gyro, f->bias)) < cfg->rest_gyro_rad_s;
+    if (acc_valid) {
+        om_real al = dt / (OM_R(0.5) + dt);
+        f->acc_rest_lp = om_v3_add(f->acc_rest_lp, om_v3_scale(om_v3_sub(s->acc_m_s2, f->acc_rest_lp), al));
+        still = still && om_v3_norm(om_v3_sub(s->acc_m_s2, f->acc_rest_lp)) < cfg->rest_acc_m_s2;
+    }
+    f->rest_s = still ? f->rest_s + dt : OM_R(0.0);
+    if (f->rest_s >= cfg->rest_time_s) {
+        f->scr.krest = OM_R(0.5) / (cfg->rest_sigma_rad_s * cfg->rest_sigma_rad_s);
+        f->flags |= OM_PF_REST;
+    }
+}
+
 om_status om_pf_update(om_pf *f, const om_imu_sample *s)
 {
     const om_pf_config *cfg;
-    om_vec3 gyro, up, down, north;
-    om_quat qp, lq;
-    om_real dt = OM_R(0.0), k[10], kacc, krest, sg, sb, kmag = OM_R(0.0), mix = OM_R(0.0), kk[10];
-    om_real s0 = OM_R(0.0), s2 = OM_R(0.0), sp[3], spp[6], lwmax, lw_off;
-    om_quat sq = {OM_R(0.0), OM_R(0.0), OM_R(0.0), OM_R(0.0)};
-    om_vec3 sbias = {OM_R(0.0), OM_R(0.0), OM_R(0.0)};
-    om_attobs_vec av, mv;
-    uint32_t afl = 0u, mfl = 0u, i;
-    int use_acc = 0, use_mag = 0, has_acc, has_mag, bypass = 0;
+    om_pf_scratch *w;
+    om_real dt = OM_R(0.0);
+    uint32_t afl = 0u, mfl, i;
+    int has_acc, has_mag;
     om_status ret = OM_OK;
 
     if (f == NULL || s == NULL || f->part == NULL) {
         return OM_E_ARG;
     }
     cfg = &f->cfg;
+    w = &f->scr;
     f->flags = 0u;
     has_acc = (s->has & OM_HAS_ACC) != 0u;
     has_mag = cfg->use_mag && (s->has & OM_HAS_MAG) != 0u;
@@ -426,43 +776,8 @@ om_status om_pf_update(om_pf *f, const om_imu_sample *s)
             return OM_E_INPUT;
         }
     }
-
     if (!f->initialised) {
-        om_quat q0;
-        om_vec3 mg = s->mag_ut;
-        if (!has_acc || om_attobs_acc(&cfg->obs, s->acc_m_s2, &av) == OM_ATTOBS_INVALID) {
-            f->flags = has_acc ? OM_PF_ACC_INVALID : 0u;
-            return OM_E_STATE;
-        }
-        if (cfg->use_mag && (!has_mag || om_quat_from_acc_mag(s->acc_m_s2, &mg, &q0) != OM_OK)) {
-            f->flags = has_mag ? OM_PF_MAG_INVALID : 0u;
-            return OM_E_STATE;
-        }
-        if (!cfg->use_mag && om_quat_from_acc_mag(s->acc_m_s2, NULL, &q0) != OM_OK) {
-            return OM_E_STATE;
-        }
-        f->q = om_quat_canonical(q0);
-        draw_cloud(f, cfg->sigma_att0_rad, om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0)), NULL, 1u);
-        if (cfg->use_mag) {
-            om_real dip;
-            uint32_t fl = om_attobs_mag(&cfg->obs, &f->field, s->mag_ut, om_attobs_up(f->q), &mv, &dip);
-            om_attobs_field_learn(&f->field, &cfg->obs, fl, mv.norm, dip, OM_R(0.0), cfg->mag_relearn_s);
-        }
-        if ((s->has & OM_HAS_GYRO) != 0u) {
-            f->last_gyro = s->gyro_rad_s;
-            f->have_gyro = 1u;
-        }
-        f->initialised = 1u;
-        f->have_t = 1u;
-        f->t_prev = s->t_us;
-        f->mag_dt_s = OM_R(0.0);
-        f->acc_dt_s = OM_R(0.0);
-        f->acc_lp = om_quat_rotate(f->q, s->acc_m_s2);
-        f->have_lp = 1u;
-        f->acc_rest_lp = s->acc_m_s2;
-        f->rest_s = OM_R(0.0);
-        f->flags = OM_PF_INITIALISED;
-        return OM_OK;
+        return first_sample(f, s, has_acc, has_mag);
     }
     f->t_prev = s->t_us;
     f->have_t = 1u;
@@ -470,276 +785,49 @@ om_status om_pf_update(om_pf *f, const om_imu_sample *s)
         f->last_gyro = s->gyro_rad_s;
         f->have_gyro = 1u;
     }
-    gyro = f->last_gyro;
 
-    /* nominal propagation q- = q (x) exp((omega - b) dt / 2); L = exp(-a/2) (x) pend^* */
-    {
-        om_vec3 a = om_v3_scale(om_v3_sub(gyro, f->bias), dt);
-        om_quat da = om_quat_from_rotvec(a);
-        qp = om_quat_normalize(om_quat_mul(f->q, da));
-        lq = om_quat_mul(om_quat_conj(da), om_quat_conj(f->pend));
-    }
-    {
-        om_real wn = cfg->gyro_scale_noise_rthz * om_v3_norm(gyro);
-        sg = om_sqrt((cfg->gyro_noise_rad_s_rthz * cfg->gyro_noise_rad_s_rthz + wn * wn) * dt);
-    }
-    f->brw_s += dt;
-    sb = OM_R(0.0);
-    if (f->brw_s >= BRW_BLOCK_S) {
-        sb = cfg->bias_rw_rad_s2_rthz * om_sqrt(f->brw_s);
-        f->brw_s = OM_R(0.0);
-    }
-    f->mag_dt_s += dt;
-    f->acc_dt_s += dt;
-
-    /* predicted attitude-error covariance for the innovation gates: cloud + gyro noise */
-    {
-        om_real qn = sg * sg;
-        f->patt[0] += qn; f->patt[3] += qn; f->patt[5] += qn;
-    }
-    up = om_attobs_up(qp);
-    down = om_v3_scale(up, OM_R(-1.0));
+    predict(f, f->last_gyro, dt);
+    w->dt = dt;
     for (i = 0; i < 10u; i++) {
-        k[i] = OM_R(0.0);
-        kk[i] = OM_R(0.0);
+        w->k[i] = OM_R(0.0);
+        w->kk[i] = OM_R(0.0);
     }
-    kacc = OM_R(0.0);
-
-    /* accelerometer: validity, |a| gate, 2-dof innovation gate */
+    w->kacc = w->kmag = w->mix = w->krest = OM_R(0.0);
+    w->use_acc = w->use_mag = w->bypass = 0u;
     if (has_acc) {
-        afl = om_attobs_acc(&cfg->obs, s->acc_m_s2, &av);
-        if ((afl & OM_ATTOBS_INVALID) == 0u && cfg->acc_lp_tau_s > OM_R(0.0)) {
-            /* earth-frame low-pass (VQF): linear acceleration averages out in NED, gravity does not */
-            om_vec3 ae = om_quat_rotate(qp, s->acc_m_s2);
-            if (!f->have_lp) {
-                f->acc_lp = ae;
-                f->have_lp = 1u;
-            } else {
-                om_real al = f->acc_dt_s / (cfg->acc_lp_tau_s + f->acc_dt_s);
-                f->acc_lp = om_v3_add(f->acc_lp, om_v3_scale(om_v3_sub(ae, f->acc_lp), al));
-            }
-            f->acc_dt_s = OM_R(0.0);
-            afl = om_attobs_acc(&cfg->obs, om_quat_rotate_inv(qp, f->acc_lp), &av);
-        }
-        if (afl == 0u && cfg->acc_nis_gate > OM_R(0.0)) {
-            om_vec3 e1, e2, h1, h2;
-            const om_real *P = f->patt;
-            om_real s00, s01, s11;
-            om_attobs_acc_basis(up, &e1, &e2);
-            h1 = om_v3_cross(e1, up);
-            h2 = om_v3_cross(e2, up);
-            /* S = H P H^T + var I, P packed {00,01,02,11,12,22} */
-            s00 = quad3(P, h1, h1) + av.var;
-            s01 = quad3(P, h1, h2);
-            s11 = quad3(P, h2, h2) + av.var;
-            afl = om_attobs_nis_gate(om_attobs_nis2(om_v3_dot(e1, av.u), om_v3_dot(e2, av.u), s00, s01, s11),
-                                     cfg->acc_nis_gate);
-            if (afl != 0u) {
-                /* a run of innovation rejections longer than nis_lockout_s means the cloud, not the
-                   reading, is wrong: bypass the gate until a reading passes it again */
-                f->nis_reject_s += dt;
-                if (cfg->nis_lockout_s > OM_R(0.0) && f->nis_reject_s > cfg->nis_lockout_s) {
-                    afl = 0u;
-                    bypass = 1;
-                }
-            } else {
-                f->nis_reject_s = OM_R(0.0);
-            }
-        }
-        if (afl == 0u) {
-            om_real kap = OM_R(1.0) / av.var;
-            k_add(k, up, av.u, kap);
-            kacc = kap;
-            use_acc = 1;
-        } else {
+        afl = observe_acc(f, s, om_attobs_up(w->qp));
+        if (afl != 0u) {
             om_attobs_count(&f->stats.obs, 0, afl);
             f->flags |= (afl & OM_ATTOBS_INVALID) ? OM_PF_ACC_INVALID : OM_PF_ACC_GATED;
             ret = OM_PARTIAL;
         }
     }
-    /* magnetometer: validity, field gates, heading-only observation, 1-dof innovation gate */
     if (has_mag) {
-        om_real dip = OM_R(0.0);
-        om_attobs_heading hd;
-        mfl = om_attobs_mag(&cfg->obs, &f->field, s->mag_ut, up, &mv, &dip);
-        f->mag_gap_s = f->mag_dt_s;
-        if ((mfl & OM_ATTOBS_INVALID) == 0u) {
-            om_attobs_field_learn(&f->field, &cfg->obs, mfl, mv.norm, dip, f->mag_dt_s, cfg->mag_relearn_s);
-            f->mag_dt_s = OM_R(0.0);
-        }
-        if (mfl == 0u) {
-            const om_real *P = f->patt;
-            om_real pdd = quad3(P, down, down);
-            om_real tilt = OM_R(0.5) * (P[0] + P[3] + P[5] - pdd);
-            if (om_attobs_mag_heading(&cfg->obs, qp, s->mag_ut, tilt, &hd) != OM_OK) {
-                mfl = OM_ATTOBS_DEGEN;
-            } else if (cfg->mag_nis_gate > OM_R(0.0)) {
-                mfl = om_attobs_nis_gate(om_attobs_nis_scalar(hd.y_rad, pdd + hd.var_rad2), cfg->mag_nis_gate);
-                if (mfl != 0u) {
-                    f->mag_nis_reject_s += f->mag_gap_s;
-                    if (cfg->nis_lockout_s > OM_R(0.0) && f->mag_nis_reject_s > cfg->nis_lockout_s) {
-                        mfl = 0u; /* heading lock-out: bypass, as for gravity */
-                        bypass = 1;
-                    }
-                } else {
-                    f->mag_nis_reject_s = OM_R(0.0);
-                }
-            }
-        }
-        if (mfl == 0u) {
-            /* heading only: horizontal part of m in the nominal frame against north */
-            om_vec3 mh = om_v3_sub(s->mag_ut, om_v3_scale(down, om_v3_dot(s->mag_ut, down)));
-            om_vec3 mhu;
-            om_mat3 rm = om_quat_to_mat(qp);
-            north = om_v3(rm.m[0][0], rm.m[0][1], rm.m[0][2]); /* R^T (1,0,0) */
-            if (om_v3_normalize(mh, OM_R(0.0), &mhu) == OM_OK) {
-                kmag = OM_R(1.0) / hd.var_rad2;
-                if (cfg->mag_outlier_prob > OM_R(0.0)) {
-                    /* (1-eps) N(psi; 0, var) + eps / (2 pi), relative to the Gaussian's peak */
-                    mix = cfg->mag_outlier_prob / (OM_R(1.0) - cfg->mag_outlier_prob) *
-                          om_sqrt(hd.var_rad2 / (OM_R(2.0) * OM_PI));
-                    k_add(kk, north, mhu, kmag);
-                } else {
-                    k_add(k, north, mhu, kmag);
-                }
-                use_mag = 1;
-            } else {
-                mfl = OM_ATTOBS_DEGEN;
-            }
-        }
+        mfl = observe_mag(f, s, om_attobs_up(w->qp));
         if (mfl != 0u) {
             om_attobs_count(&f->stats.obs, 1, mfl);
             f->flags |= (mfl & OM_ATTOBS_INVALID) ? OM_PF_MAG_INVALID : OM_PF_MAG_GATED;
             ret = OM_PARTIAL;
         }
     }
-    if (!use_mag) {
-        kmag = OM_R(0.0);
-        mix = OM_R(0.0);
+    if (!w->use_mag) {
+        w->kmag = OM_R(0.0);
+        w->mix = OM_R(0.0);
     }
-    /* rest detection: small bias-corrected rate and steady accelerometer for rest_time_s */
-    krest = OM_R(0.0);
     if (cfg->rest_gyro_rad_s > OM_R(0.0) && (s->has & OM_HAS_GYRO) != 0u) {
-        int still = om_v3_norm(om_v3_sub(gyro, f->bias)) < cfg->rest_gyro_rad_s;
-        if (has_acc && (afl & OM_ATTOBS_INVALID) == 0u) {
-            om_real al = dt / (OM_R(0.5) + dt);
-            f->acc_rest_lp = om_v3_add(f->acc_rest_lp, om_v3_scale(om_v3_sub(s->acc_m_s2, f->acc_rest_lp), al));
-            still = still && om_v3_norm(om_v3_sub(s->acc_m_s2, f->acc_rest_lp)) < cfg->rest_acc_m_s2;
-        }
-        f->rest_s = still ? f->rest_s + dt : OM_R(0.0);
-        if (f->rest_s >= cfg->rest_time_s) {
-            krest = OM_R(0.5) / (cfg->rest_sigma_rad_s * cfg->rest_sigma_rad_s);
-            f->flags |= OM_PF_REST;
-        }
+        detect_rest(f, s, f->last_gyro, has_acc && (afl & OM_ATTOBS_INVALID) == 0u);
     }
 
-    /* one pass: propagate each particle exactly (CC eq. 20-22 with the bootstrap proposal),
-       weight it, accumulate the weighted sums for the mean (reference reset) and covariance */
-    lwmax = OM_R(-1e30);
-    lw_off = f->lw_off;
-    sp[0] = sp[1] = sp[2] = OM_R(0.0);
-    for (i = 0; i < 6u; i++) {
-        spp[i] = OM_R(0.0);
-    }
-    for (i = 0; i < f->n; i++) {
-        om_pf_particle *p = &f->part[i];
-        om_vec3 c, nb;
-        om_quat d = om_quat_mul(lq, grp_to_quat(p->p));
-        om_real w, lw = p->lw - lw_off;
-        c = om_v3_scale(om_v3(gyro.x - p->b[0], gyro.y - p->b[1], gyro.z - p->b[2]), dt);
-        c = om_v3_add(c, normal3(&f->rng, sg));
-        d = om_quat_mul(d, dq_small(c));
-        if (d.w < OM_R(0.0)) {
-            d = om_q(-d.w, -d.x, -d.y, -d.z);
-        }
-        if (sb > OM_R(0.0)) {
-            nb = normal3(&f->rng, sb);
-            p->b[0] += nb.x; p->b[1] += nb.y; p->b[2] += nb.z;
-        }
-        if (krest > OM_R(0.0)) {
-            /* zero-rate likelihood: omega = b + N(0, rest_sigma^2) */
-            om_real ex = gyro.x - p->b[0], ey = gyro.y - p->b[1], ez = gyro.z - p->b[2];
-            lw -= krest * (ex * ex + ey * ey + ez * ez);
-        }
-        if (use_acc || use_mag) {
-            /* log-likelihood relative to a perfect fit: r.Rb - 1 <= 0 per observation */
-            lw += k_form(k, d) - kacc - (mix > OM_R(0.0) ? OM_R(0.0) : kmag);
-            if (mix > OM_R(0.0)) {
-                lw += om_log(om_exp(k_form(kk, d) - kmag) + mix);
-            }
-        }
-        if (lw > lwmax) {
-            lwmax = lw;
-        }
-        p->lw = lw;
-        w = om_exp(lw);
-        quat_to_grp(d, p->p);
-        s0 += w;
-        s2 += w * w;
-        sq.w += w * d.w; sq.x += w * d.x; sq.y += w * d.y; sq.z += w * d.z;
-        sbias.x += w * p->b[0]; sbias.y += w * p->b[1]; sbias.z += w * p->b[2];
-        sp[0] += w * p->p[0]; sp[1] += w * p->p[1]; sp[2] += w * p->p[2];
-        spp[0] += w * p->p[0] * p->p[0]; spp[1] += w * p->p[0] * p->p[1]; spp[2] += w * p->p[0] * p->p[2];
-        spp[3] += w * p->p[1] * p->p[1]; spp[4] += w * p->p[1] * p->p[2]; spp[5] += w * p->p[2] * p->p[2];
-    }
+    weigh(f, f->last_gyro);
     inc(&f->stats.updates);
 
-    if (!om_isfinite(s0) || !(s0 > OM_R(0.0)) || !om_isfinite(s2) || !om_quat_isfinite(sq) ||
-        !om_v3_isfinite(sbias) || ((use_acc || use_mag || krest > OM_R(0.0)) && lwmax < cfg->reinit_loglik)) {
-        /* every weight underflowed (no particle explains the reading) or something went non-finite:
-           redraw around the last good estimate, propagated; this update's readings are dropped */
-        f->q = qp;
-        if (bypass) {
-            /* a gate was lifted because the cloud kept disagreeing with the evidence: redraw it
-               around the re-levelled estimate (tilt from gravity when used, heading from the field
-               when used, the rest kept) */
-            f->q = relevel(qp, use_acc ? av.u : up, use_mag ? &s->mag_ut : NULL);
-            om_attobs_field_reset(&f->field); /* its dip was measured with the wrong attitude */
-        }
-        if (!om_v3_isfinite(f->bias)) {
-            f->bias = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
-        }
-        reinit(f);
+    if (!om_isfinite(w->s0) || !(w->s0 > OM_R(0.0)) || !om_isfinite(w->s2) || !om_quat_isfinite(w->sq) ||
+        !om_v3_isfinite(w->sbias) ||
+        ((w->use_acc || w->use_mag || w->krest > OM_R(0.0)) && w->lwmax < cfg->reinit_loglik)) {
+        recover(f, s);
         return ret;
     }
-    {
-        om_real inv = OM_R(1.0) / s0;
-        om_quat qbar = om_quat_normalize(sq);
-        om_real pbar[3];
-        f->lw_off = om_log(s0);
-        f->neff = s0 * s0 / s2;
-        if (f->neff > (om_real)f->n) {
-            f->neff = (om_real)f->n;
-        }
-        f->bias = om_v3_scale(sbias, inv);
-        pbar[0] = sp[0] * inv; pbar[1] = sp[1] * inv; pbar[2] = sp[2] * inv;
-        f->patt[0] = spp[0] * inv - pbar[0] * pbar[0];
-        f->patt[1] = spp[1] * inv - pbar[0] * pbar[1];
-        f->patt[2] = spp[2] * inv - pbar[0] * pbar[2];
-        f->patt[3] = spp[3] * inv - pbar[1] * pbar[1];
-        f->patt[4] = spp[4] * inv - pbar[1] * pbar[2];
-        f->patt[5] = spp[5] * inv - pbar[2] * pbar[2];
-        for (i = 0; i < 6u; i++) {
-            if (!om_isfinite(f->patt[i])) {
-                f->patt[i] = OM_R(0.0);
-            }
-        }
-        if (f->patt[0] < OM_R(0.0)) { f->patt[0] = OM_R(0.0); }
-        if (f->patt[3] < OM_R(0.0)) { f->patt[3] = OM_R(0.0); }
-        if (f->patt[5] < OM_R(0.0)) { f->patt[5] = OM_R(0.0); }
-        /* reference reset to the weighted mean (CC sec. III): q = q- (x) qbar; the particles'
-           re-expression qbar^* (x) dq_i is folded into the next propagation through pend */
-        f->q = om_quat_canonical(om_quat_normalize(om_quat_mul(qp, qbar)));
-        f->pend = qbar;
-        if (qbar.w < OM_R(0.996)) {
-            /* the reference jumped > 10 deg (a mode of a multi-modal cloud won): the earth-frame
-               low-pass was accumulated in the old frame, restart it */
-            f->have_lp = 0u;
-        }
-        if (f->neff < cfg->resample_frac * (om_real)f->n) {
-            resample(f, pbar);
-        }
-    }
+    commit(f);
     return ret;
 }
 

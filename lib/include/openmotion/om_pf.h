@@ -150,6 +150,19 @@ typedef struct om_pf_stats {
     uint32_t reinits;           /**< cloud re-initialisations */
 } om_pf_stats;
 
+/** Scratch of one update, kept in the state so that the update's stack stays small (private). */
+typedef struct om_pf_scratch {
+    om_real k[10], kk[10];  /* Davenport K of the Gaussian terms and of the mixture heading term */
+    om_real c[21], l[21];   /* resampling: weighted (p, b) covariance and its Cholesky factor */
+    om_quat qp, lq;         /* propagated reference; chart change applied to the particles */
+    om_quat sq;             /* weighted sums of the particles: quaternion, bias, p, p p^T */
+    om_vec3 sbias, acc_u;   /* ...; gravity direction used (body frame, for a re-levelling) */
+    om_real sp[3], spp[6];
+    om_real s0, s2, lwmax;
+    om_real kacc, kmag, mix, krest, sg, sb, dt;
+    uint8_t use_acc, use_mag, bypass;
+} om_pf_scratch;
+
 /** Filter state (caller-owned; members private). */
 typedef struct om_pf {
     om_pf_config cfg;
@@ -178,6 +191,7 @@ typedef struct om_pf {
     uint8_t initialised, have_t, have_gyro;
     om_attobs_field field;
     om_pf_stats stats;
+    om_pf_scratch scr;
 } om_pf;
 
 /**
