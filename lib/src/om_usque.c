@@ -19,6 +19,8 @@
 
 #include "openmotion/om_math.h"
 
+#include <stddef.h>
+
 #define N OM_USQUE_N
 #define NS OM_USQUE_NSIG
 
@@ -31,27 +33,40 @@
 
 static int pos_finite(om_real v) { return om_isfinite(v) && v > OM_R(0.0); }
 
+/* Ranges of the real-valued configuration members (a table: one loop instead of nineteen
+ * tests). open = 1: lo excluded. BIG stands for "no upper bound" and rejects infinities;
+ * every comparison is false for NaN, so NaN is rejected too. */
+#define BIG OM_R(1e30)
+#define RNG(m, lo, hi, open) {offsetof(om_usque_config, m), open, lo, hi}
+static const struct cfg_range {
+    unsigned short off;
+    unsigned char open;
+    om_real lo, hi;
+} CFG_RANGES[] = {
+    RNG(sigma_v_rad_s, OM_R(0.0), BIG, 1), RNG(sigma_u_rad_s2, OM_R(0.0), BIG, 1),
+    RNG(sigma_rel_sqrt_s, OM_R(0.0), BIG, 0), RNG(acc_tau_s, OM_R(0.0), OM_R(1000.0), 0),
+    RNG(nis_acc, OM_R(0.0), BIG, 1), RNG(nis_mag, OM_R(0.0), BIG, 1),
+    RNG(grp_a, OM_R(0.0), OM_R(1.0), 0), RNG(grp_f, OM_R(0.0), BIG, 0),
+    /* lambda < 0 gives a negative centre weight and can make P^- indefinite */
+    RNG(lambda, OM_R(0.0), OM_R(100.0), 0),
+    RNG(p0_att_rad, OM_R(0.0), OM_R(2.0), 1), RNG(p0_bias_rad_s, OM_R(0.0), OM_R(1.0), 1),
+    RNG(max_dt_s, OM_R(0.0), OM_R(10.0), 1), RNG(mag_holdoff_s, OM_R(0.0), BIG, 0),
+    RNG(field_relearn_s, OM_R(0.0), BIG, 0), RNG(rest_gyro_rad_s, OM_R(0.0), BIG, 0),
+    RNG(rest_acc_m_s2, OM_R(0.0), BIG, 1), RNG(rest_time_s, OM_R(0.0), BIG, 1),
+    RNG(recover_s, OM_R(0.0), BIG, 1), RNG(recover_att_rad, OM_R(0.0), OM_R(2.0), 1),
+};
+
 static int config_ok(const om_usque_config *c)
 {
+    unsigned i;
     if (c->frame != OM_FRAME_NED && c->frame != OM_FRAME_ENU) return 0;
     if (c->use_mag != 0 && c->use_mag != 1) return 0;
-    if (!pos_finite(c->sigma_v_rad_s) || !pos_finite(c->sigma_u_rad_s2)) return 0;
-    if (!om_isfinite(c->sigma_rel_sqrt_s) || c->sigma_rel_sqrt_s < OM_R(0.0)) return 0;
-    if (!om_isfinite(c->acc_tau_s) || c->acc_tau_s < OM_R(0.0) || c->acc_tau_s > OM_R(1000.0)) return 0;
     if (om_attobs_config_check(&c->obs) != OM_OK) return 0;
-    if (!pos_finite(c->nis_acc) || !pos_finite(c->nis_mag)) return 0;
-    if (!om_isfinite(c->grp_a) || c->grp_a < OM_R(0.0) || c->grp_a > OM_R(1.0)) return 0;
-    if (!om_isfinite(c->grp_f) || c->grp_f < OM_R(0.0)) return 0;
-    /* lambda < 0 gives a negative centre weight and can make P^- indefinite */
-    if (!om_isfinite(c->lambda) || c->lambda < OM_R(0.0) || c->lambda > OM_R(100.0)) return 0;
-    if (!pos_finite(c->p0_att_rad) || c->p0_att_rad > OM_R(2.0)) return 0;
-    if (!pos_finite(c->p0_bias_rad_s) || c->p0_bias_rad_s > OM_R(1.0)) return 0;
-    if (!pos_finite(c->max_dt_s) || c->max_dt_s > OM_R(10.0)) return 0;
-    if (!om_isfinite(c->mag_holdoff_s) || c->mag_holdoff_s < OM_R(0.0)) return 0;
-    if (!om_isfinite(c->field_relearn_s) || c->field_relearn_s < OM_R(0.0)) return 0;
-    if (!om_isfinite(c->rest_gyro_rad_s) || c->rest_gyro_rad_s < OM_R(0.0)) return 0;
-    if (!pos_finite(c->rest_acc_m_s2) || !pos_finite(c->rest_time_s)) return 0;
-    if (!pos_finite(c->recover_s) || !pos_finite(c->recover_att_rad) || c->recover_att_rad > OM_R(2.0)) return 0;
+    for (i = 0; i < sizeof CFG_RANGES / sizeof CFG_RANGES[0]; i++) {
+        const struct cfg_range *r = &CFG_RANGES[i];
+        om_real v = *(const om_real *)(const void *)((const char *)c + r->off);
+        if (!(r->open ? v > r->lo : v >= r->lo) || !(v <= r->hi)) return 0;
+    }
     return 1;
 }
 
@@ -275,12 +290,9 @@ static om_status numeric_abort(om_usque *f)
             om_real d = f->P[i][i];
             if (!om_isfinite(d) || d < lo) d = lo;
             if (d > hi) d = hi;
-            for (j = 0; j < N; j++) f->P[i][j] = OM_R(0.0);
+            for (j = 0; j < N; j++) f->P[i][j] = f->P[j][i] = OM_R(0.0);
             f->P[i][i] = d;
         }
-        for (i = 0; i < N; i++)
-            for (j = 0; j < N; j++)
-                if (i != j) f->P[i][j] = OM_R(0.0);
         f->stats.cov_resets++;
         f->fail_prev = 0;
     } else {
