@@ -24,6 +24,28 @@
  * otherwise both use the same linearisation point and the sequential updates equal the
  * batch update (one reset per sample). */
 #define RELIN_RAD2 OM_R(1e-4)
+/* internal: acc_update asks update() for a tilt re-initialisation (not a public flag) */
+#define RELEVEL_NOW 0x80000000u
+
+/* OM_MEKF_UNROLL: the covariance kernels (propagation, Joseph update) written out entry by
+ * entry (speed, ~1 KB more code) or as loops (size). Default: loops when the compiler
+ * optimises for size (-Os), written out otherwise; define it to 0 or 1 to choose. Both
+ * forms evaluate the same expressions. */
+#ifndef OM_MEKF_UNROLL
+#ifdef __OPTIMIZE_SIZE__
+#define OM_MEKF_UNROLL 0
+#else
+#define OM_MEKF_UNROLL 1
+#endif
+#endif
+/* cold paths kept out of line: their locals do not add to the update's stack frame */
+#if defined(__GNUC__)
+#define COLD __attribute__((noinline, cold))
+#define NOINL __attribute__((noinline))
+#else
+#define COLD
+#define NOINL
+#endif
 
 /* packed upper-triangle index of (i, j), i <= j; P is only ever used in this form (no
  * 6x6 temporaries: the update's stack is a few vectors) */
@@ -116,13 +138,49 @@ static void cov_reset(om_mekf *f)
  * valid for any gain k (also the projected one), evaluated on the packed upper triangle
  * (exactly symmetric by construction). Returns 0 when s < r (P lost PSD): nothing changed.
  */
+static void joseph(om_real P[21], const om_real b[6], const om_real k[6], om_real s)
+{
+    /* s k_i k_j - k_i b_j - b_i k_j = c_i k_j - k_i b_j, c_i = s k_i - b_i, over the 21
+     * packed entries */
+#if !OM_MEKF_UNROLL
+    int i, j;
+    for (i = 0; i < 6; i++) {
+        om_real c = s * k[i] - b[i];
+        for (j = i; j < 6; j++) {
+            *P++ += c * k[j] - k[i] * b[j];
+        }
+    }
+#else
+    om_real c0 = s * k[0] - b[0], c1 = s * k[1] - b[1], c2 = s * k[2] - b[2];
+    om_real c3 = s * k[3] - b[3], c4 = s * k[4] - b[4], c5 = s * k[5] - b[5];
+#define JU(n, i, j) P[n] += c##i * k[j] - k[i] * b[j]
+    JU(0, 0, 0); JU(1, 0, 1); JU(2, 0, 2); JU(3, 0, 3); JU(4, 0, 4); JU(5, 0, 5);
+    JU(6, 1, 1); JU(7, 1, 2); JU(8, 1, 3); JU(9, 1, 4); JU(10, 1, 5);
+    JU(11, 2, 2); JU(12, 2, 3); JU(13, 2, 4); JU(14, 2, 5);
+    JU(15, 3, 3); JU(16, 3, 4); JU(17, 3, 5);
+    JU(18, 4, 4); JU(19, 4, 5);
+    JU(20, 5, 5);
+#undef JU
+#endif
+}
+
 static int scalar_update(om_real P[21], int off, om_vec3 h, om_real r, om_real y, const om_vec3 *proj,
                          om_real dx[6])
 {
     om_real b[6], k[6], s, is;
-    int i, j;
-    for (i = 0; i < 6; i++) {
-        b[i] = PE(P, i, off) * h.x + PE(P, i, off + 1) * h.y + PE(P, i, off + 2) * h.z;
+    int i;
+    if (OM_MEKF_UNROLL && off == 0) {
+        /* attitude block: columns 0..2 of P, packed */
+        b[0] = P[0] * h.x + P[1] * h.y + P[2] * h.z;
+        b[1] = P[1] * h.x + P[6] * h.y + P[7] * h.z;
+        b[2] = P[2] * h.x + P[7] * h.y + P[11] * h.z;
+        b[3] = P[3] * h.x + P[8] * h.y + P[12] * h.z;
+        b[4] = P[4] * h.x + P[9] * h.y + P[13] * h.z;
+        b[5] = P[5] * h.x + P[10] * h.y + P[14] * h.z;
+    } else {
+        for (i = 0; i < 6; i++) {
+            b[i] = PE(P, i, off) * h.x + PE(P, i, off + 1) * h.y + PE(P, i, off + 2) * h.z;
+        }
     }
     s = b[off] * h.x + b[off + 1] * h.y + b[off + 2] * h.z + r;
     if (!(s >= r) || !om_isfinite(s)) {
@@ -142,13 +200,8 @@ static int scalar_update(om_real P[21], int off, om_vec3 h, om_real r, om_real y
         k[4] = kb * proj->y;
         k[5] = kb * proj->z;
     }
+    joseph(P, b, k, s);
     for (i = 0; i < 6; i++) {
-        /* s k_i k_j - k_i b_j - b_i k_j = (s k_i - b_i) k_j - k_i b_j */
-        om_real c = s * k[i] - b[i];
-        om_real *row = &P[PIDX(i, i) - i];
-        for (j = i; j < 6; j++) {
-            row[j] += c * k[j] - k[i] * b[j];
-        }
         dx[i] += k[i] * y;
     }
     return 1;
@@ -299,7 +352,7 @@ om_status om_mekf_set_bias(om_mekf *f, om_vec3 bias)
  * exact: the first-order I - [w x] dt is not orthogonal and inflates Paa by |w dt|^2 per
  * step in fast rotation, measurably (BROAD 9D mean 2.28 -> 2.37 deg).
  */
-static void propagate(om_mekf *f, om_vec3 w, om_real dt)
+NOINL static void propagate(om_mekf *f, om_vec3 w, om_real dt)
 {
     const om_mekf_config *c = f->cfg;
     om_real *P = f->P;
@@ -309,40 +362,83 @@ static void propagate(om_mekf *f, om_vec3 w, om_real dt)
     om_real su2 = c->sigma_u_rad_s2 * c->sigma_u_rad_s2, dt2 = dt * dt;
     om_real q11 = sv2 * dt + su2 * dt2 * dt * (OM_R(1.0) / OM_R(3.0)), q12 = OM_R(-0.5) * su2 * dt2, q22 = su2 * dt;
     om_mat3 rd = om_quat_to_mat(dq); /* exp([w x] dt); A = rd^T */
-    om_real T[3][3], C[3][3];
-    int i, j;
     f->q = om_quat_mul(f->q, dq); /* normalised by the caller once per sample */
     /* the accelerometer low-pass is a vector fixed in inertial space: R(dq)^T l */
     f->acc_lp = om_v3(rd.m[0][0] * f->acc_lp.x + rd.m[1][0] * f->acc_lp.y + rd.m[2][0] * f->acc_lp.z,
                       rd.m[0][1] * f->acc_lp.x + rd.m[1][1] * f->acc_lp.y + rd.m[2][1] * f->acc_lp.z,
                       rd.m[0][2] * f->acc_lp.x + rd.m[1][2] * f->acc_lp.y + rd.m[2][2] * f->acc_lp.z);
-    /* T = A Paa, C = A Pab with A = R(dq)^T (rd^T); then T A^T, upper triangle */
-    for (j = 0; j < 3; j++) {
-        om_real a0 = PE(P, 0, j), a1 = PE(P, 1, j), a2 = PE(P, 2, j);
-        om_real b0 = PE(P, 0, 3 + j), b1 = PE(P, 1, 3 + j), b2 = PE(P, 2, 3 + j);
+    /* T = A Paa, C = A Pab with A = R(dq)^T (A_ik = rd_ki); then T A^T, upper triangle;
+     * written out (no loops, no index arithmetic) */
+    {
+        /* Paa = S, Pab = B read in place (all reads of the old P happen before any write) */
+        om_real T[3][3], C[3][3], dt2b = dt * OM_R(2.0);
+#define S_(i, j) PE(P, i, j)
+#define B_(i, j) PE(P, i, 3 + j)
+#define AX(X, i, j) (rd.m[0][i] * X(0, j) + rd.m[1][i] * X(1, j) + rd.m[2][i] * X(2, j))
+#define XAT(i, j) (T[i][0] * rd.m[0][j] + T[i][1] * rd.m[1][j] + T[i][2] * rd.m[2][j])
+#if !OM_MEKF_UNROLL
+        int i, j;
         for (i = 0; i < 3; i++) {
-            T[i][j] = rd.m[0][i] * a0 + rd.m[1][i] * a1 + rd.m[2][i] * a2;
-            C[i][j] = rd.m[0][i] * b0 + rd.m[1][i] * b1 + rd.m[2][i] * b2;
+            for (j = 0; j < 3; j++) {
+                T[i][j] = AX(S_, i, j);
+                C[i][j] = AX(B_, i, j);
+            }
         }
-    }
-    for (i = 0; i < 3; i++) {
-        for (j = i; j < 3; j++) {
-            om_real m = T[i][0] * rd.m[0][j] + T[i][1] * rd.m[1][j] + T[i][2] * rd.m[2][j];
-            PE(P, i, j) = m - dt * (C[i][j] + C[j][i]) + dt2 * PE(P, 3 + i, 3 + j) + (i == j ? q11 : OM_R(0.0));
+        for (i = 0; i < 3; i++) {
+            for (j = i; j < 3; j++) {
+                PE(P, i, j) = XAT(i, j) - dt * (C[i][j] + C[j][i]) + dt2 * PE(P, 3 + i, 3 + j) + (i == j ? q11 : OM_R(0.0));
+            }
         }
-    }
-    for (i = 0; i < 3; i++) {
-        for (j = 0; j < 3; j++) {
-            PE(P, i, 3 + j) = C[i][j] - dt * PE(P, 3 + i, 3 + j) + (i == j ? q12 : OM_R(0.0));
+        for (i = 0; i < 3; i++) {
+            for (j = 0; j < 3; j++) {
+                PE(P, i, 3 + j) = C[i][j] - dt * PE(P, 3 + i, 3 + j) + (i == j ? q12 : OM_R(0.0));
+            }
+            PE(P, 3 + i, 3 + i) += q22;
         }
-        PE(P, 3 + i, 3 + i) += q22;
+        (void)dt2b;
+#else
+        T[0][0] = AX(S_, 0, 0); T[0][1] = AX(S_, 0, 1); T[0][2] = AX(S_, 0, 2);
+        T[1][0] = AX(S_, 1, 0); T[1][1] = AX(S_, 1, 1); T[1][2] = AX(S_, 1, 2);
+        T[2][0] = AX(S_, 2, 0); T[2][1] = AX(S_, 2, 1); T[2][2] = AX(S_, 2, 2);
+        C[0][0] = AX(B_, 0, 0); C[0][1] = AX(B_, 0, 1); C[0][2] = AX(B_, 0, 2);
+        C[1][0] = AX(B_, 1, 0); C[1][1] = AX(B_, 1, 1); C[1][2] = AX(B_, 1, 2);
+        C[2][0] = AX(B_, 2, 0); C[2][1] = AX(B_, 2, 1); C[2][2] = AX(B_, 2, 2);
+        P[0] = XAT(0, 0) - dt2b * C[0][0] + dt2 * P[15] + q11;
+        P[1] = XAT(0, 1) - dt * (C[0][1] + C[1][0]) + dt2 * P[16];
+        P[2] = XAT(0, 2) - dt * (C[0][2] + C[2][0]) + dt2 * P[17];
+        P[6] = XAT(1, 1) - dt2b * C[1][1] + dt2 * P[18] + q11;
+        P[7] = XAT(1, 2) - dt * (C[1][2] + C[2][1]) + dt2 * P[19];
+        P[11] = XAT(2, 2) - dt2b * C[2][2] + dt2 * P[20] + q11;
+        P[3] = C[0][0] - dt * P[15] + q12;
+        P[4] = C[0][1] - dt * P[16];
+        P[5] = C[0][2] - dt * P[17];
+        P[8] = C[1][0] - dt * P[16];
+        P[9] = C[1][1] - dt * P[18] + q12;
+        P[10] = C[1][2] - dt * P[19];
+        P[12] = C[2][0] - dt * P[17];
+        P[13] = C[2][1] - dt * P[19];
+        P[14] = C[2][2] - dt * P[20] + q12;
+        P[15] += q22;
+        P[18] += q22;
+        P[20] += q22;
+#endif
+#undef AX
+#undef XAT
+#undef S_
+#undef B_
     }
 }
 
 /* Tilt re-initialisation: rotate so that the predicted up v becomes the measured u. */
-static void relevel(om_mekf *f, om_vec3 u, om_vec3 v)
+/* (called from update() after acc_update() returned, so its frame does not stack on that
+ * one's; u is the low-passed reading that failed, v the predicted up) */
+COLD static void relevel(om_mekf *f)
 {
-    om_vec3 ax = om_v3_cross(u, v);
+    om_attobs_vec a;
+    om_vec3 u, v = om_attobs_up(f->q), ax;
+    (void)om_attobs_acc(&f->cfg->obs, f->acc_lp, &a);
+    u = a.u;
+    ax = om_v3_cross(u, v);
     om_real sn = om_v3_norm(ax), cs = om_v3_dot(u, v);
     om_real ang = om_atan2(sn, cs);
     om_vec3 d;
@@ -372,7 +468,7 @@ static void relevel(om_mekf *f, om_vec3 u, om_vec3 v)
 }
 
 /* returns 1 if the reading was used */
-static int acc_update(om_mekf *f, om_vec3 acc, om_real dt, uint32_t *fl, om_real dx[6])
+NOINL static int acc_update(om_mekf *f, om_vec3 acc, om_real dt, uint32_t *fl, om_real dx[6])
 {
     om_attobs_vec u;
     om_real *P = f->P;
@@ -425,7 +521,7 @@ static int acc_update(om_mekf *f, om_vec3 acc, om_real dt, uint32_t *fl, om_real
             if (f->big_acc_s > f->cfg->relevel_time_s) {
                 f->big_acc_s = OM_R(0.0);
                 if (big) {
-                    relevel(f, u.u, v);
+                    *fl |= RELEVEL_NOW;
                 } else {
                     /* persistent inconsistency below the re-level angle: widen the attitude
                      * covariance by the observed misalignment so the next readings are used */
@@ -455,7 +551,13 @@ static int acc_update(om_mekf *f, om_vec3 acc, om_real dt, uint32_t *fl, om_real
     return 1;
 }
 
-static int mag_update(om_mekf *f, om_vec3 mag, uint32_t *fl, om_real dx[6])
+/* yaw rotation about the earth vertical applied on the earth side: q <- qz(y) (x) q */
+static om_quat yaw_turn(om_quat q, om_real y)
+{
+    return om_quat_normalize(om_quat_mul(om_q(om_cos(OM_R(0.5) * y), OM_R(0.0), OM_R(0.0), om_sin(OM_R(0.5) * y)), q));
+}
+
+NOINL static int mag_update(om_mekf *f, om_vec3 mag, uint32_t *fl, om_real dx[6])
 {
     om_attobs_vec mv;
     om_attobs_heading hd;
@@ -495,8 +597,7 @@ static int mag_update(om_mekf *f, om_vec3 mag, uint32_t *fl, om_real dx[6])
     }
     if (!(f->state & ST_HEAD)) {
         /* first heading: set it directly (an earth-frame yaw), no filtering */
-        f->q = om_quat_normalize(om_quat_mul(
-            om_q(om_cos(OM_R(0.5) * hd.y_rad), OM_R(0.0), OM_R(0.0), om_sin(OM_R(0.5) * hd.y_rad)), f->q));
+        f->q = yaw_turn(f->q, hd.y_rad);
         f->state |= ST_HEAD;
         *fl |= OM_MEKF_MAG_USED;
         return 0;
@@ -536,7 +637,7 @@ static int mag_update(om_mekf *f, om_vec3 mag, uint32_t *fl, om_real dx[6])
 }
 
 /* zero-rate update: mean gyro over a rest window measures the bias directly */
-static void rest_update(om_mekf *f, om_vec3 w_meas, om_vec3 acc, int acc_ok, om_real dt, uint32_t *fl)
+NOINL static void rest_update(om_mekf *f, om_vec3 w_meas, om_vec3 acc, int acc_ok, om_real dt, uint32_t *fl)
 {
     om_vec3 wc = om_v3_sub(w_meas, f->b);
     int still;
@@ -587,29 +688,45 @@ static void rest_update(om_mekf *f, om_vec3 w_meas, om_vec3 acc, int acc_ok, om_
     }
 }
 
-static int try_init(om_mekf *f, const om_imu_sample *s, uint32_t *fl)
+/*
+ * First attitude from one accelerometer (and magnetometer) reading, the TRIAD solution of
+ * om_quat_from_acc_mag written for this filter: tilt = the shortest rotation taking the
+ * measured up u to the NED up (0,0,-1), q ~ [1 - u_z, -u_y, u_x, 0]; heading = the yaw
+ * that turns the levelled field to north, or yaw 0 (ZYX) without a usable field.
+ */
+COLD static int try_init(om_mekf *f, const om_imu_sample *s, uint32_t *fl)
 {
     om_attobs_vec a, mv;
-    om_vec3 up;
     om_quat q;
-    om_status st;
-    int mag_ok;
+    om_vec3 u, m = {OM_R(0.0), OM_R(0.0), OM_R(0.0)};
+    om_real y;
+    int mag_ok, head = 0;
     if (!(s->has & OM_HAS_ACC) || om_attobs_acc(&f->cfg->obs, s->acc_m_s2, &a) == OM_ATTOBS_INVALID) {
         return 0;
     }
-    mag_ok = f->cfg->use_mag && (s->has & OM_HAS_MAG) && om_attobs_mag(&f->cfg->obs, &f->field, s->mag_ut,
-                                                                       om_v3_scale(a.u, OM_R(1.0)), &mv, NULL) == 0u;
-    st = om_quat_from_acc_mag(s->acc_m_s2, mag_ok ? &s->mag_ut : NULL, &q);
-    if (st == OM_E_DEGENERATE || !om_quat_isfinite(q)) {
+    u = a.u;
+    mag_ok = f->cfg->use_mag && (s->has & OM_HAS_MAG) &&
+             om_attobs_mag(&f->cfg->obs, &f->field, s->mag_ut, u, &mv, NULL) == 0u;
+    /* |q|^2 = 2 (1 - u_z): exactly upside down, any horizontal axis (x) */
+    q = OM_R(1.0) - u.z > OM_R(1e-6) ? om_quat_normalize(om_q(OM_R(1.0) - u.z, -u.y, u.x, OM_R(0.0)))
+                                     : om_q(OM_R(0.0), OM_R(1.0), OM_R(0.0), OM_R(0.0));
+    if (mag_ok) {
+        m = om_quat_rotate(q, s->mag_ut); /* levelled field, NED */
+        /* a field within 1e-3 of the vertical gives no heading (as om_quat_from_acc_mag) */
+        head = m.x * m.x + m.y * m.y > OM_R(1e-6) * mv.norm * mv.norm;
+    }
+    y = head ? -om_atan2(m.y, m.x)
+             : -om_atan2(OM_R(2.0) * (q.w * q.z + q.x * q.y), OM_R(1.0) - OM_R(2.0) * (q.y * q.y + q.z * q.z));
+    q = yaw_turn(q, y);
+    if (!om_quat_isfinite(q)) {
         return 0;
     }
-    f->q = om_quat_normalize(q);
+    f->q = q;
     f->state |= ST_INIT;
-    if (mag_ok && st == OM_OK) {
+    if (head) {
         f->state |= ST_HEAD;
-        up = om_attobs_up(f->q);
-        om_attobs_field_learn(&f->field, &f->cfg->obs, 0u, mv.norm, om_attobs_dip(s->mag_ut, up), OM_R(0.0),
-                              OM_R(0.0));
+        om_attobs_field_learn(&f->field, &f->cfg->obs, 0u, mv.norm, om_attobs_dip(s->mag_ut, om_attobs_up(f->q)),
+                              OM_R(0.0), OM_R(0.0));
     }
     f->acc_lp = s->acc_m_s2;
     f->state |= ST_LP;
@@ -670,6 +787,10 @@ om_status om_mekf_update(om_mekf *f, const om_imu_sample *s)
     f->q = om_quat_normalize(f->q);
     if (has_a) {
         used = acc_update(f, s->acc_m_s2, dt, &fl, dx);
+        if (fl & RELEVEL_NOW) {
+            fl &= ~RELEVEL_NOW;
+            relevel(f);
+        }
         acc_valid = !(fl & OM_MEKF_ACC_REJECTED);
     }
     if (has_m && f->big_acc_s > OM_R(0.0) && om_v3_isfinite(s->mag_ut)) {
