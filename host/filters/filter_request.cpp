@@ -26,6 +26,8 @@ std::vector<om::ParamDef> params(om_request_config &c)
         om::param_real("max_bias_rad_s", &c.max_bias_rad_s, "bias clamp, rad/s"),
         om::param_real("max_dt_s", &c.max_dt_s, "larger time steps are refused, s"),
         om::param_int("newton_max_iter", &c.newton_max_iter, "QUEST Newton-Raphson iteration cap"),
+        om::param_real("solve_fraction", &c.solve_fraction,
+                       "QUEST solve once this fraction of the memory is new (0 = every sample)"),
     };
 }
 

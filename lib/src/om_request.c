@@ -17,6 +17,8 @@
 
 #include "openmotion/om_math.h"
 
+#include <string.h>
+
 #define NMAX_QUEST 16
 
 /* ---- QUEST core ---------------------------------------------------------------------- */
@@ -28,10 +30,19 @@ typedef struct quest_terms {
     om_vec3 z, sz;
 } quest_terms;
 
-static void terms_from_b(om_real b[3][3], quest_terms *t)
+/* Terms of B in the earth frame turned 180 deg about axis `axis` (-1: not turned): with
+ * r' = T r, T = diag(+-1) keeping that axis, B' = B T negates the columns j != axis, and the
+ * solution there is q' = t (x) q, t = (0, e_axis) (Shuster's sequential rotations). */
+static void terms_from_b(const om_mat3 *bm, int axis, quest_terms *t)
 {
+    om_real b[3][3];
     om_real(*s)[3] = t->s;
     int i, j;
+    for (i = 0; i < 3; i++) {
+        for (j = 0; j < 3; j++) {
+            b[i][j] = (axis < 0 || j == axis) ? bm->m[i][j] : -bm->m[i][j];
+        }
+    }
     for (i = 0; i < 3; i++) {
         for (j = 0; j < 3; j++) {
             s[i][j] = b[i][j] + b[j][i];
@@ -39,6 +50,7 @@ static void terms_from_b(om_real b[3][3], quest_terms *t)
     }
     t->sigma = b[0][0] + b[1][1] + b[2][2];
     t->z = om_v3(b[1][2] - b[2][1], b[2][0] - b[0][2], b[0][1] - b[1][0]);
+    /* kappa = tr adj(S), Delta = det S */
     t->kappa = (s[1][1] * s[2][2] - s[1][2] * s[1][2]) + (s[0][0] * s[2][2] - s[0][2] * s[0][2]) +
                (s[0][0] * s[1][1] - s[0][1] * s[0][1]);
     t->delta = s[0][0] * (s[1][1] * s[2][2] - s[1][2] * s[2][1]) - s[0][1] * (s[1][0] * s[2][2] - s[1][2] * s[2][0]) +
@@ -97,146 +109,112 @@ static om_quat quest_vector(const quest_terms *t, om_real lam)
     return om_q(gamma, x.x, x.y, x.z);
 }
 
-/* Cyclic Jacobi eigen-solver for the symmetric 4x4 K: the robust fallback. Returns the
- * eigenvector of the largest eigenvalue (scalar-first order) and the eigenvalue. */
-static om_quat jacobi_top(om_real k[4][4], om_real *lam_out)
+/* Davenport's K (paper eq. 14) in scalar-first order */
+static void k_from_b(const om_mat3 *bm, om_real k[4][4])
 {
-    om_real v[4][4];
-    int i, j, p, q, sweep;
+    const om_real(*b)[3] = bm->m;
+    om_real sg = b[0][0] + b[1][1] + b[2][2];
+    int i, j;
+    k[0][0] = sg;
+    k[0][1] = k[1][0] = b[1][2] - b[2][1];
+    k[0][2] = k[2][0] = b[2][0] - b[0][2];
+    k[0][3] = k[3][0] = b[0][1] - b[1][0];
+    for (i = 0; i < 3; i++) {
+        for (j = 0; j < 3; j++) {
+            k[i + 1][j + 1] = b[i][j] + b[j][i] - (i == j ? sg : OM_R(0.0));
+        }
+    }
+}
+
+void om_request_k_from_b(const om_mat3 *b, om_real k[4][4]) { k_from_b(b, k); }
+
+/* The robust fallback when Newton does not converge (a near-multiple top root): K's
+ * eigenvalues lie in [-1, 1] (normalised weights), so M = K + I is positive semi-definite
+ * with K's eigenvectors; repeated squaring M <- M^2 / tr(M^2) is the power method with 2^10
+ * steps (eigenvalue ratio r -> r^1024), after which M is the projector onto the top
+ * eigenvector(s), trace 1, and tr(K M) is K's largest eigenvalue (NaN or 0 when M vanishes
+ * or is not finite). */
+static om_real top_lambda(const om_mat3 *b)
+{
+    om_real m[4][4], t[4][4];
+    om_real tr = OM_R(0.0);
+    int i, j, it;
+    k_from_b(b, m);
+    for (i = 0; i < 4; i++) {
+        m[i][i] += OM_R(1.0);
+    }
+    for (it = 0; it < 10; it++) {
+        tr = OM_R(0.0);
+        for (i = 0; i < 4; i++) {
+            for (j = 0; j < 4; j++) {
+                t[i][j] = m[i][0] * m[0][j] + m[i][1] * m[1][j] + m[i][2] * m[2][j] + m[i][3] * m[3][j];
+            }
+            tr += t[i][i];
+        }
+        if (!(tr > OM_R(0.0)) || !om_isfinite(tr)) {
+            return tr - tr;
+        }
+        for (i = 0; i < 4; i++) {
+            for (j = 0; j < 4; j++) {
+                m[i][j] = t[i][j] / tr;
+            }
+        }
+    }
+    k_from_b(b, t);
+    tr = OM_R(0.0);
     for (i = 0; i < 4; i++) {
         for (j = 0; j < 4; j++) {
-            v[i][j] = i == j ? OM_R(1.0) : OM_R(0.0);
+            tr += t[i][j] * m[j][i];
         }
     }
-    for (sweep = 0; sweep < 12; sweep++) {
-        om_real off = OM_R(0.0);
-        for (p = 0; p < 4; p++) {
-            for (q = p + 1; q < 4; q++) {
-                off += k[p][q] * k[p][q];
-            }
-        }
-        if (!(off > OM_R(1e-30))) {
-            break;
-        }
-        for (p = 0; p < 4; p++) {
-            for (q = p + 1; q < 4; q++) {
-                om_real theta, tt, c, s;
-                if (om_fabs(k[p][q]) < OM_R(1e-30)) {
-                    continue;
-                }
-                theta = (k[q][q] - k[p][p]) / (OM_R(2.0) * k[p][q]);
-                tt = (theta >= OM_R(0.0) ? OM_R(1.0) : OM_R(-1.0)) / (om_fabs(theta) + om_sqrt(theta * theta + OM_R(1.0)));
-                c = OM_R(1.0) / om_sqrt(tt * tt + OM_R(1.0));
-                s = tt * c;
-                for (i = 0; i < 4; i++) {
-                    om_real kip = k[i][p], kiq = k[i][q];
-                    k[i][p] = c * kip - s * kiq;
-                    k[i][q] = s * kip + c * kiq;
-                }
-                for (i = 0; i < 4; i++) {
-                    om_real kpi = k[p][i], kqi = k[q][i];
-                    k[p][i] = c * kpi - s * kqi;
-                    k[q][i] = s * kpi + c * kqi;
-                }
-                for (i = 0; i < 4; i++) {
-                    om_real vip = v[i][p], viq = v[i][q];
-                    v[i][p] = c * vip - s * viq;
-                    v[i][q] = s * vip + c * viq;
-                }
-            }
-        }
-    }
-    j = 0;
-    for (i = 1; i < 4; i++) {
-        if (k[i][i] > k[j][j]) {
-            j = i;
-        }
-    }
-    *lam_out = k[j][j];
-    return om_q(v[0][j], v[1][j], v[2][j], v[3][j]);
+    return tr;
 }
 
-static void k_from_b(om_real b[3][3], om_real k[4][4])
+/* Shuster's vector for lambda in the frame turned about `axis`, and its squared norm */
+static om_quat frame_vector(const om_mat3 *b, int axis, om_real lam, quest_terms *t, om_real *n2)
 {
-    quest_terms t;
-    int i, j;
-    terms_from_b(b, &t);
-    k[0][0] = t.sigma;
-    k[0][1] = k[1][0] = t.z.x;
-    k[0][2] = k[2][0] = t.z.y;
-    k[0][3] = k[3][0] = t.z.z;
-    for (i = 0; i < 3; i++) {
-        for (j = 0; j < 3; j++) {
-            k[i + 1][j + 1] = t.s[i][j] - (i == j ? t.sigma : OM_R(0.0));
-        }
-    }
+    om_quat v;
+    terms_from_b(b, axis, t);
+    v = quest_vector(t, lam);
+    *n2 = om_quat_dot(v, v);
+    return v;
 }
 
-void om_request_k_from_b(const om_mat3 *b, om_real k[4][4])
+/* q = t^-1 (x) q' with t^-1 = (0, -e_axis): the solution in the untouched frame */
+static om_quat unturn(om_quat v, int axis)
 {
-    om_real bb[3][3];
-    int i, j;
-    for (i = 0; i < 3; i++) {
-        for (j = 0; j < 3; j++) {
-            bb[i][j] = b->m[i][j];
-        }
+    switch (axis) {
+    case 0: return om_q(v.x, -v.w, v.z, -v.y);
+    case 1: return om_q(v.y, -v.z, -v.w, v.x);
+    case 2: return om_q(v.z, v.y, -v.x, -v.w);
+    default: return v;
     }
-    k_from_b(bb, k);
-}
-
-/* Rotating the earth frame by 180 deg about axis i (r' = T_i r) negates B's columns j != i.
- * The solution q' = t_i (x) q, t_i = (0, e_i). */
-static void rotate_b(om_real b[3][3], int axis, om_real out[3][3])
-{
-    int i, j;
-    for (i = 0; i < 3; i++) {
-        for (j = 0; j < 3; j++) {
-            out[i][j] = j == axis ? b[i][j] : -b[i][j];
-        }
-    }
-}
-
-static om_quat unrotate(om_quat qp, int axis)
-{
-    om_quat ti = om_q(OM_R(0.0), axis == 0 ? OM_R(-1.0) : OM_R(0.0), axis == 1 ? OM_R(-1.0) : OM_R(0.0),
-                      axis == 2 ? OM_R(-1.0) : OM_R(0.0));
-    return om_quat_mul(ti, qp);
 }
 
 /* Largest-eigenvalue quaternion of K(B), B with weights summing to ~1.
  * *axis (in/out): the earth-frame 180 deg turn the solution is computed in (-1 none, 0..2 about
  * x, y, z). Shuster's method of sequential rotations: near 180 deg gamma -> 0 and x -> 0
  * together, so the problem is solved in a frame turned 180 deg about the axis that makes
- * gamma largest. A recursive filter keeps the turn while it works (one solve per step) and
- * re-chooses it only when the attitude in the turned frame approaches 180 deg again.
- * rc: 0 ok, 1 ok via the Jacobi fallback (lambda only), -1 degenerate; *switched = 1 when
+ * gamma largest. A recursive filter keeps the turn while it works and re-chooses it only
+ * when the attitude in the turned frame approaches 180 deg again.
+ * rc: 0 ok, 1 ok via the squaring fallback (lambda only), -1 degenerate; *switched = 1 when
  * the turn changed. */
-static int quest_solve_b(om_real b[3][3], om_real lam0, int max_iter, om_quat *q_out, om_real *lam_out, int *axis,
+static int quest_solve_b(const om_mat3 *b, om_real lam0, int max_iter, om_quat *q_out, om_real *lam_out, int *axis,
                          int *switched)
 {
     quest_terms t;
-    om_real lam;
+    om_real lam, n2;
     om_quat v;
-    om_real n2, ratio;
-    om_real br[3][3];
-    int fallback = 0;
+    int a = *axis, fallback = 0;
     /* below this the eigenvector is not determined: |(gamma, x)| is a product of eigen-gaps;
      * float rounding of x and gamma is ~1e-7 of O(1) terms */
-    const om_real degen = OM_REAL_IS_DOUBLE ? OM_R(1e-12) : OM_R(1e-4);
+    const om_real degen2 = OM_REAL_IS_DOUBLE ? OM_R(1e-24) : OM_R(1e-8);
 
-    *switched = 0;
     /* lambda is the same in every turned frame (K' = T K T^T is similar to K): solve for it in
      * the frame in use, whose terms also give the eigenvector */
-    if (*axis >= 0) {
-        rotate_b(b, *axis, br);
-        terms_from_b(br, &t);
-    } else {
-        terms_from_b(b, &t);
-    }
+    terms_from_b(b, a, &t);
     if (quest_newton(&t, lam0, max_iter, &lam) != 0) {
-        om_real k[4][4];
-        k_from_b(b, k);
-        (void)jacobi_top(k, &lam);
+        lam = top_lambda(b);
         if (!om_isfinite(lam)) {
             return -1;
         }
@@ -244,59 +222,52 @@ static int quest_solve_b(om_real b[3][3], om_real lam0, int max_iter, om_quat *q
     }
     v = quest_vector(&t, lam);
     n2 = om_quat_dot(v, v);
-    ratio = n2 > OM_R(0.0) ? v.w * v.w / n2 : OM_R(0.0);
-    /* w^2 < 0.1: more than ~140 deg from the frame in use: pick the best of the four frames */
-    if (ratio < OM_R(0.1) || n2 < degen * degen) {
-        int a, best_axis = *axis;
-        om_quat best = v;
-        om_real best_n2 = n2, best_ratio = ratio;
-        for (a = -1; a < 3; a++) {
-            quest_terms tr;
-            om_quat vr;
-            om_real nr2, rr;
-            if (a == *axis) {
-                continue;
-            }
-            if (a >= 0) {
-                rotate_b(b, a, br);
-                terms_from_b(br, &tr);
-            } else {
-                terms_from_b(b, &tr);
-            }
-            vr = quest_vector(&tr, lam);
-            nr2 = om_quat_dot(vr, vr);
-            rr = nr2 > OM_R(0.0) ? vr.w * vr.w / nr2 : OM_R(0.0);
-            if (nr2 > degen * degen && (rr > best_ratio || best_n2 < degen * degen)) {
-                best_ratio = rr;
-                best_axis = a;
-                best = vr;
-                best_n2 = nr2;
+    /* exactly 180 deg in the frame in use: the first frame where the vector is determined */
+    if (!(n2 >= degen2)) {
+        int i;
+        for (i = -1; i < 3 && !(n2 >= degen2); i++) {
+            if (i != *axis) {
+                a = i;
+                v = frame_vector(b, a, lam, &t, &n2);
             }
         }
-        if (best_axis != *axis) {
-            *switched = 1;
-            *axis = best_axis;
-        }
-        v = best;
-        n2 = best_n2;
     }
-    if (!(n2 >= degen * degen) || !om_isfinite(n2)) {
+    if (!(n2 >= degen2) || !om_isfinite(n2)) {
         return -1;
     }
-    v = om_quat_normalize(v);
-    if (*axis >= 0) {
-        v = unrotate(v, *axis);
+    /* w^2 < 0.1 |v|^2: more than ~140 deg from the frame in use: turn to the frame where the
+     * scalar part is largest. In the frame turned about axis i the scalar part is -q_i of the
+     * solution q in the untouched frame, so the choice is the largest component of q. */
+    if (v.w * v.w < OM_R(0.1) * n2) {
+        om_quat q = unturn(v, a);
+        om_real c[4];
+        int i, best = 0;
+        c[0] = q.w * q.w; c[1] = q.x * q.x; c[2] = q.y * q.y; c[3] = q.z * q.z;
+        for (i = 1; i < 4; i++) {
+            if (c[i] > c[best]) {
+                best = i;
+            }
+        }
+        if (best - 1 != a) {
+            a = best - 1;
+            v = frame_vector(b, a, lam, &t, &n2);
+            if (!(n2 >= degen2) || !om_isfinite(n2)) {
+                return -1;
+            }
+        }
     }
-    *q_out = om_quat_canonical(v);
+    *switched = a != *axis;
+    *axis = a;
+    *q_out = om_quat_canonical(om_quat_normalize(unturn(v, a)));
     *lam_out = lam;
     return fallback;
 }
 
 om_status om_quest_solve(const om_vec3 *b, const om_vec3 *r, const om_real *w, int n, om_quat *q, om_real *lambda_out)
 {
-    om_real bm[3][3] = {{OM_R(0.0)}};
+    om_mat3 bm;
     om_real wsum = OM_R(0.0), lam;
-    int i, axis = -1, sw, rc;
+    int i, j, axis = -1, sw;
     if (b == NULL || r == NULL || w == NULL || q == NULL || n < 1 || n > NMAX_QUEST) {
         return OM_E_ARG;
     }
@@ -306,18 +277,22 @@ om_status om_quest_solve(const om_vec3 *b, const om_vec3 *r, const om_real *w, i
         }
         wsum += w[i];
     }
+    memset(&bm, 0, sizeof(bm));
     for (i = 0; i < n; i++) {
         om_vec3 bu, ru;
-        om_real a = w[i] / wsum;
+        om_real ra[3];
         if (om_v3_normalize(b[i], OM_R(0.0), &bu) != OM_OK || om_v3_normalize(r[i], OM_R(0.0), &ru) != OM_OK) {
             return OM_E_DEGENERATE;
         }
-        bm[0][0] += a * bu.x * ru.x; bm[0][1] += a * bu.x * ru.y; bm[0][2] += a * bu.x * ru.z;
-        bm[1][0] += a * bu.y * ru.x; bm[1][1] += a * bu.y * ru.y; bm[1][2] += a * bu.y * ru.z;
-        bm[2][0] += a * bu.z * ru.x; bm[2][1] += a * bu.z * ru.y; bm[2][2] += a * bu.z * ru.z;
+        bu = om_v3_scale(bu, w[i] / wsum);
+        ra[0] = ru.x; ra[1] = ru.y; ra[2] = ru.z;
+        for (j = 0; j < 3; j++) {
+            bm.m[0][j] += bu.x * ra[j];
+            bm.m[1][j] += bu.y * ra[j];
+            bm.m[2][j] += bu.z * ra[j];
+        }
     }
-    rc = quest_solve_b(bm, OM_R(1.0), 20, q, &lam, &axis, &sw);
-    if (rc < 0) {
+    if (quest_solve_b(&bm, OM_R(1.0), 20, q, &lam, &axis, &sw) < 0) {
         return OM_E_DEGENERATE;
     }
     if (lambda_out != NULL) {
@@ -356,40 +331,25 @@ static int config_ok(const om_request_config *c)
            (c->estimate_bias == 0 || c->estimate_bias == 1) && c->rest_gyro_rad_s > OM_R(0.0) &&
            c->rest_acc_m_s2 > OM_R(0.0) && c->rest_time_s >= OM_R(0.0) && c->bias_tau_s > OM_R(0.0) &&
            c->max_bias_rad_s >= OM_R(0.0) && c->max_dt_s > OM_R(0.0) && c->max_dt_s <= OM_R(10.0) &&
-           c->newton_max_iter >= 1 && c->newton_max_iter <= 100;
+           c->newton_max_iter >= 1 && c->newton_max_iter <= 100 && c->solve_fraction >= OM_R(0.0) &&
+           c->solve_fraction <= OM_R(1.0);
 }
 
 void om_request_reset(om_request *f)
 {
     om_request_config c;
-    int i, j;
     if (f == NULL) {
         return;
     }
+    /* every member zero (B, m, bias, counters, flags, timing) except the few set below */
     c = f->cfg;
-    for (i = 0; i < 3; i++) {
-        for (j = 0; j < 3; j++) {
-            f->b[i][j] = OM_R(0.0);
-        }
-    }
+    memset(f, 0, sizeof(*f));
     f->cfg = c;
-    f->m = OM_R(0.0);
-    f->q = om_quat_identity();
-    f->lambda = OM_R(1.0);
-    f->bias = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
-    f->acc_e = om_v3(OM_R(0.0), OM_R(0.0), -OM_GRAVITY_M_S2);
-    f->rest_s = OM_R(0.0);
-    f->run_s = OM_R(0.0);
-    f->field_ut = OM_R(0.0);
-    f->dip_sin = OM_R(0.0);
-    f->t_prev_us = 0u;
-    f->initialised = 0u;
-    f->have_t = 0u;
-    f->have_field = 0u;
+    f->q.w = OM_R(1.0);
+    f->lam_ub = OM_R(1.0);
+    f->acc_e.z = -OM_GRAVITY_M_S2;
     f->axis = -1;
-    f->flags = 0u;
-    f->stats.updates = f->stats.rejected_samples = f->stats.acc_rejected = f->stats.acc_gated = 0u;
-    f->stats.mag_rejected = f->stats.mag_gated = f->stats.fallbacks = f->stats.rotations = 0u;
+    f->dus = 0xffffffffu; /* no period yet (never a valid one: dt <= max_dt_s) */
 }
 
 om_status om_request_init(om_request *f, const om_request_config *cfg)
@@ -402,40 +362,36 @@ om_status om_request_init(om_request *f, const om_request_config *cfg)
     return OM_OK;
 }
 
-/* B of an attitude alone: the three earth axes observed exactly, weight 1 in total */
-static void seed_b(om_request *f, om_quat q_ned)
+/* B of an attitude alone: the three earth axes observed exactly, weight 1 in total.
+ * r: rows = the earth axes (north, east, down) in the sensor frame; b_i = r row i, r_i = e_i,
+ * a_i = 1/3: B = R^T / 3. */
+static void seed_b(om_request *f, const om_mat3 *r)
 {
-    om_mat3 r = om_quat_to_mat(q_ned);
     int i, j;
-    /* b_i = R^T e_i, r_i = e_i, a_i = 1/3: B = R^T / 3 */
     for (i = 0; i < 3; i++) {
         for (j = 0; j < 3; j++) {
-            f->b[i][j] = r.m[j][i] / OM_R(3.0);
+            f->b.m[i][j] = r->m[j][i] * (OM_R(1.0) / OM_R(3.0));
         }
     }
     f->m = OM_R(1.0);
-    f->lambda = OM_R(1.0);
+    f->lam_ub = OM_R(1.0);
+    f->since = OM_R(0.0);
     f->acc_e = om_v3(OM_R(0.0), OM_R(0.0), -OM_GRAVITY_M_S2);
     f->run_s = OM_R(0.0);
-    f->q = om_quat_canonical(q_ned);
     f->initialised = 1u;
 }
 
 om_status om_request_set_quat(om_request *f, om_quat q)
 {
+    om_mat3 r;
     if (f == NULL || !om_quat_isfinite(q) || !(om_quat_norm(q) > OM_R(0.5))) {
         return OM_E_ARG;
     }
-    seed_b(f, om_quat_to_ned(om_quat_normalize(q), f->cfg.frame));
+    q = om_quat_canonical(om_quat_to_ned(om_quat_normalize(q), f->cfg.frame));
+    r = mat_of_unit(q);
+    seed_b(f, &r);
+    f->q = q;
     return OM_OK;
-}
-
-static void add_obs(om_real db[3][3], om_real *dm, om_vec3 bu, om_vec3 ru, om_real a)
-{
-    db[0][0] += a * bu.x * ru.x; db[0][1] += a * bu.x * ru.y; db[0][2] += a * bu.x * ru.z;
-    db[1][0] += a * bu.y * ru.x; db[1][1] += a * bu.y * ru.y; db[1][2] += a * bu.y * ru.z;
-    db[2][0] += a * bu.z * ru.x; db[2][1] += a * bu.z * ru.y; db[2][2] += a * bu.z * ru.z;
-    *dm += a;
 }
 
 static void count(uint32_t *c)
@@ -445,22 +401,100 @@ static void count(uint32_t *c)
     }
 }
 
+/* the sample-period-dependent coefficients, recomputed only when the period changes */
+static void period_coefficients(om_request *f, uint32_t dus, om_real dt)
+{
+    const om_request_config *c = &f->cfg;
+    f->dus = dus;
+    /* rho = exp(-dt/tau) to first order; new observations enter with weight dt/tau so that
+     * the memory is tau seconds whatever the sample rate */
+    f->k_rho = c->memory_s / (c->memory_s + dt);
+    f->k_new = dt / c->memory_s;
+    f->k_lp = dt / (c->acc_lp_tau_s + dt);
+    f->k_field = dt / (c->field_tau_s + dt);
+    f->k_bias = dt / (c->bias_tau_s + dt);
+}
+
+/* Solve K(B) (QUEST) and take the result as the estimate. Newton starts at the tracked
+ * upper bound of the largest eigenvalue (see lam_ub in om_request_update), from where it
+ * descends monotonically onto the largest root, in 1-2 iterations. */
+static int solve(om_request *f, uint32_t *flags)
+{
+    om_quat qn;
+    om_real lam;
+    int rot = 0, axis = f->axis;
+    int rc = quest_solve_b(&f->b, f->lam_ub, f->cfg.newton_max_iter, &qn, &lam, &axis, &rot);
+    f->axis = (int8_t)axis;
+    if (rc < 0) {
+        /* degenerate K (cannot happen with the hold observations): keep the propagated
+         * estimate and try again at the next sample */
+        return -1;
+    }
+    if (rc == 1) {
+        *flags |= OM_REQUEST_FALLBACK;
+        count(&f->stats.fallbacks);
+    }
+    if (rot) {
+        count(&f->stats.rotations);
+    }
+    f->lam_ub = lam;
+    f->since = OM_R(0.0);
+    f->q = om_quat_dot(qn, f->q) < OM_R(0.0) ? om_q(-qn.w, -qn.x, -qn.y, -qn.z) : qn;
+    return 0;
+}
+
+/* first attitude: QUEST on the B of the frame (north, east, down) given by the first down
+ * (unit) and the first field (mag, or NULL): north = the levelled field (Wahba/TRIAD with
+ * gravity exact); without a usable field the levelled sensor x axis (ZYX yaw = 0), or the
+ * sensor y axis as east when x is vertical. */
+static int first_attitude(om_request *f, om_vec3 d, const om_vec3 *mag)
+{
+    om_mat3 r;
+    om_vec3 h = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0)), e;
+    om_real h2 = OM_R(0.0);
+    uint32_t fl = 0u;
+    if (mag != NULL) {
+        h = om_v3_sub(*mag, om_v3_scale(d, om_v3_dot(*mag, d)));
+        h2 = om_v3_dot(h, h);
+        /* |d x m| > 1e-3 |m|: the field is not vertical */
+        if (!(h2 > OM_R(1e-6) * om_v3_dot(*mag, *mag))) {
+            h2 = OM_R(0.0);
+        }
+    }
+    if (!(h2 > OM_R(0.0))) {
+        h = om_v3(OM_R(1.0) - d.x * d.x, -d.x * d.y, -d.x * d.z);
+        h2 = OM_R(1.0) - d.x * d.x;
+        if (!(h2 > OM_R(1e-6))) {
+            h = om_v3_cross(om_v3(OM_R(0.0), OM_R(1.0), OM_R(0.0)), d);
+            h2 = om_v3_dot(h, h);
+        }
+    }
+    h = om_v3_scale(h, OM_R(1.0) / om_sqrt(h2));
+    e = om_v3_cross(d, h);
+    r.m[0][0] = h.x; r.m[0][1] = h.y; r.m[0][2] = h.z;
+    r.m[1][0] = e.x; r.m[1][1] = e.y; r.m[1][2] = e.z;
+    r.m[2][0] = d.x; r.m[2][1] = d.y; r.m[2][2] = d.z;
+    seed_b(f, &r);
+    f->q = om_quat_identity();
+    return solve(f, &fl);
+}
+
 om_status om_request_update(om_request *f, const om_imu_sample *s)
 {
     const om_request_config *c;
-    om_real dt = OM_R(0.0);
-    om_real db[3][3] = {{OM_R(0.0)}};
-    om_real dm = OM_R(0.0);
-    om_vec3 acc_down, mag_u;
-    om_mat3 rq;
-    om_real w_mag = f == NULL ? OM_R(0.0) : f->cfg.weight_mag;
-    int acc_ok = 0, mag_ok = 0, partial = 0;
-    uint32_t flags = 0u;
+    om_real dt = OM_R(0.0), an = OM_R(0.0), mn2, mn = OM_R(0.0), ne = OM_R(0.0);
+    om_real w_mag, dm, hw, mnew, ka, kb;
+    om_vec3 acc_down = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0)), w, down_est, down_b, cn, cd;
+    om_mat3 rq, rd;
+    om_quat dq;
+    uint32_t dus = 0u, flags = 0u;
+    int acc_valid = 0, acc_ok = 0, mag_ok = 0, partial = 0, heading_added = 0, i, j;
 
     if (f == NULL || s == NULL) {
         return OM_E_ARG;
     }
     c = &f->cfg;
+    w_mag = c->weight_mag;
     f->flags = 0u;
     count(&f->stats.updates);
 
@@ -471,7 +505,7 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
         return OM_E_INPUT;
     }
     if (f->have_t) {
-        uint32_t dus = s->t_us - f->t_prev_us;
+        dus = s->t_us - f->t_prev_us;
         dt = (om_real)dus * OM_R(1e-6);
         if (dus == 0u || dt > c->max_dt_s) {
             f->t_prev_us = s->t_us; /* timing restarts here */
@@ -480,17 +514,20 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
             return OM_E_INPUT;
         }
     }
+    f->t_prev_us = s->t_us;
+    f->have_t = 1u;
 
-    /* ---- readings */
+    /* ---- readings: norms once (any NaN/Inf component, or overflow, makes the square non-finite) */
     if ((s->has & OM_HAS_ACC) != 0u) {
-        om_real an;
-        if (om_v3_normalize(om_v3_scale(s->acc_m_s2, OM_R(-1.0)), OM_R(1e-3), &acc_down) != OM_OK) {
+        om_real an2 = om_v3_dot(s->acc_m_s2, s->acc_m_s2);
+        if (!om_isfinite(an2) || !(an2 > OM_R(1e-6))) {
             flags |= OM_REQUEST_REJECT_ACC;
             count(&f->stats.acc_rejected);
             partial = 1;
         } else {
+            an = om_sqrt(an2);
+            acc_valid = 1;
             /* with the earth-frame low-pass the gate applies to the low-passed vector below */
-            an = om_v3_norm(s->acc_m_s2);
             if (c->acc_lp_tau_s <= OM_R(0.0) && om_fabs(an - OM_GRAVITY_M_S2) > c->acc_gate_m_s2) {
                 flags |= OM_REQUEST_GATE_ACC;
                 count(&f->stats.acc_gated);
@@ -501,79 +538,45 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
         }
     }
     if (c->use_mag && (s->has & OM_HAS_MAG) != 0u) {
-        if (om_v3_normalize(s->mag_ut, OM_R(1e-6), &mag_u) != OM_OK) {
+        mn2 = om_v3_dot(s->mag_ut, s->mag_ut);
+        if (!om_isfinite(mn2) || !(mn2 > OM_R(1e-12))) {
             flags |= OM_REQUEST_REJECT_MAG;
             count(&f->stats.mag_rejected);
             partial = 1;
         } else {
+            mn = om_sqrt(mn2);
             mag_ok = 1;
         }
     }
 
-    /* ---- first attitude */
+    /* ---- first attitude (a gated, accelerating but finite reading still gives a usable tilt) */
     if (!f->initialised) {
-        om_quat q0;
-        om_vec3 mm;
-        om_status st;
-        /* a gated (accelerating) but finite reading still gives a usable first tilt */
-        if ((s->has & OM_HAS_ACC) == 0u || (flags & OM_REQUEST_REJECT_ACC) != 0u) {
-            f->flags = flags;
-            f->have_t = 1u;
-            f->t_prev_us = s->t_us;
-            return OM_E_NODATA;
-        }
-        mm = s->mag_ut;
-        st = om_quat_from_acc_mag(s->acc_m_s2, mag_ok ? &mm : NULL, &q0);
-        if (st != OM_OK && st != OM_PARTIAL) {
-            f->flags = flags;
-            f->t_prev_us = s->t_us;
-            f->have_t = 1u;
-            return OM_E_NODATA;
-        }
-        seed_b(f, q0);
-        f->have_t = 1u;
-        f->t_prev_us = s->t_us;
         f->flags = flags;
+        if (!acc_valid || first_attitude(f, om_v3_scale(s->acc_m_s2, OM_R(-1.0) / an), mag_ok ? &s->mag_ut : NULL) != 0) {
+            f->initialised = 0u;
+            return OM_E_NODATA;
+        }
         return partial ? OM_PARTIAL : OM_OK;
     }
-    f->t_prev_us = s->t_us;
-    f->have_t = 1u;
+    if (dus != f->dus) {
+        period_coefficients(f, dus, dt);
+    }
 
-    /* ---- propagation: B <- R(dq)^T B (= Phi K Phi^T), and the estimate with it */
-    if ((s->has & OM_HAS_GYRO) != 0u && dt > OM_R(0.0)) {
-        om_vec3 w = om_v3_sub(s->gyro_rad_s, f->bias);
-        om_quat dq = om_quat_from_rotvec(om_v3_scale(w, dt));
-        om_mat3 rd = mat_of_unit(dq); /* |dq| = 1 to rounding by construction */
-        om_real nb[3][3];
-        int i, j;
-        for (i = 0; i < 3; i++) {
-            for (j = 0; j < 3; j++) {
-                nb[i][j] = rd.m[0][i] * f->b[0][j] + rd.m[1][i] * f->b[1][j] + rd.m[2][i] * f->b[2][j];
-            }
-        }
-        for (i = 0; i < 3; i++) {
-            for (j = 0; j < 3; j++) {
-                f->b[i][j] = nb[i][j];
-            }
-        }
-        f->q = om_quat_normalize(om_quat_mul(f->q, dq));
-
+    /* ---- propagation of the estimate: q <- q (x) dq (B follows in the blend below) */
+    w = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
+    if ((s->has & OM_HAS_GYRO) != 0u) {
+        w = om_v3_sub(s->gyro_rad_s, f->bias);
         /* optional bias learning at rest: REQUEST has no bias state, so average the gyro
          * while the device is demonstrably still (small rate, |a| ~ g) */
         if (c->estimate_bias) {
-            om_real wn = om_v3_norm(w);
-            int still = wn < c->rest_gyro_rad_s && (s->has & OM_HAS_ACC) != 0u &&
-                        !(flags & OM_REQUEST_REJECT_ACC) &&
-                        om_fabs(om_v3_norm(s->acc_m_s2) - OM_GRAVITY_M_S2) < c->rest_acc_m_s2;
-            if (still) {
+            if (om_v3_dot(w, w) < c->rest_gyro_rad_s * c->rest_gyro_rad_s && acc_valid &&
+                om_fabs(an - OM_GRAVITY_M_S2) < c->rest_acc_m_s2) {
                 f->rest_s += dt;
                 if (f->rest_s >= c->rest_time_s) {
-                    om_real k = dt / (c->bias_tau_s + dt);
-                    om_vec3 nbias = om_v3_add(f->bias, om_v3_scale(om_v3_sub(s->gyro_rad_s, f->bias), k));
-                    nbias.x = om_clamp(nbias.x, -c->max_bias_rad_s, c->max_bias_rad_s);
-                    nbias.y = om_clamp(nbias.y, -c->max_bias_rad_s, c->max_bias_rad_s);
-                    nbias.z = om_clamp(nbias.z, -c->max_bias_rad_s, c->max_bias_rad_s);
-                    f->bias = nbias;
+                    om_vec3 nbias = om_v3_add(f->bias, om_v3_scale(w, f->k_bias));
+                    f->bias.x = om_clamp(nbias.x, -c->max_bias_rad_s, c->max_bias_rad_s);
+                    f->bias.y = om_clamp(nbias.y, -c->max_bias_rad_s, c->max_bias_rad_s);
+                    f->bias.z = om_clamp(nbias.z, -c->max_bias_rad_s, c->max_bias_rad_s);
                     flags |= OM_REQUEST_AT_REST;
                 }
             } else {
@@ -581,139 +584,131 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
             }
         }
     }
-
+    dq = om_quat_from_rotvec(om_v3_scale(w, dt));
+    f->q = om_quat_normalize(om_quat_mul(f->q, dq));
     /* the propagated attitude as a matrix: its rows are the earth axes in the sensor frame */
-    rq = mat_of_unit(f->q); /* f->q is normalised wherever it is written */
+    rq = mat_of_unit(f->q);
+    down_est = om_v3(rq.m[2][0], rq.m[2][1], rq.m[2][2]);
 
-    /* ---- gravity in the earth frame: low-pass R a there, where the linear acceleration of a
-     * device that does not travel far averages out and gravity stays (as VQF does) */
-    if ((s->has & OM_HAS_ACC) != 0u && !(flags & OM_REQUEST_REJECT_ACC) && c->acc_lp_tau_s > OM_R(0.0)) {
+    /* ---- gravity: raw, or the low-pass of R a in the earth frame, where the linear
+     * acceleration of a device that does not travel far averages out and gravity stays
+     * (as VQF does) */
+    if (acc_valid && c->acc_lp_tau_s > OM_R(0.0)) {
         om_vec3 ae = om_mat3_mul_vec(&rq, s->acc_m_s2);
-        om_real k = dt / (c->acc_lp_tau_s + dt);
-        om_vec3 d;
-        f->acc_e = om_v3_add(f->acc_e, om_v3_scale(om_v3_sub(ae, f->acc_e), k));
-        if (acc_ok && om_fabs(om_v3_norm(f->acc_e) - OM_GRAVITY_M_S2) > c->acc_gate_m_s2) {
+        f->acc_e = om_v3_add(f->acc_e, om_v3_scale(om_v3_sub(ae, f->acc_e), f->k_lp));
+        ne = om_v3_norm(f->acc_e);
+        if (acc_ok && om_fabs(ne - OM_GRAVITY_M_S2) > c->acc_gate_m_s2) {
             /* sustained acceleration survives the low-pass: do not take it for gravity */
             acc_ok = 0;
             flags |= OM_REQUEST_GATE_ACC;
             count(&f->stats.acc_gated);
             partial = 1;
         }
-        /* down in the sensor frame = R^T (-acc_e) / |acc_e| */
-        om_vec3 dn = om_v3(-(rq.m[0][0] * f->acc_e.x + rq.m[1][0] * f->acc_e.y + rq.m[2][0] * f->acc_e.z),
-                           -(rq.m[0][1] * f->acc_e.x + rq.m[1][1] * f->acc_e.y + rq.m[2][1] * f->acc_e.z),
-                           -(rq.m[0][2] * f->acc_e.x + rq.m[1][2] * f->acc_e.y + rq.m[2][2] * f->acc_e.z));
-        if (acc_ok && om_v3_normalize(dn, OM_R(1e-3), &d) == OM_OK) {
-            acc_down = d;
+    }
+    if (acc_ok) {
+        om_vec3 v = s->acc_m_s2;
+        om_real k = OM_R(-1.0) / an;
+        if (c->acc_lp_tau_s > OM_R(0.0) && ne > OM_R(1e-3)) {
+            /* down in the sensor frame = R^T (-acc_e) / |acc_e| (R orthonormal) */
+            v = om_v3(rq.m[0][0] * f->acc_e.x + rq.m[1][0] * f->acc_e.y + rq.m[2][0] * f->acc_e.z,
+                      rq.m[0][1] * f->acc_e.x + rq.m[1][1] * f->acc_e.y + rq.m[2][1] * f->acc_e.z,
+                      rq.m[0][2] * f->acc_e.x + rq.m[1][2] * f->acc_e.y + rq.m[2][2] * f->acc_e.z);
+            k = OM_R(-1.0) / ne;
         }
+        acc_down = om_v3_scale(v, k);
     }
 
     /* ---- new observations. Each step adds one tilt and one heading observation; where the
      * measurement is missing or untrusted, the gyro-propagated estimate's own axis stands in
      * (a "hold" pseudo-observation), so the memory never decays onto a single direction and
-     * K stays well conditioned. */
+     * K stays well conditioned. All tilt observations pair with earth down and all heading
+     * ones with north, so the new profile matrix dB has two non-zero columns: cn (north) and
+     * cd (down), each the weighted sum of its sensor vectors. */
     /* convergence phase: full heading trust at first, ramping down to weight_mag */
     if (f->run_s < c->init_s) {
         f->run_s += dt;
-        w_mag = c->weight_mag + (OM_R(1.0) - c->weight_mag) * om_clamp(OM_R(1.0) - f->run_s / c->init_s, OM_R(0.0), OM_R(1.0));
+        w_mag += (OM_R(1.0) - c->weight_mag) * om_clamp(OM_R(1.0) - f->run_s / c->init_s, OM_R(0.0), OM_R(1.0));
     }
-    {
-        om_vec3 down_est = om_v3(rq.m[2][0], rq.m[2][1], rq.m[2][2]);
-        om_vec3 down_b = acc_ok ? acc_down : down_est;
-        int heading_added = 0;
-        /* tilt: the measured vertical with weight w_acc, the held one with 1 - w_acc, so that
-         * the tilt time constant is memory_s / w_acc */
-        if (acc_ok) {
-            add_obs(db, &dm, acc_down, om_v3(OM_R(0.0), OM_R(0.0), OM_R(1.0)), c->weight_acc);
-        }
-        if (!acc_ok || c->weight_acc < OM_R(1.0)) {
-            add_obs(db, &dm, down_est, om_v3(OM_R(0.0), OM_R(0.0), OM_R(1.0)),
-                    acc_ok ? OM_R(1.0) - c->weight_acc : OM_R(1.0));
-        }
-        if (mag_ok) {
-            om_real sd = om_v3_dot(mag_u, down_b); /* sin(dip) measured */
-            om_real mn = om_v3_norm(s->mag_ut);
-            om_vec3 h;
-            om_real hs = OM_R(1.0) - sd * sd;
-            if (!(hs > OM_R(0.01))) {
-                /* field (almost) vertical: no heading information */
-                flags |= OM_REQUEST_REJECT_MAG;
-                count(&f->stats.mag_rejected);
-                partial = 1;
-            } else if (f->have_field &&
-                       (om_fabs(mn / f->field_ut - OM_R(1.0)) > c->mag_gate_rel ||
-                        om_fabs(sd - f->dip_sin) > c->mag_dip_gate_rad)) {
-                /* (dip gate on sin(dip): within 1% of the angle gate for |dip| < 70 deg) */
-                flags |= OM_REQUEST_GATE_MAG;
-                count(&f->stats.mag_gated);
-                partial = 1;
-            } else if (om_v3_normalize(om_v3_sub(mag_u, om_v3_scale(down_b, sd)), OM_R(0.0), &h) == OM_OK) {
-                /* heading only: the levelled field pairs with magnetic north */
-                add_obs(db, &dm, h, om_v3(OM_R(1.0), OM_R(0.0), OM_R(0.0)), w_mag);
-                heading_added = 1;
-                if (!f->have_field) {
-                    f->field_ut = mn;
-                    f->dip_sin = sd;
-                    f->have_field = 1u;
-                } else if (acc_ok) {
-                    om_real k = dt / (c->field_tau_s + dt);
-                    f->field_ut += (mn - f->field_ut) * k;
-                    f->dip_sin += (sd - f->dip_sin) * k;
-                }
+    /* tilt: the measured vertical with weight w_acc, the held one with 1 - w_acc, so that the
+     * tilt time constant is memory_s / w_acc; total weight 1 */
+    down_b = acc_ok ? acc_down : down_est;
+    cd = acc_ok ? om_v3_add(om_v3_scale(acc_down, c->weight_acc), om_v3_scale(down_est, OM_R(1.0) - c->weight_acc))
+                : down_est;
+    dm = OM_R(1.0);
+    cn = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
+    if (mag_ok) {
+        om_real md = om_v3_dot(s->mag_ut, down_b);
+        om_real sd = md / mn; /* sin(dip) measured */
+        om_real hs = OM_R(1.0) - sd * sd;
+        if (!(hs > OM_R(0.01))) {
+            /* field (almost) vertical: no heading information */
+            flags |= OM_REQUEST_REJECT_MAG;
+            count(&f->stats.mag_rejected);
+            partial = 1;
+        } else if (f->have_field && (om_fabs(mn - f->field_ut) > c->mag_gate_rel * f->field_ut ||
+                                     om_fabs(sd - f->dip_sin) > c->mag_dip_gate_rad)) {
+            /* (dip gate on sin(dip): within 1% of the angle gate for |dip| < 70 deg) */
+            flags |= OM_REQUEST_GATE_MAG;
+            count(&f->stats.mag_gated);
+            partial = 1;
+        } else {
+            /* heading only: the levelled field (|m - (m.d) d| = |m| sqrt(hs)) pairs with north */
+            cn = om_v3_scale(om_v3_sub(s->mag_ut, om_v3_scale(down_b, md)), w_mag / (mn * om_sqrt(hs)));
+            dm += w_mag;
+            heading_added = 1;
+            if (!f->have_field) {
+                f->field_ut = mn;
+                f->dip_sin = sd;
+                f->have_field = 1u;
+            } else if (acc_ok) {
+                f->field_ut += (mn - f->field_ut) * f->k_field;
+                f->dip_sin += (sd - f->dip_sin) * f->k_field;
             }
         }
-        /* heading: likewise the measured one with w_mag and the held one with 1 - w_mag
-         * (heading time constant memory_s / w_mag); 6D and rejected fields hold it fully */
-        if (!heading_added || w_mag < OM_R(1.0)) {
-            om_vec3 nb_ = om_v3(rq.m[0][0], rq.m[0][1], rq.m[0][2]);
-            om_vec3 h;
-            if (om_v3_normalize(om_v3_sub(nb_, om_v3_scale(down_b, om_v3_dot(nb_, down_b))), OM_R(0.1), &h) == OM_OK) {
-                add_obs(db, &dm, h, om_v3(OM_R(1.0), OM_R(0.0), OM_R(0.0)),
-                        heading_added ? OM_R(1.0) - w_mag : OM_R(1.0));
-            }
+    }
+    /* heading: likewise the measured one with w_mag and the held one (the estimate's north,
+     * levelled) with 1 - w_mag (heading time constant memory_s / w_mag); 6D and rejected
+     * fields hold it fully */
+    hw = heading_added ? OM_R(1.0) - w_mag : OM_R(1.0);
+    if (hw > OM_R(0.0)) {
+        om_vec3 n = om_v3(rq.m[0][0], rq.m[0][1], rq.m[0][2]);
+        om_real nd = om_v3_dot(n, down_b);
+        om_real h2 = OM_R(1.0) - nd * nd;
+        if (h2 > OM_R(0.01)) {
+            cn = om_v3_add(cn, om_v3_scale(om_v3_sub(n, om_v3_scale(down_b, nd)), hw / om_sqrt(h2)));
+            dm += hw;
         }
     }
 
-    /* ---- fading-memory blend and QUEST solve: K <- (rho m K + dK) / (rho m + dm) */
-    if (dm > OM_R(0.0) && dt > OM_R(0.0)) {
-        /* rho = exp(-dt/tau) to first order; new observations enter with weight dt/tau so that
-         * the memory is tau seconds whatever the sample rate */
-        om_real rho = c->memory_s / (c->memory_s + dt);
-        om_real mnew = rho * f->m + dm * dt / c->memory_s;
-        om_real ka = rho * f->m / mnew, kb = (dt / c->memory_s) / mnew;
-        om_real save[3][3];
-        om_quat qn;
-        om_real lam;
-        int i, j, rot = 0, rc, axis = f->axis;
+    /* ---- REQUEST step and fading-memory blend in one pass:
+     * B <- ka R(dq)^T B + kb dB, i.e. K <- (rho m Phi K Phi^T + (dt/tau) dK) / (rho m + dm dt/tau)
+     * (with q_new = q_old (x) dq every earlier observation seen in the new sensor frame is
+     * R(dq)^T b; K is linear in B, so this is the paper's K <- Phi K Phi^T, Phi = [dq]_R) */
+    mnew = f->k_rho * f->m + dm * f->k_new;
+    kb = OM_R(1.0) / mnew;
+    ka = f->k_rho * f->m * kb;
+    kb *= f->k_new;
+    rd = mat_of_unit(dq); /* |dq| = 1 to rounding by construction */
+    for (j = 0; j < 3; j++) {
+        /* column j of B is a sum of sensor vectors (paired with earth axis j): rotate it */
+        om_real x = f->b.m[0][j], y = f->b.m[1][j], z = f->b.m[2][j];
         for (i = 0; i < 3; i++) {
-            for (j = 0; j < 3; j++) {
-                save[i][j] = f->b[i][j];
-                f->b[i][j] = ka * f->b[i][j] + kb * db[i][j];
-            }
+            f->b.m[i][j] = ka * (rd.m[0][i] * x + rd.m[1][i] * y + rd.m[2][i] * z);
         }
-        /* start at the upper bound sum(a_i) = 1: Newton then descends monotonically onto the
-         * largest root (Shuster); a warm start below it could land on a smaller root */
-        rc = quest_solve_b(f->b, OM_R(1.0), c->newton_max_iter, &qn, &lam, &axis, &rot);
-        f->axis = (int8_t)axis;
-        if (rc < 0) {
-            /* degenerate K (cannot happen with gravity + heading): keep the propagated state */
-            for (i = 0; i < 3; i++) {
-                for (j = 0; j < 3; j++) {
-                    f->b[i][j] = save[i][j];
-                }
-            }
-        } else {
-            if (rc == 1) {
-                flags |= OM_REQUEST_FALLBACK;
-                count(&f->stats.fallbacks);
-            }
-            if (rot) {
-                count(&f->stats.rotations);
-            }
-            f->m = mnew;
-            f->lambda = lam;
-            f->q = om_quat_dot(qn, f->q) < OM_R(0.0) ? om_q(-qn.w, -qn.x, -qn.y, -qn.z) : qn;
-        }
+    }
+    f->b.m[0][0] += kb * cn.x; f->b.m[1][0] += kb * cn.y; f->b.m[2][0] += kb * cn.z;
+    f->b.m[0][2] += kb * cd.x; f->b.m[1][2] += kb * cd.y; f->b.m[2][2] += kb * cd.z;
+    f->m = mnew;
+    /* lambda_max(ka K + kb dK) <= ka lambda_max(K) + kb dm (dK's weights sum to dm; the
+     * propagation is a similarity): an upper bound to start Newton from */
+    f->lam_ub = ka * f->lam_ub + kb * dm;
+    /* fraction of the memory that is new since the last solve */
+    f->since += kb * dm;
+
+    /* ---- QUEST solve, once enough new observation weight has entered (solve_fraction; in
+     * between, the estimate is the last solution propagated with the gyro) */
+    if (f->since >= c->solve_fraction) {
+        solve(f, &flags);
     }
     f->flags = flags;
     return partial ? OM_PARTIAL : OM_OK;

@@ -205,6 +205,33 @@ static void test_request_tracks_rotation_through_180deg(void)
     }
 }
 
+static void test_request_squaring_fallback_matches_newton(void)
+{
+    /* Newton capped at one iteration cannot confirm convergence on noisy data, so every solve
+     * takes the repeated-squaring fallback for lambda: the attitude must be the one the
+     * converged Newton gives (same K, lambda to ~1e-7: QTOL covers it) */
+    om_request f, g;
+    om_request_config c = OM_REQUEST_CONFIG_DEFAULT;
+    om_quat truth = om_quat_from_euler(OM_R(0.4), OM_R(-0.3), OM_R(2.0));
+    unsigned r = 7u;
+    int i;
+    OM_CHECK(om_request_init(&g, &c) == OM_OK);
+    c.newton_max_iter = 1;
+    OM_CHECK(om_request_init(&f, &c) == OM_OK);
+    for (i = 0; i < 300; i++) {
+        om_imu_sample s = sample_at(truth, (uint32_t)i * 10000u, om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0)));
+        r = r * 1664525u + 1013904223u;
+        s.acc_m_s2.x += (om_real)((int)(r >> 24) - 128) / OM_R(200.0); /* +-0.64 m/s^2 */
+        s.mag_ut.y += (om_real)((int)((r >> 8) & 255u) - 128) / OM_R(20.0); /* +-6.4 uT */
+        OM_CHECK(om_request_update(&f, &s) >= OM_OK);
+        OM_CHECK(om_request_update(&g, &s) >= OM_OK);
+        OM_CHECK_LE(ang(om_request_get_quat(&f), om_request_get_quat(&g)), QTOL);
+    }
+    OM_CHECK(om_request_get_stats(&f)->fallbacks > 100u);
+    OM_CHECK(om_request_get_stats(&g)->fallbacks == 0u);
+    OM_CHECK_LE(ang(om_request_get_quat(&f), truth), 0.05);
+}
+
 static void test_request_rejects_nan_and_bad_dt(void)
 {
     om_request f, g;
@@ -272,6 +299,7 @@ int main(void)
     OM_RUN(test_request_propagation_equals_phi_k_phit);
     OM_RUN(test_request_static_equals_batch_quest);
     OM_RUN(test_request_tracks_rotation_through_180deg);
+    OM_RUN(test_request_squaring_fallback_matches_newton);
     OM_RUN(test_request_rejects_nan_and_bad_dt);
     OM_RUN(test_request_config_validation);
     OM_TEST_END("test_request");

@@ -61,13 +61,17 @@ typedef struct om_request_config {
     om_real max_bias_rad_s;    /**< bias estimate clamp, rad/s (default 0.1) */
     om_real max_dt_s;          /**< larger time steps are refused, s (default 0.25) */
     int newton_max_iter;       /**< QUEST Newton-Raphson iteration cap (default 8) */
+    om_real solve_fraction;    /**< QUEST solve once the observation weight added since the last
+                                    solve reaches this fraction of the memory, [0, 1]; in between
+                                    the estimate is the last solution propagated with the gyro
+                                    (0 = every sample) (default 0) */
 } om_request_config;
 
 #define OM_REQUEST_CONFIG_DEFAULT                                                          \
     {                                                                                      \
         OM_FRAME_NED, 1, OM_R(1.0), OM_R(1.0), OM_R(0.05), OM_R(5.0), OM_R(3.0), OM_R(1.0), \
             OM_R(0.15), OM_R(0.14), OM_R(20.0), 1, OM_R(0.035), OM_R(0.25), OM_R(0.5),     \
-            OM_R(2.0), OM_R(0.1), OM_R(0.25), 8                                            \
+            OM_R(2.0), OM_R(0.1), OM_R(0.25), 8, OM_R(0.0)                                 \
     }
 
 /** Counters since init (monotonic, saturating). */
@@ -85,10 +89,13 @@ typedef struct om_request_stats {
 /** REQUEST state: caller-owned, members private. */
 typedef struct om_request {
     om_request_config cfg;
-    om_real b[3][3];      /* normalised attitude profile matrix B (K = K(B)), NED */
+    om_mat3 b;            /* normalised attitude profile matrix B (K = K(B)), NED */
     om_real m;            /* accumulated weight (fading) */
     om_quat q;            /* sensor-to-NED estimate */
-    om_real lambda;       /* last largest eigenvalue (Newton warm start) */
+    om_real lam_ub;       /* upper bound of K's largest eigenvalue (Newton start) */
+    om_real since;        /* observation weight (fraction of the memory) added since the last solve */
+    om_real k_rho, k_new, k_lp, k_field, k_bias; /* coefficients of the sample period dus */
+    uint32_t dus;         /* sample period the coefficients are for, us */
     om_vec3 bias;         /* gyro bias estimate, rad/s */
     om_vec3 acc_e;        /* earth-frame low-passed specific force, NED, m/s^2 */
     om_real rest_s;       /* time at rest so far */
