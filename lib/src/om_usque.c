@@ -425,22 +425,44 @@ static NOINLINE int predict(om_usque *f, om_vec3 gyro, om_real dt)
         }
     }
 
-    /* predicted mean and covariance (+ Q-bar), weights lambda/(n+lambda), 1/(2(n+lambda)) */
+    /* predicted mean and covariance (+ Q-bar), weights lambda/(n+lambda), 1/(2(n+lambda)).
+     * The bias is not changed by the propagation, so its part of the sigma points is still
+     * b +- (column of L): its mean is b and its deviations are +-L exactly, which gives
+     *   P_bb- = sum 2 wi L_b L_b^T = (P + Q-bar)_bb  (2 wi (n + lambda) = 1),
+     *   P_ab- = sum_col wi (d_a(+col) - d_a(-col)) L_b,col^T,
+     * and only the attitude part needs all 13 points. */
     w0 = c->lambda / sc;
     wi = OM_R(0.5) / sc;
-    for (i = 0; i < N; i++) {
+    for (i = 0; i < 3; i++) {
         om_real acc_s = OM_R(0.0);
         for (j = 1; j < NS; j++) acc_s += chi[j][i];
         xm[i] = w0 * chi[0][i] + wi * acc_s;
+        xm[i + 3] = f->bias[i];
     }
     for (j = 0; j < NS; j++)
-        for (i = 0; i < N; i++) chi[j][i] -= xm[i]; /* deviations from here on */
-    for (i = 0; i < N; i++) {
+        for (i = 0; i < 3; i++) chi[j][i] -= xm[i]; /* deviations from here on */
+    for (i = 3; i < N; i++) {
+        chi[0][i] = OM_R(0.0);
+        for (col = 0; col < N; col++) {
+            om_real v = i >= col ? L[i][col] : OM_R(0.0);
+            chi[1 + col][i] = v;
+            chi[1 + col + N][i] = -v;
+        }
+    }
+    for (i = 0; i < 3; i++) {
         for (k = 0; k <= i; k++) {
             om_real acc_s = OM_R(0.0);
             for (j = 1; j < NS; j++) acc_s += chi[j][i] * chi[j][k];
             Pm[i][k] = w0 * chi[0][i] * chi[0][k] + wi * acc_s;
         }
+    }
+    for (i = 3; i < N; i++) {
+        for (k = 0; k < 3; k++) {
+            om_real acc_s = OM_R(0.0);
+            for (col = 0; col <= i; col++) acc_s += L[i][col] * (chi[1 + col][k] - chi[1 + col + N][k]);
+            Pm[i][k] = wi * acc_s;
+        }
+        for (k = 3; k <= i; k++) Pm[i][k] = f->P[i][k] + (i == k ? qb : OM_R(0.0));
     }
     for (i = 0; i < 3; i++) {
         Pm[i][i] += qa;
