@@ -674,6 +674,7 @@ static NOINLINE void recover(om_pf *f, const om_imu_sample *s)
             f->q = tilt_align(w->qp, up_b);
         }
         om_attobs_field_reset(&f->field); /* its dip was measured with the wrong attitude */
+        f->have_lp = 0u;                  /* ... and the earth-frame low-pass built with it */
     }
     if (!om_v3_isfinite(f->bias)) {
         f->bias = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
@@ -823,7 +824,7 @@ om_status om_pf_update(om_pf *f, const om_imu_sample *s)
 
     if (!om_isfinite(w->s0) || !(w->s0 > OM_R(0.0)) || !om_isfinite(w->s2) || !om_quat_isfinite(w->sq) ||
         !om_v3_isfinite(w->sbias) ||
-        ((w->use_acc || w->use_mag || w->krest > OM_R(0.0)) && w->lwmax < cfg->reinit_loglik)) {
+        ((w->use_acc || w->use_mag || w->krest > OM_R(0.0)) && w->lwmax < cfg->reinit_loglik) || w->bypass) {
         recover(f, s);
         return ret;
     }

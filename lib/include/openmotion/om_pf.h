@@ -47,10 +47,10 @@
  * restores diversity (roughening against sample impoverishment).
  *
  * Re-initialisation: when the best particle's log-likelihood of one update is below
- * reinit_loglik (every linear weight would underflow), or weights become non-finite, or the
- * (a run of innovation-gate rejections longer than nis_lockout_s lifts that gate until a reading
- * passes it again, so a wrong cloud meets the evidence; an underflow right after that re-levels
- * the estimate to the gravity reading, keeping its heading or taking the field's), the cloud is redrawn
+ * reinit_loglik (every linear weight would underflow), or weights become non-finite, or after
+ * a run of innovation-gate rejections longer than nis_lockout_s (the evidence has disagreed with
+ * the cloud for that long: the cloud is wrong; the estimate is re-levelled to the gravity reading,
+ * keeping its heading or taking the field's, and the field and the acc low-pass restart), the cloud is redrawn
  * around the last estimate (spread sigma_reinit_rad, sigma_bias0_rad_s), the update is dropped,
  * and stats.reinits counts it. The output is never NaN.
  *
