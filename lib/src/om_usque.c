@@ -542,9 +542,17 @@ static NOINLINE long acc_stage(om_usque *f, const om_imu_sample *s, int have_acc
         s11 += w * g1 * g1;
         g0 *= w;
         g1 *= w;
-        for (i = 0; i < N; i++) {
+        for (i = 0; i < 3; i++) {
             px[i][0] += chi[j][i] * g0;
             px[i][1] += chi[j][i] * g1;
+        }
+    }
+    /* bias rows: deviations +-L (see predict), so P_by = wi sum_col L_b,col (g(+col) - g(-col)) */
+    for (i = 3; i < N; i++) {
+        for (j = 0; j <= i; j++) {
+            om_real l = wi * f->L[i][j];
+            px[i][0] += l * (gam[1 + j][0] - gam[1 + j + N][0]);
+            px[i][1] += l * (gam[1 + j][1] - gam[1 + j + N][1]);
         }
     }
     s00 += av.var;
