@@ -4,7 +4,7 @@
 //
 // Measured with the defaults (float, 2026-12-13, tools/broad.sh usque [--no-mag]): 9D mean
 // total 2.28 deg, 6D mean inclination 0.87 deg (per trial in MEASURED below; MEKF on the same
-// build: 2.28 / 0.87). Bounds: mean <= measured + 0.15 deg (real regressions seen while tuning
+// build: 2.28 / 0.87; to three decimals USQUE 2.280 / 0.868, MEKF 2.279 / 0.869). Bounds: mean <= measured + 0.15 deg (real regressions seen while tuning
 // moved the mean by >= 0.1 deg); per trial <= 1.25 x measured + 0.3 deg (one trial may move with
 // a harmless change, not by a lot). The double build rounds differently but runs the same
 // algorithm: same bounds. Under OM_TEST_QUICK only the first three trials run (per-trial bounds).
@@ -26,7 +26,7 @@ struct Measured {
     double total_9d, incl_6d;
 };
 const Measured MEASURED[] = {
-    {"01_", 1.39, 0.81}, {"06_", 3.62, 0.80}, {"08_", 3.01, 1.74}, {"10_", 0.93, 0.21}, {"15_", 2.16, 0.47},
+    {"01_", 1.39, 0.81}, {"06_", 3.62, 0.80}, {"08_", 3.01, 1.74}, {"10_", 0.92, 0.21}, {"15_", 2.15, 0.47},
     {"21_", 4.61, 1.69}, {"24_", 1.25, 0.60}, {"26_", 1.82, 0.56}, {"28_", 2.23, 1.24}, {"32_", 1.78, 0.55},
 };
 const double MEAN_TOTAL_9D = 2.28, MEAN_INCL_6D = 0.87;
