@@ -109,7 +109,8 @@ uint32_t om_attobs_mag(const om_attobs_config *cfg, const om_attobs_field *fld, 
         return OM_ATTOBS_INVALID;
     }
     tmp.var = cfg->sigma_mag_ut * cfg->sigma_mag_ut / (tmp.norm * tmp.norm);
-    dip = om_attobs_dip(mag, up);
+    /* om_attobs_dip(mag, up) on the unit vector already at hand (no second norm) */
+    dip = om_asin(om_clamp(-om_v3_dot(tmp.u, up), OM_R(-1.0), OM_R(1.0)));
     if (om_attobs_field_valid(fld)) {
         if (om_fabs(tmp.norm - fld->norm_ut) > cfg->mag_norm_gate * fld->norm_ut) {
             fl |= OM_ATTOBS_MAG_NORM;
@@ -167,6 +168,21 @@ void om_attobs_field_learn(om_attobs_field *fld, const om_attobs_config *cfg, ui
     }
 }
 
+/* atan2(y, x) for x > 0 and |y| <= x/8 by the odd series of atan(y/x) to the 9th power
+ * (first omitted term t^11/11 <= 1.1e-11 rad at t = 1/8: below float resolution), libm otherwise; the double
+ * build always uses libm. A converged heading innovation is small, so the common case
+ * costs one division. */
+static om_real atan2_small(om_real y, om_real x)
+{
+    if (!OM_REAL_IS_DOUBLE && x > OM_R(0.0) && om_fabs(y) <= OM_R(0.125) * x) {
+        om_real t = y / x, t2 = t * t;
+        return t * (OM_R(1.0) -
+                    t2 * (OM_R(1.0) / OM_R(3.0) -
+                          t2 * (OM_R(0.2) - t2 * (OM_R(1.0) / OM_R(7.0) - t2 * (OM_R(1.0) / OM_R(9.0))))));
+    }
+    return om_atan2(y, x);
+}
+
 om_status om_attobs_mag_heading(const om_attobs_config *cfg, om_quat q, om_vec3 mag, om_real tilt_var_rad2,
                                 om_attobs_heading *out)
 {
@@ -185,7 +201,7 @@ om_status om_attobs_mag_heading(const om_attobs_config *cfg, om_quat q, om_vec3 
     if (!om_isfinite(tilt_var_rad2) || tilt_var_rad2 < OM_R(0.0)) {
         tilt_var_rad2 = OM_R(0.0);
     }
-    out->y_rad = -om_atan2(m.y, m.x);
+    out->y_rad = -atan2_small(m.y, m.x);
     out->h = om_v3_scale(om_attobs_up(q), OM_R(-1.0)); /* d = R^T (0,0,1) = -up */
     out->var_rad2 = cfg->sigma_mag_ut * cfg->sigma_mag_ut / mh2 + tn * tilt_var_rad2;
     return OM_OK;

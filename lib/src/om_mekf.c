@@ -73,11 +73,22 @@ static int condition(om_real P[21])
     om_real sum = OM_R(0.0);
     /* one test for all 21: a NaN or Inf anywhere makes the sum non-finite (Inf - Inf =
      * NaN); finite entries cannot overflow it (|P_ij| <= sqrt(P_ii P_jj) <= 10) */
+#if OM_MEKF_UNROLL
+    sum = ((P[0] + P[1]) + (P[2] + P[3])) + ((P[4] + P[5]) + (P[6] + P[7])) + ((P[8] + P[9]) + (P[10] + P[11])) +
+          ((P[12] + P[13]) + (P[14] + P[15])) + ((P[16] + P[17]) + (P[18] + P[19])) + P[20];
+#else
     for (i = 0; i < 21; i++) {
         sum += P[i];
     }
+#endif
     if (!om_isfinite(sum)) {
         return 0;
+    }
+    /* the usual case: every variance inside its bounds */
+    if (P[0] >= VAR_ATT_MIN && P[0] <= VAR_ATT_MAX && P[6] >= VAR_ATT_MIN && P[6] <= VAR_ATT_MAX &&
+        P[11] >= VAR_ATT_MIN && P[11] <= VAR_ATT_MAX && P[15] >= VAR_BIAS_MIN && P[15] <= VAR_BIAS_MAX &&
+        P[18] >= VAR_BIAS_MIN && P[18] <= VAR_BIAS_MAX && P[20] >= VAR_BIAS_MIN && P[20] <= VAR_BIAS_MAX) {
+        return 1;
     }
     for (i = 0; i < 6; i++) {
         om_real lo = i < 3 ? VAR_ATT_MIN : VAR_BIAS_MIN;
@@ -784,7 +795,8 @@ om_status om_mekf_update(om_mekf *f, const om_imu_sample *s)
         propagate(f, w, dt);
         f->mag_dt_s += dt;
     }
-    f->q = om_quat_normalize(f->q);
+    /* q stays within a few eps of unit through the propagation (|dq| = 1): the measurements
+     * below use it as is, and the fold (or the line after it) normalises once per sample */
     if (has_a) {
         used = acc_update(f, s->acc_m_s2, dt, &fl, dx);
         if (fl & RELEVEL_NOW) {
@@ -806,6 +818,8 @@ om_status om_mekf_update(om_mekf *f, const om_imu_sample *s)
     }
     if (used) {
         fold(f, dx); /* one multiplicative reset per sample */
+    } else {
+        f->q = om_quat_normalize(f->q);
     }
     if (has_g && dt > OM_R(0.0)) {
         rest_update(f, s->gyro_rad_s, s->acc_m_s2, acc_valid, dt, &fl);
