@@ -84,12 +84,14 @@ static int condition(om_real P[21])
     if (!om_isfinite(sum)) {
         return 0;
     }
+#if OM_MEKF_UNROLL
     /* the usual case: every variance inside its bounds */
     if (P[0] >= VAR_ATT_MIN && P[0] <= VAR_ATT_MAX && P[6] >= VAR_ATT_MIN && P[6] <= VAR_ATT_MAX &&
         P[11] >= VAR_ATT_MIN && P[11] <= VAR_ATT_MAX && P[15] >= VAR_BIAS_MIN && P[15] <= VAR_BIAS_MAX &&
         P[18] >= VAR_BIAS_MIN && P[18] <= VAR_BIAS_MAX && P[20] >= VAR_BIAS_MIN && P[20] <= VAR_BIAS_MAX) {
         return 1;
     }
+#endif
     for (i = 0; i < 6; i++) {
         om_real lo = i < 3 ? VAR_ATT_MIN : VAR_BIAS_MIN;
         om_real hi = i < 3 ? VAR_ATT_MAX : VAR_BIAS_MAX;
@@ -249,20 +251,23 @@ static om_vec3 paa_mul(const om_real P[21], om_vec3 h)
                  P[2] * h.x + P[7] * h.y + P[11] * h.z);
 }
 
+/* finite and > 0 / finite and >= 0 (out of line: one copy of the tests for all fields) */
+NOINL static int posf(om_real x) { return om_isfinite(x) && x > OM_R(0.0); }
+NOINL static int nneg(om_real x) { return om_isfinite(x) && x >= OM_R(0.0); }
+
 static int cfg_ok(const om_mekf_config *c)
 {
-#define POSF(x) (om_isfinite(x) && (x) > OM_R(0.0))
-#define NNEG(x) (om_isfinite(x) && (x) >= OM_R(0.0))
     if (c->frame != OM_FRAME_NED && c->frame != OM_FRAME_ENU) {
         return 0;
     }
     if (c->use_mag != 0 && c->use_mag != 1) {
         return 0;
     }
-    if (!POSF(c->sigma_v_rad_s) || !POSF(c->sigma_u_rad_s2) || !NNEG(c->sigma_rel_sqrt_s) || !NNEG(c->nis_acc) || !NNEG(c->nis_mag) ||
-        !NNEG(c->acc_tau_s) || !POSF(c->p0_att_rad) || !POSF(c->p0_bias_rad_s) || !POSF(c->max_dt_s) || !NNEG(c->mag_holdoff_s) ||
-        !NNEG(c->field_relearn_s) || !NNEG(c->rest_gyro_rad_s) || !POSF(c->rest_acc_m_s2) ||
-        !POSF(c->rest_time_s) || !POSF(c->relevel_rad) || !(c->relevel_rad <= OM_PI) || !POSF(c->relevel_time_s)) {
+    if (!posf(c->sigma_v_rad_s) || !posf(c->sigma_u_rad_s2) || !nneg(c->sigma_rel_sqrt_s) || !nneg(c->nis_acc) ||
+        !nneg(c->nis_mag) || !nneg(c->acc_tau_s) || !posf(c->p0_att_rad) || !posf(c->p0_bias_rad_s) ||
+        !posf(c->max_dt_s) || !nneg(c->mag_holdoff_s) || !nneg(c->field_relearn_s) || !nneg(c->rest_gyro_rad_s) ||
+        !posf(c->rest_acc_m_s2) || !posf(c->rest_time_s) || !posf(c->relevel_rad) || !(c->relevel_rad <= OM_PI) ||
+        !posf(c->relevel_time_s)) {
         return 0;
     }
     /* variances must be representable above the floors */
@@ -270,8 +275,6 @@ static int cfg_ok(const om_mekf_config *c)
         return 0;
     }
     return om_attobs_config_check(&c->obs) == OM_OK;
-#undef POSF
-#undef NNEG
 }
 
 om_status om_mekf_init(om_mekf *f, const om_mekf_config *cfg)
