@@ -48,7 +48,9 @@
  *     (a, done first) prediction qp = q (x) exp(theta/2), theta = (Omega_y - b) dt, exp by
  *     its 4th-order series (|theta| <= 0.5 rad; exact sin/cos beyond, a rare branch);
  *     steps 2-6 then use qp; (b) correction q = qp (x) exp(k_P omega_mes dt / 2) to first
- *     order, then one renormalisation.
+ *     order, applied on the left with the earth-frame error, (1, w_e dt/2) (x) qp, which is
+ *     the same product (q (x) (0, v) = (0, R v) (x) q) without mapping the error into the
+ *     sensor frame; then one first-order renormalisation (|q|^2 is within ~1e-6 of 1).
  *
  * Initial convergence: after initialisation or set_quat the gains are multiplied by
  * kp_boost and raw readings are used (no low-pass), until one accelerometer reading agrees
@@ -56,9 +58,13 @@
  * that even 180 deg converges in a few seconds. The heading gain stays boosted until the
  * heading error is below ~6 deg. The bias integrator is frozen meanwhile (anti-windup).
  *
- * Fixed point: every per-update operation is a multiply-add, a comparison, a square root
- * (|a|, |m_h|, |q|) or a reciprocal; no atan2/acos/exp per update. Stack: a few dozen
- * scalars; no arrays.
+ * Cost: this is a full-featured filter at about the cost of a textbook Mahony update, so
+ * the common path is written for it: input checks are comparisons on squared norms (a NaN
+ * or an infinity makes them fail, no isfinite() per component), gates compare squares,
+ * sums are paired to shorten dependency chains, one square root (|m_h|) and two or three
+ * divisions per update, rare cases (initialisation, convergence, rejections, saturation,
+ * clamping) in separate branches. No atan2/acos/exp per update. Stack: a few dozen
+ * scalars; no arrays. The fixed-point twin om_cgo_q31.c follows the same steps.
  */
 #include "openmotion/om_cgo.h"
 #include "openmotion/om_math.h"
@@ -141,34 +147,52 @@ om_status om_cgo_set_quat(om_cgo *f, om_quat q)
     return OM_OK;
 }
 
-/* |v|^2 = n2 within (g - w, g + w) */
+/* |v|^2 = n2 within (g - w, g + w), and never zero; NaN and +inf are outside */
 static inline int in_band(om_real n2, om_real g, om_real w)
 {
     om_real lo = g - w, hi = g + w;
-    return n2 < hi * hi && (lo <= OM_R(0.0) || n2 > lo * lo);
+    return n2 < hi * hi && n2 > (lo > OM_R(0.0) ? lo * lo : OM_R(1e-20));
 }
 
-/* a reading is usable when finite with a finite, non-zero squared norm */
-static inline int reading_ok(om_vec3 v, om_real *n2)
+/* a reading is usable when its squared norm is finite and non-zero: a NaN or infinite
+   component makes the squared norm NaN or +inf (no isfinite() per component needed) */
+static inline int reading_ok(om_real n2) { return n2 > OM_R(1e-20) && n2 - n2 == OM_R(0.0); }
+
+/* converging: raw readings are used; converged once one agrees within CONV_DONE_CHORD */
+static uint8_t converging_acc(om_cgo *f, uint8_t mode, om_real an, om_real ae, om_real ad, om_real n2)
 {
-    if (!om_v3_isfinite(v)) {
-        return 0;
+    om_real na = om_sqrt(n2);
+    om_real ch = (an * an + ae * ae + (ad + na) * (ad + na)) / n2;
+    f->acc_n = an;
+    f->acc_e = ae;
+    if (ch < CONV_DONE_CHORD * CONV_DONE_CHORD) {
+        mode = (uint8_t)(mode & ~M_CONV);
     }
-    *n2 = om_v3_dot(v, v);
-    return om_isfinite(*n2) && *n2 > OM_R(1e-20);
+    return mode;
+}
+
+/* (ex, ey) scaled to unit length (the direction of the correction only) */
+static void unit_error(om_real *ex, om_real *ey, om_real e2)
+{
+    if (e2 > OM_R(1e-12)) {
+        om_real k = OM_R(1.0) / om_sqrt(e2);
+        *ex *= k;
+        *ey *= k;
+    } else {
+        *ex = OM_R(1.0);
+    }
 }
 
 static om_status try_init(om_cgo *f, const om_imu_sample *s)
 {
     const om_cgo_config *c = f->cfg;
-    om_real n2;
     om_quat q;
     om_status st;
-    if (!(s->has & OM_HAS_ACC) || !reading_ok(s->acc_m_s2, &n2)) {
+    if (!(s->has & OM_HAS_ACC) || !reading_ok(om_v3_dot(s->acc_m_s2, s->acc_m_s2))) {
         return OM_E_NODATA;
     }
     if (c->use_mag) {
-        if (!(s->has & OM_HAS_MAG) || !reading_ok(s->mag_ut, &n2)) {
+        if (!(s->has & OM_HAS_MAG) || !reading_ok(om_v3_dot(s->mag_ut, s->mag_ut))) {
             return OM_E_NODATA;
         }
         st = om_quat_from_acc_mag(s->acc_m_s2, &s->mag_ut, &q);
@@ -185,128 +209,187 @@ static om_status try_init(om_cgo *f, const om_imu_sample *s)
     return OM_OK;
 }
 
-om_status om_cgo_update(om_cgo *f, const om_imu_sample *s)
+/* whole sample refused: state untouched */
+static om_status refuse(om_cgo *f)
 {
-    const om_cgo_config *c;
-    om_status ret = OM_OK;
-    om_vec3 r1, r2, r3, w, corr, integ;
-    om_real dt = OM_R(0.0), qw, qx, qy, qz, kp_a, kp_m;
-    int acc_still = 1; /* ||a| - g| < rest_acc, or no acc reading in this sample */
-    om_real ecorr_x = OM_R(0.0), ecorr_y = OM_R(0.0), ecorr_z = OM_R(0.0);
-    int has_g, acc_used = 0;
-    uint8_t mode;
-    om_quat qp;
+    f->flags = OM_CGO_INPUT_REJECTED;
+    count(&f->stats.input_rejected);
+    return OM_E_INPUT;
+}
 
-    if (f == NULL || s == NULL || f->cfg == NULL) {
-        return OM_E_ARG;
-    }
-    c = f->cfg;
-    f->flags = 0u;
-    has_g = (s->has & OM_HAS_GYRO) != 0u;
-    w = s->gyro_rad_s;
+/* a reading that is not used: non-finite or zero (bad) or gated, counted */
+static om_status not_used(om_cgo *f, om_real n2, uint16_t *counter, uint8_t bad_flag, uint8_t gated_flag)
+{
+    f->flags = (uint8_t)(f->flags | (reading_ok(n2) ? gated_flag : bad_flag));
+    count(counter);
+    return OM_PARTIAL;
+}
 
-    /* 1. whole-sample checks: state untouched on refusal */
-    if (has_g && (!om_v3_isfinite(w) || !(om_fabs(w.x) < GYRO_ABSURD_RAD_S) || !(om_fabs(w.y) < GYRO_ABSURD_RAD_S) ||
-                  !(om_fabs(w.z) < GYRO_ABSURD_RAD_S))) {
-        f->flags = OM_CGO_INPUT_REJECTED;
-        count(&f->stats.input_rejected);
-        return OM_E_INPUT;
-    }
+/* first samples: initialise the attitude, or start the clock after set_quat. Not inlined:
+   its call tree (om_quat_from_acc_mag) is the deepest, and inlined it would stack on top of
+   the whole update's frame */
+static OM_NOINLINE om_status start(om_cgo *f, const om_imu_sample *s)
+{
     if (!(f->mode & M_INIT)) {
         return try_init(f, s);
     }
-    if (!(f->mode & M_TIME)) {
-        /* attitude given by set_quat: this sample starts the clock */
-        f->t_prev_us = s->t_us;
-        f->mode = (uint8_t)(f->mode | M_TIME);
-        return OM_OK;
-    }
+    f->t_prev_us = s->t_us;
+    f->mode = (uint8_t)(f->mode | M_TIME);
+    return OM_OK;
+}
+
+/* |gyro| above GYRO_ABSURD_RAD_S, NaN or infinite: a NaN or an infinity in any component
+   makes the squared norm NaN or +inf, and both fail '<' (no isfinite() per component) */
+static inline int gyro_bad(const om_imu_sample *s)
+{
+    om_real gx = s->gyro_rad_s.x, gy = s->gyro_rad_s.y, gz = s->gyro_rad_s.z;
+    return (s->has & OM_HAS_GYRO) && !(gx * gx + gy * gy + gz * gz < GYRO_ABSURD_RAD_S * GYRO_ABSURD_RAD_S);
+}
+
+/* the update of an initialised, running filter. restrict: the sample never aliases the
+   state, so the compiler may keep both in registers across the stores to the state (C would
+   otherwise reload every sample field after them). Not inlined into om_cgo_update(), whose
+   frame then stays small on the initialisation path (worst-case stack, see start()) */
+static OM_NOINLINE om_status step(om_cgo *restrict f, const om_imu_sample *restrict s)
+{
+    const om_cgo_config *c;
+    om_status ret = OM_OK;
+    om_real dt, gx, gy, gz, ux = OM_R(0.0), uy = OM_R(0.0), uz = OM_R(0.0), kp_a, kp_m;
+    om_real qw, qx, qy, qz, g;
+    om_real r11, r12, r13, r21, r22, r23, r31, r32, r33;
+    /* half rotation k_P omega_mes dt/2 of the correction in the EARTH frame (rad),
+       bias-integrator input (sensor frame), earth-frame correction rate (rad/s) */
+    om_real hx = OM_R(0.0), hy = OM_R(0.0), hz = OM_R(0.0), h;
+    om_real ix = OM_R(0.0), iy = OM_R(0.0), iz = OM_R(0.0);
+    int integ = 0; /* the bias integrator has an input (ix, iy, iz) */
+    om_real ecx = OM_R(0.0), ecy = OM_R(0.0), ecz = OM_R(0.0);
+    om_real acc_n2 = OM_R(-1.0); /* |a|^2 of a used accelerometer reading, -1: none */
+    int acc_used = 0;
+    uint32_t has;
+    uint8_t mode;
+
+    c = f->cfg;
+    has = s->has;
+    gx = s->gyro_rad_s.x;
+    gy = s->gyro_rad_s.y;
+    gz = s->gyro_rad_s.z;
+    mode = f->mode;
     {
         uint32_t du = s->t_us - f->t_prev_us; /* modular: wraps are fine, backwards is huge */
-        om_real d = (om_real)du * OM_R(1e-6);
-        int bad = (du == 0u) || !(d <= c->max_dt_s);
-        if (has_g) {
-            if (bad) {
+        dt = (om_real)du * OM_R(1e-6);
+        if (du == 0u || !(dt <= c->max_dt_s)) {
+            if (has & OM_HAS_GYRO) {
                 f->t_prev_us = s->t_us; /* timing restarts */
-                f->flags = OM_CGO_INPUT_REJECTED;
-                count(&f->stats.input_rejected);
-                return OM_E_INPUT;
+                return refuse(f);
             }
-            dt = d;
-        } else if (!bad) {
-            dt = d; /* correction-only sample: no propagation, the clock is not advanced */
+            dt = OM_R(0.0); /* correction-only sample with a bad clock: gates and flags only */
         }
     }
 
-    mode = f->mode;
-    kp_a = c->kp_rad_s * ((mode & M_CONV) ? c->kp_boost : OM_R(1.0));
-    kp_m = c->kp_rad_s * ((mode & (M_CONV | M_MAGCONV)) ? c->kp_boost : OM_R(1.0));
+    kp_a = c->kp_rad_s;
+    kp_m = kp_a;
+    if (mode & (M_CONV | M_MAGCONV)) {
+        kp_m *= c->kp_boost;
+        if (mode & M_CONV) {
+            kp_a = kp_m;
+        }
+    }
 
     /* 7a. prediction with the gyro first, so that the readings of this sample are compared
        with the attitude at this sample's time (not one step behind):
        qp = q (x) exp(theta / 2), theta = (Omega_y - b) dt */
-    qp = f->q;
-    if (has_g) {
-        om_vec3 th = om_v3_scale(om_v3_sub(w, f->bias), dt);
-        om_real t2 = om_v3_dot(th, th);
-        om_quat dq;
-        if (t2 <= OM_R(0.25)) {
+    qw = f->q.w;
+    qx = f->q.x;
+    qy = f->q.y;
+    qz = f->q.z;
+    if (has & OM_HAS_GYRO) {
+        om_real tx, ty, tz, t2, cs, sn, pw, px, py;
+        ux = gx - f->bias.x;
+        uy = gy - f->bias.y;
+        uz = gz - f->bias.z;
+        tx = ux * dt;
+        ty = uy * dt;
+        tz = uz * dt;
+        t2 = tx * tx + ty * ty + tz * tz;
+        if (t2 <= OM_R(0.0025)) {
+            /* t <= 0.05 rad per step (14 rad/s at 286 Hz): two terms of the series,
+               error < t^4/384 <= 1.7e-8, below float resolution */
+            cs = OM_R(1.0) - OM_R(0.125) * t2;
+            sn = OM_R(0.5) - (OM_R(1.0) / OM_R(48.0)) * t2;
+            tx *= sn;
+            ty *= sn;
+            tz *= sn;
+        } else if (t2 <= OM_R(0.25)) {
             /* cos(t/2) and sin(t/2)/t by their series: error < t^6/46080 <= 3e-7 */
-            om_real cs = OM_R(1.0) - t2 * (OM_R(0.125) - t2 * (OM_R(1.0) / OM_R(384.0)));
-            om_real sn = OM_R(0.5) - t2 * (OM_R(1.0) / OM_R(48.0) - t2 * (OM_R(1.0) / OM_R(3840.0)));
-            dq = om_q(cs, th.x * sn, th.y * sn, th.z * sn);
+            cs = OM_R(1.0) - t2 * (OM_R(0.125) - t2 * (OM_R(1.0) / OM_R(384.0)));
+            sn = OM_R(0.5) - t2 * (OM_R(1.0) / OM_R(48.0) - t2 * (OM_R(1.0) / OM_R(3840.0)));
+            tx *= sn;
+            ty *= sn;
+            tz *= sn;
         } else {
-            dq = om_quat_from_rotvec(th);
+            om_quat d = om_quat_from_rotvec(om_v3(tx, ty, tz));
+            cs = d.w;
+            tx = d.x;
+            ty = d.y;
+            tz = d.z;
         }
-        qp = om_quat_mul(qp, dq); /* unit to ~3e-7; renormalised with the correction below */
+        /* q (x) (cs, t): unit to ~3e-7, renormalised with the correction below */
+        /* sums paired (a tree, not a chain): the update is latency-bound on the q -> q
+           dependency, and C does not reassociate floating point for us */
+        pw = (qw * cs - qx * tx) - (qy * ty + qz * tz);
+        px = (qw * tx + qx * cs) + (qy * tz - qz * ty);
+        py = (qw * ty + qy * cs) + (qz * tx - qx * tz);
+        qz = (qw * tz + qz * cs) + (qx * ty - qy * tx);
+        qw = pw;
+        qx = px;
+        qy = py;
     }
 
-    /* 2. rows of R(qp): north, east, down in the sensor frame */
-    qw = qp.w; qx = qp.x; qy = qp.y; qz = qp.z;
-    r1 = om_v3(OM_R(1.0) - OM_R(2.0) * (qy * qy + qz * qz), OM_R(2.0) * (qx * qy - qw * qz),
-               OM_R(2.0) * (qx * qz + qw * qy));
-    r2 = om_v3(OM_R(2.0) * (qx * qy + qw * qz), OM_R(1.0) - OM_R(2.0) * (qx * qx + qz * qz),
-               OM_R(2.0) * (qy * qz - qw * qx));
-    r3 = om_v3(OM_R(2.0) * (qx * qz - qw * qy), OM_R(2.0) * (qy * qz + qw * qx),
-               OM_R(1.0) - OM_R(2.0) * (qx * qx + qy * qy));
-    corr = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
-    integ = corr;
+    /* 2. rows of R(qp): north (r1.), east (r2.), down (r3.) in the sensor frame */
+    {
+        /* diagonal in the four-square form (qp is unit to ~3e-7), two additions deep */
+        om_real x2 = qx + qx, y2 = qy + qy, z2 = qz + qz;
+        om_real ww = qw * qw, xx = qx * qx, yy = qy * qy, zz = qz * qz;
+        om_real wpx = ww + xx, wmx = ww - xx, ypz = yy + zz, ymz = yy - zz;
+        om_real xy = qx * y2, xz = qx * z2, yz = qy * z2, wx = qw * x2, wy = qw * y2, wz = qw * z2;
+        r11 = wpx - ypz; r12 = xy - wz;  r13 = xz + wy;
+        r21 = xy + wz;   r22 = wmx + ymz; r23 = yz - wx;
+        r31 = xz - wy;   r32 = yz + wx;   r33 = wmx - ymz;
+    }
+    g = c->gravity_m_s2;
+    h = OM_R(0.5) * dt;
 
     /* 3. gravity direction */
-    if (s->has & OM_HAS_ACC) {
-        om_vec3 a = s->acc_m_s2;
-        om_real n2;
-        if (!reading_ok(a, &n2)) {
-            f->flags |= OM_CGO_ACC_BAD;
-            count(&f->stats.acc_rejected);
-            ret = OM_PARTIAL;
+    if (has & OM_HAS_ACC) {
+        om_real ax = s->acc_m_s2.x, ay = s->acc_m_s2.y, az = s->acc_m_s2.z;
+        om_real n2 = ax * ax + ay * ay + az * az;
+        /* ||a| - g| < gate  <=>  (g - gate)^2 < |a|^2 < (g + gate)^2 (no square root);
+           NaN/inf fail the comparisons and are told apart from gating in not_used() */
+        int use = in_band(n2, g, c->acc_gate_m_s2) || ((mode & M_CONV) && reading_ok(n2));
+        if (!use) {
+            /* bad or a shock: not fed to the low-pass, whose memory still corrects below */
+            ret = not_used(f, n2, &f->stats.acc_rejected, OM_CGO_ACC_BAD, OM_CGO_ACC_GATED);
+            if (reading_ok(n2)) {
+                acc_n2 = n2; /* a shock still counts against rest; a bad reading is no reading */
+            }
         } else {
-            om_real g = c->gravity_m_s2;
-            /* ||a| - g| < gate  <=>  (g - gate)^2 < |a|^2 < (g + gate)^2 (no square root) */
-            int use = in_band(n2, g, c->acc_gate_m_s2) || (mode & M_CONV);
-            acc_still = in_band(n2, g, c->rest_acc_m_s2);
             /* specific force in the estimated earth frame (NED; at rest (0, 0, -g)) */
-            om_real an = om_v3_dot(r1, a), ae = om_v3_dot(r2, a), ad = om_v3_dot(r3, a);
+            om_real an = (r11 * ax + r12 * ay) + r13 * az;
+            om_real ae = (r21 * ax + r22 * ay) + r23 * az;
+            om_real ad = (r31 * ax + r32 * ay) + r33 * az;
             om_real ex, ey, e2, k;
-            if (!use) {
-                /* a shock: not fed to the low-pass, whose memory still corrects below */
-                f->flags |= OM_CGO_ACC_GATED;
-                count(&f->stats.acc_rejected);
-                ret = OM_PARTIAL;
-            } else if (mode & M_CONV) {
-                /* converged once the reading agrees within CONV_DONE_CHORD */
-                om_real na = om_sqrt(n2);
-                om_real ch = (an * an + ae * ae + (ad + na) * (ad + na)) / n2;
-                f->acc_n = an;
-                f->acc_e = ae;
-                if (ch < CONV_DONE_CHORD * CONV_DONE_CHORD) {
-                    mode = (uint8_t)(mode & ~M_CONV);
-                }
+            acc_n2 = n2;
+            if (mode & M_CONV) {
+                mode = converging_acc(f, mode, an, ae, ad, n2);
             } else {
-                om_real al = c->acc_tau_s > OM_R(0.0) ? om_clamp(dt / c->acc_tau_s, OM_R(0.0), OM_R(1.0))
-                                                      : OM_R(1.0);
-                f->acc_n += al * (an - f->acc_n);
-                f->acc_e += al * (ae - f->acc_e);
+                /* first-order low-pass; dt/tau > 1 (including tau = 0: raw readings) is 1 */
+                om_real al = dt / c->acc_tau_s;
+                if (!(al < OM_R(1.0))) {
+                    al = OM_R(1.0);
+                }
+                /* A + al (a - A) as (1 - al) A + al a: the old A is ready early */
+                f->acc_n = (OM_R(1.0) - al) * f->acc_n + al * an;
+                f->acc_e = (OM_R(1.0) - al) * f->acc_e + al * ae;
             }
             /* earth-frame error u x (0,0,-1) = (-A_e, A_n, 0)/g: eq. (32)'s v x vhat rotated
                into the earth frame, with the low-passed horizontal specific force A */
@@ -314,139 +397,185 @@ om_status om_cgo_update(om_cgo *f, const om_imu_sample *s)
             ex = -f->acc_e * k;
             ey = f->acc_n * k;
             e2 = ex * ex + ey * ey;
-            if (((mode & M_CONV) && ad > OM_R(0.0)) || e2 > OM_R(1.0)) {
-                /* more than 90 deg off, or saturated: unit-length correction */
-                if (e2 > OM_R(1e-12)) {
-                    k = OM_R(1.0) / om_sqrt(e2);
-                    ex *= k;
-                    ey *= k;
-                } else {
-                    ex = OM_R(1.0);
-                }
+            if (e2 > OM_R(1.0) || ((mode & M_CONV) && ad > OM_R(0.0))) {
+                unit_error(&ex, &ey, e2); /* more than 90 deg off, or saturated */
             }
-            ecorr_x = kp_a * c->k_acc * ex;
-            ecorr_y = kp_a * c->k_acc * ey;
+            k = kp_a * c->k_acc;
+            ecx = k * ex;
+            ecy = k * ey;
+            hx = (k * h) * ex;
+            hy = (k * h) * ey;
+            /* R^T e_earth = ex r1 + ey r2 (sensor frame) */
             {
-                om_vec3 e = om_v3_add(om_v3_scale(r1, ex), om_v3_scale(r2, ey)); /* R^T e_earth */
-                corr = om_v3_scale(e, kp_a * c->k_acc);
-                /* implied linear acceleration a - g vhat1 = a + g r3 (sensor frame) */
-                om_vec3 lin = om_v3_add(a, om_v3_scale(r3, g));
-                if (use && !(mode & M_CONV) && !(f->mode & M_CONV) &&
-                    om_v3_dot(lin, lin) < c->bias_gate_m_s2 * c->bias_gate_m_s2) {
-                    integ = om_v3_scale(e, c->k_acc);
+                om_real bx = ex * r11 + ey * r21, by = ex * r12 + ey * r22, bz = ex * r13 + ey * r23;
+                /* implied linear acceleration a - g vhat1 = a + g r3 (sensor frame), whose
+                   norm is that of its earth-frame image (a_n, a_e, a_d + g) */
+                om_real ldn = ad + g, gate = c->bias_gate_m_s2;
+                if (!(mode & M_CONV) && !(f->mode & M_CONV) && (an * an + ae * ae) + ldn * ldn < gate * gate) {
+                    k = c->k_acc;
+                    ix = k * bx;
+                    iy = k * by;
+                    iz = k * bz;
                     acc_used = 1;
+                    integ = 1;
                 }
             }
         }
     }
 
     /* 4. magnetometer: heading only */
-    if (c->use_mag && (s->has & OM_HAS_MAG)) {
-        om_vec3 m = s->mag_ut;
-        om_real n2;
-        if (!reading_ok(m, &n2)) {
-            f->flags |= OM_CGO_MAG_BAD;
-            count(&f->stats.mag_rejected);
-            ret = OM_PARTIAL;
+    if ((has & OM_HAS_MAG) && c->use_mag) {
+        om_real mx = s->mag_ut.x, my = s->mag_ut.y, mz = s->mag_ut.z;
+        om_real mn = (r11 * mx + r12 * my) + r13 * mz;
+        om_real me = (r21 * mx + r22 * my) + r23 * mz;
+        om_real md = (r31 * mx + r32 * my) + r33 * mz;
+        om_real h2 = mn * mn + me * me;
+        /* usable: not vertical (a vertical field has no heading). This one comparison also
+           refuses a zero reading (0 > 0), NaN (comparisons fail) and infinity (h2 is then
+           inf or NaN, and inf > inf fails); not_used() tells bad from gated */
+        int ok = h2 > OM_R(1e-6) * (h2 + md * md);
+        om_real mh = OM_R(0.0);
+        if (ok) {
+            mh = om_sqrt(h2);
+            if (!(mode & M_CONV)) {
+                if (mode & M_MAGREF) {
+                    om_real rh = f->mag_ref_h, rv = f->mag_ref_v;
+                    om_real dh = mh - rh, dv = md - rv, gt = c->mag_gate;
+                    ok = dh * dh + dv * dv <= (gt * gt) * (rh * rh + rv * rv);
+                } else {
+                    f->mag_ref_h = mh;
+                    f->mag_ref_v = md;
+                    mode = (uint8_t)(mode | M_MAGREF);
+                }
+            }
+        }
+        if (ok) {
+            om_real sn = -me / mh; /* sin(heading error) */
+            om_real k;
+            if (mn < OM_R(0.0)) {
+                sn = me > OM_R(0.0) ? OM_R(-1.0) : OM_R(1.0); /* beyond 90 deg: saturated */
+            }
+            k = kp_m * c->k_mag;
+            ecz = k * sn;
+            hz = (k * h) * sn;
+            if (mode & M_MAGCONV) {
+                /* heading converged (1 deg), judged only once the vertical is right */
+                if (!(mode & M_CONV) && mn > OM_R(0.0) && om_fabs(sn) < OM_R(0.0175)) {
+                    mode = (uint8_t)(mode & ~M_MAGCONV);
+                }
+            } else if (!(mode & M_CONV)) {
+                k = c->k_mag * sn;
+                ix += k * r31;
+                iy += k * r32;
+                iz += k * r33;
+                integ = 1;
+            }
+            if (acc_used) {
+                om_real al = dt / c->mag_tau_s;
+                if (!(al < OM_R(1.0))) {
+                    al = OM_R(1.0);
+                }
+                f->mag_ref_h += al * (mh - f->mag_ref_h);
+                f->mag_ref_v += al * (md - f->mag_ref_v);
+            }
         } else {
-            om_real mn = om_v3_dot(r1, m), me = om_v3_dot(r2, m), md = om_v3_dot(r3, m);
-            om_real h2 = mn * mn + me * me;
-            int ok = h2 > OM_R(1e-6) * n2; /* a vertical field has no heading information */
-            om_real mh = OM_R(0.0);
-            if (ok) {
-                mh = om_sqrt(h2);
-                if (!(mode & M_CONV)) {
-                    if (!(mode & M_MAGREF)) {
-                        f->mag_ref_h = mh;
-                        f->mag_ref_v = md;
-                        mode = (uint8_t)(mode | M_MAGREF);
-                    } else {
-                        om_real dh = mh - f->mag_ref_h, dv = md - f->mag_ref_v;
-                        om_real r2n = f->mag_ref_h * f->mag_ref_h + f->mag_ref_v * f->mag_ref_v;
-                        ok = dh * dh + dv * dv <= c->mag_gate * c->mag_gate * r2n;
-                    }
-                }
-            }
-            if (ok) {
-                om_real sn = -me / mh; /* sin(heading error) */
-                if (mn < OM_R(0.0)) {
-                    sn = me > OM_R(0.0) ? OM_R(-1.0) : OM_R(1.0);
-                }
-                corr = om_v3_add(corr, om_v3_scale(r3, kp_m * c->k_mag * sn));
-                ecorr_z = kp_m * c->k_mag * sn;
-                if (mode & M_MAGCONV) {
-                    /* heading converged (1 deg), judged only once the vertical is right */
-                    if (!(mode & M_CONV) && mn > OM_R(0.0) && om_fabs(sn) < OM_R(0.0175)) {
-                        mode = (uint8_t)(mode & ~M_MAGCONV);
-                    }
-                } else if (!(mode & M_CONV)) {
-                    integ = om_v3_add(integ, om_v3_scale(r3, c->k_mag * sn));
-                }
-                if (acc_used) {
-                    om_real al = om_clamp(dt / c->mag_tau_s, OM_R(0.0), OM_R(1.0));
-                    f->mag_ref_h += al * (mh - f->mag_ref_h);
-                    f->mag_ref_v += al * (md - f->mag_ref_v);
-                }
-            } else {
-                f->flags |= OM_CGO_MAG_GATED;
-                count(&f->stats.mag_rejected);
-                ret = OM_PARTIAL;
-            }
+            ret = not_used(f, mx * mx + my * my + mz * mz, &f->stats.mag_rejected, OM_CGO_MAG_BAD,
+                           OM_CGO_MAG_GATED);
         }
     }
 
     /* 5. bias integrator, eq. (32): db/dt = -k_I omega_mes, clamped (anti-windup) */
     {
-        om_real bm = c->bias_max_rad_s;
-        om_real ki = (mode & M_RESTED) ? c->ki_rest_rad_s2 : c->ki_rad_s2;
-        om_vec3 b = om_v3_sub(f->bias, om_v3_scale(integ, ki * dt));
+        om_real bx = f->bias.x, by = f->bias.y, bz = f->bias.z;
+        int changed = 0;
+        if (integ) {
+            om_real ki = ((mode & M_RESTED) ? c->ki_rest_rad_s2 : c->ki_rad_s2) * dt;
+            bx -= ki * ix;
+            by -= ki * iy;
+            bz -= ki * iz;
+            changed = 1;
+        }
         /* 6. rest: the gyro reads the bias */
-        if (has_g) {
-            om_vec3 u = om_v3_sub(w, f->bias);
-            int still = om_v3_dot(u, u) < c->rest_gyro_rad_s * c->rest_gyro_rad_s &&
-                        acc_still;
-            /* the bias counts as measured after 3 rest_tau of learning (95 %) */
-            om_real full = c->rest_min_s + OM_R(3.0) * c->rest_tau_s;
-            /* a single outlier (noise spike) costs a quarter of rest_min_s instead of the
-               whole rest; real motion fails every sample and empties the timer at once */
-            f->rest_s = om_clamp(still ? f->rest_s + dt : f->rest_s - OM_R(0.25) * c->rest_min_s, OM_R(0.0), full);
-            if (still && f->rest_s >= c->rest_min_s) {
-                om_real al = om_clamp(dt / c->rest_tau_s, OM_R(0.0), OM_R(1.0));
-                b = om_v3_add(b, om_v3_scale(u, al));
-                f->flags |= OM_CGO_REST;
-                if (f->rest_s >= full) {
-                    mode = (uint8_t)(mode | M_RESTED);
+        if (has & OM_HAS_GYRO) {
+            om_real rg = c->rest_gyro_rad_s, rmin = c->rest_min_s;
+            /* still: |Omega_y - b| < rest_gyro and (no acc reading or ||a| - g| < rest_acc) */
+            if (ux * ux + uy * uy + uz * uz < rg * rg &&
+                (acc_n2 < OM_R(0.0) || in_band(acc_n2, g, c->rest_acc_m_s2))) {
+                /* the bias counts as measured after 3 rest_tau of learning (95 %) */
+                om_real full = rmin + OM_R(3.0) * c->rest_tau_s;
+                om_real rs = f->rest_s + dt;
+                rs = rs > full ? full : rs;
+                f->rest_s = rs;
+                if (rs >= rmin) {
+                    om_real al = dt / c->rest_tau_s;
+                    if (!(al < OM_R(1.0))) {
+                        al = OM_R(1.0);
+                    }
+                    bx += al * ux;
+                    by += al * uy;
+                    bz += al * uz;
+                    changed = 1;
+                    f->flags |= OM_CGO_REST;
+                    if (rs >= full) {
+                        mode = (uint8_t)(mode | M_RESTED);
+                    }
                 }
+            } else if (f->rest_s > OM_R(0.0)) {
+                /* a single outlier (noise spike) costs a quarter of rest_min_s instead of
+                   the whole rest; real motion fails every sample and empties the timer */
+                om_real rs = f->rest_s - OM_R(0.25) * rmin;
+                f->rest_s = rs > OM_R(0.0) ? rs : OM_R(0.0);
             }
         }
-        b.x = om_clamp(b.x, -bm, bm);
-        b.y = om_clamp(b.y, -bm, bm);
-        b.z = om_clamp(b.z, -bm, bm);
-        f->bias = b;
+        if (changed) {
+            om_real bm = c->bias_max_rad_s;
+            /* per-axis clamp; |b|^2 <= bm^2 implies every axis is inside, the usual case */
+            if (!(bx * bx + by * by + bz * bz <= bm * bm)) {
+                bx = om_clamp(bx, -bm, bm);
+                by = om_clamp(by, -bm, bm);
+                bz = om_clamp(bz, -bm, bm);
+            }
+            f->bias.x = bx;
+            f->bias.y = by;
+            f->bias.z = bz;
+        }
     }
 
-    /* 7b. correction: q <- q (x) exp(k_P omega_mes dt / 2), first order (|k_P omega_mes dt|
+    /* 7b. correction: q <- qp (x) exp(k_P omega_mes dt / 2), first order (|k_P omega_mes dt|
        is small), then renormalisation */
     {
-        om_vec3 h = om_v3_scale(corr, OM_R(0.5) * dt);
-        om_quat p = qp;
-        om_quat qn = om_q(p.w - p.x * h.x - p.y * h.y - p.z * h.z, p.x + p.w * h.x + p.y * h.z - p.z * h.y,
-                          p.y + p.w * h.y - p.x * h.z + p.z * h.x, p.z + p.w * h.z + p.x * h.y - p.y * h.x);
-        om_real n2 = om_quat_dot(qn, qn);
-        if (om_isfinite(n2) && n2 > OM_R(1e-12)) {
-            om_real k = OM_R(1.0) / om_sqrt(n2);
-            f->q = om_q(qn.w * k, qn.x * k, qn.y * k, qn.z * k);
+        /* applied on the left, in the earth frame: (1, h_e) (x) qp = qp (x) (1, R^T h_e)
+           exactly (q (x) (0, v) = (0, R v) (x) q), so the sensor-frame omega_mes of eq. (32)
+           never has to be formed for the attitude (only for the bias integrator) */
+        om_real nw = (qw - hx * qx) - (hy * qy + hz * qz);
+        om_real nx = (qx + hx * qw) + (hy * qz - hz * qy);
+        om_real ny = (qy + hy * qw) + (hz * qx - hx * qz);
+        om_real nz = (qz + hz * qw) + (hx * qy - hy * qx);
+        /* |n|^2 = 1 + d with |d| ~ 1e-6 per step (series and first-order terms), so
+           1/sqrt(n2) = (3 - n2)/2 + O(d^2): exact in float, without a square root or a
+           division; the exact form is kept for an n2 off by more than 1e-2, which only a
+           corrupted state produces */
+        om_real n2 = (nw * nw + nx * nx) + (ny * ny + nz * nz);
+        om_real k = OM_R(1.5) - OM_R(0.5) * n2;
+        if (!(n2 > OM_R(0.99) && n2 < OM_R(1.01))) {
+            k = n2 > OM_R(1e-12) ? OM_R(1.0) / om_sqrt(n2) : OM_R(0.0); /* NaN fails */
+        }
+        if (k > OM_R(0.0)) {
+            f->q.w = nw * k;
+            f->q.x = nx * k;
+            f->q.y = ny * k;
+            f->q.z = nz * k;
         }
     }
     {
         /* the correction rotated the estimated earth frame by w = ecorr dt: rotate the stored
            low-passed specific force A = (acc_n, acc_e, -g) with it (A += w x A), so that the
            same tilt is not corrected twice */
-        om_real g = c->gravity_m_s2, an = f->acc_n, ae = f->acc_e;
-        f->acc_n = an - (g * ecorr_y + ecorr_z * ae) * dt;
-        f->acc_e = ae + (g * ecorr_x + ecorr_z * an) * dt;
+        om_real an = f->acc_n, ae = f->acc_e;
+        f->acc_n = an - (g * ecy + ecz * ae) * dt;
+        f->acc_e = ae + (g * ecx + ecz * an) * dt;
     }
-    if (has_g) {
+    if (has & OM_HAS_GYRO) {
         f->t_prev_us = s->t_us;
     }
     f->mode = mode;
@@ -454,6 +583,22 @@ om_status om_cgo_update(om_cgo *f, const om_imu_sample *s)
         f->flags |= OM_CGO_CONVERGING;
     }
     return ret;
+}
+
+om_status om_cgo_update(om_cgo *f, const om_imu_sample *s)
+{
+    if (f == NULL || s == NULL || f->cfg == NULL) {
+        return OM_E_ARG;
+    }
+    f->flags = 0u;
+    /* 1. whole-sample checks (state untouched on refusal) */
+    if (gyro_bad(s)) {
+        return refuse(f);
+    }
+    if ((f->mode & (M_INIT | M_TIME)) != (M_INIT | M_TIME)) {
+        return start(f, s);
+    }
+    return step(f, s);
 }
 
 om_quat om_cgo_get_quat(const om_cgo *f)

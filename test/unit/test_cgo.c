@@ -138,6 +138,10 @@ static om_quat run_rotation(int inject, int n, om_status *worst)
     return om_cgo_get_quat(&f);
 }
 
+/* identical computation: bit-exact (om_quat_angle(q, q) itself is only ~1e-7 rad from 0
+   in float, so the check compares the components exactly) */
+static int same_quat(om_quat a, om_quat b) { return a.w == b.w && a.x == b.x && a.y == b.y && a.z == b.z; }
+
 static void test_cgo_rejected_samples_leave_no_trace(void)
 {
     om_status st;
@@ -145,13 +149,13 @@ static void test_cgo_rejected_samples_leave_no_trace(void)
     om_quat q;
     q = run_rotation(INJ_NAN_GYRO, 500, &st);
     OM_CHECK(st == OM_E_INPUT);
-    OM_CHECK_LE(deg(q, ref), 1e-9); /* identical computation: bit-exact */
+    OM_CHECK(same_quat(q, ref));
     q = run_rotation(INJ_INF_GYRO, 500, &st);
     OM_CHECK(st == OM_E_INPUT);
-    OM_CHECK_LE(deg(q, ref), 1e-9);
+    OM_CHECK(same_quat(q, ref));
     q = run_rotation(INJ_DUP_TIME, 500, &st);
     OM_CHECK(st == OM_E_INPUT);
-    OM_CHECK_LE(deg(q, ref), 1e-9);
+    OM_CHECK(same_quat(q, ref));
 }
 
 /* A bad acc or mag reading is dropped, the rest of the sample used: the same as a sample
@@ -192,7 +196,7 @@ static void test_cgo_bad_acc_or_mag_equals_missing_reading(void)
         }
         OM_CHECK(partial == 78); /* i = 10, 15, ..., 395 */
         OM_CHECK(quat_ok(om_cgo_get_quat(&b)));
-        OM_CHECK_LE(deg(om_cgo_get_quat(&a), om_cgo_get_quat(&b)), 1e-9);
+        OM_CHECK(same_quat(om_cgo_get_quat(&a), om_cgo_get_quat(&b)));
         OM_CHECK(which < 3 ? om_cgo_get_stats(&b).acc_rejected == 78u : om_cgo_get_stats(&b).mag_rejected == 78u);
     }
 }
@@ -213,7 +217,7 @@ static void test_cgo_bad_time_steps_are_refused(void)
     s.t_us = 4990000u + 2000000u;                            /* 2 s > max_dt 0.5 s */
     OM_CHECK(om_cgo_update(&f, &s) == OM_E_INPUT);
     OM_CHECK((om_cgo_get_flags(&f) & OM_CGO_INPUT_REJECTED) != 0u);
-    OM_CHECK_LE(deg(om_cgo_get_quat(&f), q0), 1e-9);
+    OM_CHECK(same_quat(om_cgo_get_quat(&f), q0));
     OM_CHECK(om_cgo_get_stats(&f).input_rejected == 3u);
     /* timing restarted at the last refused sample: the next one 10 ms later is fine */
     s.t_us += 10000u;

@@ -47,8 +47,11 @@ typedef float om_real;
 
 #if defined(__GNUC__) || defined(__clang__)
 #define OM_WARN_UNUSED __attribute__((warn_unused_result))
+/* keeps a rarely used path out of its caller's stack frame (worst-case stack) */
+#define OM_NOINLINE __attribute__((noinline))
 #else
 #define OM_WARN_UNUSED
+#define OM_NOINLINE
 #endif
 
 /* ---- status codes ------------------------------------------------------- */
