@@ -10,12 +10,16 @@
 namespace {
 
 const char *HELP =
-    "usage: openmotion bench --filter F|all --in LOG.csv [--passes N] [--no-mag] [--param ...]\n\n"
+    "usage: openmotion bench --filter F|F1,F2,...|all --in LOG.csv [--passes N] [--no-mag] [--param ...]\n\n"
     "Loads the log into memory, then times only the filter's update calls over all samples,\n"
     "for N passes (default 7; a fresh filter each pass, construction not timed). The last\n"
     "line is `F <median ns> ns/update`. With --filter all every registered filter is timed\n"
     "in the same run, passes interleaved, and a table gives each one's median, its ratio to\n"
-    "the textbook Mahony yardstick (mahony-textbook) and the paper's Table 2 figure.\n";
+    "the textbook Mahony yardstick (mahony-textbook) and the paper's Table 2 figure; a\n"
+    "comma-separated list (e.g. mahony-textbook,cgo) does the same for those filters.\n"
+    "Environment: OM_BENCH_MIN=1 also prints `min F <ns>` (fastest pass) per filter.\n"
+    "On a shared machine, `chrt -f 50 taskset -c 1 openmotion bench ...` keeps other\n"
+    "processes off the timed core.\n";
 
 const std::map<std::string, double> PAPER_US = {
     {"cgo", 7.88}, {"mekf", 112.0}, {"usque", 163.0}, {"pf", 45000.0}, {"request", 191.0}};
@@ -84,7 +88,13 @@ int cmd_bench(int argc, char **argv)
     if (fc.filter == "all") {
         for (const auto &f : om::all_filters()) names.push_back(f.name);
     } else {
-        names.push_back(fc.filter);
+        /* a comma-separated list times those filters, interleaved, in one run */
+        std::string::size_type p0 = 0, p1;
+        while ((p1 = fc.filter.find(',', p0)) != std::string::npos) {
+            names.push_back(fc.filter.substr(p0, p1 - p0));
+            p0 = p1 + 1;
+        }
+        names.push_back(fc.filter.substr(p0));
     }
     std::map<std::string, std::vector<double>> t;
     for (long p = 0; p < passes; p++) {
@@ -114,6 +124,9 @@ int cmd_bench(int argc, char **argv)
                 std::printf("%-16s %12.1f %10.2f %14s %12s\n", n.c_str(), m, m / y, "-", "-");
         }
     }
+    if (std::getenv("OM_BENCH_MIN"))
+        for (const auto &n : names)
+            std::printf("min %s %.1f\n", n.c_str(), *std::min_element(t[n].begin(), t[n].end()));
     for (const auto &n : names) std::printf("%s %.1f ns/update\n", n.c_str(), median(t[n]));
     return 0;
 }

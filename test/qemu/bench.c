@@ -14,6 +14,9 @@
 #include <stdint.h>
 #include <stdio.h>
 #include "bench_samples.h"
+/* the yardstick: the host's textbook 9D Mahony update (host/bench/mahony_textbook.c), with
+   the dt computation and sample unpacking a filter does, timed the same way */
+#include "bench/mahony_textbook.c"
 #if OM_BENCH_CGO
 #include "openmotion/om_cgo.h"
 #endif
@@ -78,6 +81,18 @@ static uint64_t run(upd_fn fn, void *f, const void *samples, size_t stride, unsi
     return total;
 }
 
+static om_status __attribute__((noinline)) mahony_update(void *p, const void *sp)
+{
+    static uint32_t t_prev;
+    const om_imu_sample *s = (const om_imu_sample *)sp;
+    float dt = t_prev != 0u ? (float)(s->t_us - t_prev) * 1e-6f : 0.0f;
+    t_prev = s->t_us;
+    om_mahony_textbook_update((om_mahony_textbook *)p, s->gyro_rad_s.x, s->gyro_rad_s.y, s->gyro_rad_s.z,
+                              s->acc_m_s2.x, s->acc_m_s2.y, s->acc_m_s2.z, s->mag_ut.x, s->mag_ut.y,
+                              s->mag_ut.z, dt);
+    return OM_OK;
+}
+
 static double g_insn_per_tick;
 static uint64_t g_base;
 
@@ -115,6 +130,12 @@ int main(void)
     g_base = run(empty_update, NULL, om_bench_samples, sizeof(om_imu_sample), OM_BENCH_N);
     printf("bench: %d samples, %s; %.2f insn per SysTick count\n", OM_BENCH_N, om_bench_source,
            g_insn_per_tick);
+    {
+        static om_mahony_textbook m;
+        om_mahony_textbook_init(&m, 0.5f, 0.0f);
+        report("mahony-textbook", run(mahony_update, &m, om_bench_samples, sizeof(om_imu_sample), OM_BENCH_N),
+               OM_BENCH_N);
+    }
 #if OM_BENCH_CGO
     BENCH_STD("cgo", cgo, CGO, om_bench_samples, om_imu_sample);
 #endif
