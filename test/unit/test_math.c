@@ -140,7 +140,11 @@ static void test_paper_attitude_matrix_equals_R(void)
     r = om_quat_to_mat(q);
     for (i = 0; i < 3; i++)
         for (j = 0; j < 3; j++) OM_CHECK_NEAR(a.m[i][j], r.m[i][j], 1e-5);
-    OM_CHECK_LE(ang(q, om_quat_from_paper(qb)), 1e-12);
+    {
+        /* a pure reordering: exact (om_quat_angle(q, q) itself is only ~1e-8 from 0) */
+        om_quat back = om_quat_from_paper(qb);
+        OM_CHECK(back.w == q.w && back.x == q.x && back.y == q.y && back.z == q.z);
+    }
 }
 
 static void test_frame_ned_enu_round_trip(void)

@@ -2,6 +2,10 @@
 # objects, the footprint report (make size) and the emulated runs (make test-qemu).
 #
 #   cortex-m4f     arm-none-eabi-gcc -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard
+#                  -ffp-contract=fast: a*b+c as one fused VFMA (one rounding, so never less
+#                  accurate), which is what GCC does by default in its GNU C modes and so what
+#                  most firmware builds get; -std=c99 alone turns it off. Not -ffast-math: no
+#                  reassociation, no finite-math assumptions (NaN checks stay valid).
 #   cortex-m0plus  arm-none-eabi-gcc -mcpu=cortex-m0plus -mthumb (no FPU: float is soft-float)
 #   rv32imac       riscv64-unknown-elf-gcc -march=rv32imac -mabi=ilp32 -ffreestanding: this
 #                  toolchain has no libc and no libm, so only the modules that do not include
@@ -13,7 +17,7 @@ ARM_CC := arm-none-eabi-gcc
 RV_CC := riscv64-unknown-elf-gcc
 CROSS_WARN := $(WARN_C)
 CROSS_COMMON := -Os -ffunction-sections -fdata-sections -fstack-usage -fcallgraph-info=su -Ilib/include -MMD -MP
-CROSS_M4F := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard
+CROSS_M4F := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard -ffp-contract=fast
 CROSS_M0P := -mcpu=cortex-m0plus -mthumb -mfloat-abi=soft
 CROSS_RV := -march=rv32imac -mabi=ilp32 -ffreestanding
 CROSS_DIR := build/cross
@@ -93,9 +97,9 @@ TEST_LOGS += $(CROSS_DIR)/check-symbols.log $(CROSS_DIR)/check-fixed-symbols.log
 QEMU_DIR := build/qemu
 QEMU_TESTS := $(wildcard test/unit/test_math.c test/unit/test_cgo.c test/unit/test_fix*.c test/unit/test_mekf.c \
                          test/unit/test_cgo_q31.c test/unit/test_calib_q31.c)
-QEMU_CF := -std=c99 -O2 -g -Ilib/include -Itest -Itest/qemu -I$(QEMU_DIR) -DOM_BARE_METAL=1 \
+QEMU_CF := -std=c99 -O2 -g -Ilib/include -Ihost -Itest -Itest/qemu -I$(QEMU_DIR) -DOM_BARE_METAL=1 \
            -ffunction-sections -fdata-sections -Wall -Wextra
-QEMU_FLAGS_an386 := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard
+QEMU_FLAGS_an386 := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard -ffp-contract=fast
 QEMU_FLAGS_an385 := -mcpu=cortex-m3 -mthumb -mfloat-abi=soft
 QEMU_LD := --specs=rdimon.specs -T test/qemu/mps2.ld -Wl,--gc-sections
 QEMU_BENCH_N ?= 3000
