@@ -233,7 +233,9 @@ static void fold(om_mekf *f, om_real dx[6])
 {
     om_quat d = om_q(OM_R(1.0), OM_R(0.5) * dx[0], OM_R(0.5) * dx[1], OM_R(0.5) * dx[2]);
     om_vec3 nb = om_v3(f->b.x + dx[3], f->b.y + dx[4], f->b.z + dx[5]);
-    om_quat nq = om_quat_normalize(om_quat_mul(f->q, d));
+    om_quat nq = om_quat_mul(f->q, d);
+    om_real in = OM_R(1.0) / om_sqrt(om_quat_dot(nq, nq)); /* |nq| = 0 or NaN: caught below */
+    nq = om_q(nq.w * in, nq.x * in, nq.y * in, nq.z * in);
     /* a NaN/Inf in any of the 7 makes their sum non-finite */
     if (om_isfinite(nq.w + nq.x + nq.y + nq.z + nb.x + nb.y + nb.z)) {
         f->q = nq;
