@@ -119,6 +119,9 @@ void RequestRef::update(double t, const Eigen::Vector3d &gyro, const Eigen::Vect
     double mnew = rho * m + dm * dt / memory_s;
     K = (rho * m * K + (dt / memory_s) * dK) / mnew;
     m = mnew;
+    since += dm * (dt / memory_s) / mnew;
+    if (since < solve_fraction) return;
+    since = 0;
     Eigen::Vector4d qn = top_eigenvector(K, nullptr);
     q = qn.dot(q) < 0 ? Eigen::Vector4d(-qn) : qn;
 }

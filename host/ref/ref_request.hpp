@@ -25,6 +25,9 @@ Eigen::Matrix4d davenport_k(const std::vector<Eigen::Vector3d> &b, const std::ve
 // 1 - w_mag); NED earth frame.
 struct RequestRef {
     double memory_s = 1.0, w_acc = 1.0, w_mag = 0.05;
+    // eigen-solve once the weight added since the last solve reaches this fraction of the
+    // memory (0: every step); in between q is propagated with the gyro only
+    double solve_fraction = 0, since = 0;
     Eigen::Matrix4d K = Eigen::Matrix4d::Zero();
     Eigen::Vector4d q = Eigen::Vector4d(1, 0, 0, 0);  // w, x, y, z; sensor-to-NED
     double m = 0;

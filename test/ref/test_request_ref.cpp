@@ -11,7 +11,9 @@
 // - REQUEST over 1e5 steps, float: B's rounding (~1e-7 per step) accumulates as a random walk
 //   over the memory (heading: memory_s / w_mag = 20 s = 2000 steps at 100 Hz): ~5e-6, times
 //   1/gap ~ 1 -> ~1e-5 rad; bound 5e-5 rad for the worst step. Double: 1e-10.
-//   Measured: 2.4e-6 rad (float), 5.7e-13 rad (double) over 1e5 steps.
+//   Measured: 2.4e-6 rad (float), 1.2e-13 rad (double) over 1e5 steps. Both solve at the default
+//   solve_fraction (C: QUEST, reference: Eigen) and propagate with the gyro in between; a
+//   reference solving at every step differs by 1e-3 rad, so the bound also pins the decimation.
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -110,6 +112,7 @@ void test_request_matches_k_form_reference_1e5_steps()
     rf.memory_s = static_cast<double>(c.memory_s);
     rf.w_acc = static_cast<double>(c.weight_acc);
     rf.w_mag = static_cast<double>(c.weight_mag);
+    rf.solve_fraction = static_cast<double>(c.solve_fraction);
     double worst = 0;
     for (const auto &s : so.samples) {
         OM_CHECK(om_request_update(&f, &s) >= OM_OK);

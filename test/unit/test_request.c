@@ -215,6 +215,7 @@ static void test_request_squaring_fallback_matches_newton(void)
     om_quat truth = om_quat_from_euler(OM_R(0.4), OM_R(-0.3), OM_R(2.0));
     unsigned r = 7u;
     int i;
+    c.solve_fraction = OM_R(0.0); /* a solve at every sample */
     OM_CHECK(om_request_init(&g, &c) == OM_OK);
     c.newton_max_iter = 1;
     OM_CHECK(om_request_init(&f, &c) == OM_OK);
@@ -227,7 +228,7 @@ static void test_request_squaring_fallback_matches_newton(void)
         OM_CHECK(om_request_update(&g, &s) >= OM_OK);
         OM_CHECK_LE(ang(om_request_get_quat(&f), om_request_get_quat(&g)), QTOL);
     }
-    OM_CHECK(om_request_get_stats(&f)->fallbacks > 100u);
+    OM_CHECK(om_request_get_stats(&f)->fallbacks > 250u);
     OM_CHECK(om_request_get_stats(&g)->fallbacks == 0u);
     OM_CHECK_LE(ang(om_request_get_quat(&f), truth), 0.05);
 }

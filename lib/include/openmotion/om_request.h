@@ -64,14 +64,15 @@ typedef struct om_request_config {
     om_real solve_fraction;    /**< QUEST solve once the observation weight added since the last
                                     solve reaches this fraction of the memory, [0, 1]; in between
                                     the estimate is the last solution propagated with the gyro
-                                    (0 = every sample) (default 0) */
+                                    (0 = every sample) (default 0.02: every 6th sample at
+                                    285 Hz, every 3rd at 100 Hz) */
 } om_request_config;
 
 #define OM_REQUEST_CONFIG_DEFAULT                                                          \
     {                                                                                      \
         OM_FRAME_NED, 1, OM_R(1.0), OM_R(1.0), OM_R(0.05), OM_R(5.0), OM_R(3.0), OM_R(1.0), \
             OM_R(0.15), OM_R(0.14), OM_R(20.0), 1, OM_R(0.035), OM_R(0.25), OM_R(0.5),     \
-            OM_R(2.0), OM_R(0.1), OM_R(0.25), 8, OM_R(0.0)                                 \
+            OM_R(2.0), OM_R(0.1), OM_R(0.25), 8, OM_R(0.02)                                \
     }
 
 /** Counters since init (monotonic, saturating). */
