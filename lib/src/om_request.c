@@ -134,7 +134,7 @@ void om_request_k_from_b(const om_mat3 *b, om_real k[4][4]) { k_from_b(b, k); }
  * steps (eigenvalue ratio r -> r^1024), after which M is the projector onto the top
  * eigenvector(s), trace 1, and tr(K M) is K's largest eigenvalue (NaN or 0 when M vanishes
  * or is not finite). */
-static om_real top_lambda(const om_mat3 *b)
+static OM_NOINLINE om_real top_lambda(const om_mat3 *b)
 {
     om_real m[4][4], t[4][4];
     om_real tr = OM_R(0.0);
@@ -401,6 +401,20 @@ static void count(uint32_t *c)
     }
 }
 
+/* B <- k R(dq)^T B in place, column by column: column j of B is a sum of sensor vectors
+ * (each paired with earth axis j), and each is seen in the new sensor frame as R(dq)^T b */
+static OM_NOINLINE void rotate_scale_b(om_mat3 *b, om_quat dq, om_real k)
+{
+    om_mat3 rd = mat_of_unit(dq); /* |dq| = 1 to rounding by construction */
+    int i, j;
+    for (j = 0; j < 3; j++) {
+        om_real x = b->m[0][j], y = b->m[1][j], z = b->m[2][j];
+        for (i = 0; i < 3; i++) {
+            b->m[i][j] = k * (rd.m[0][i] * x + rd.m[1][i] * y + rd.m[2][i] * z);
+        }
+    }
+}
+
 /* the sample-period-dependent coefficients, recomputed only when the period changes */
 static void period_coefficients(om_request *f, uint32_t dus, om_real dt)
 {
@@ -485,10 +499,10 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
     om_real dt = OM_R(0.0), an = OM_R(0.0), mn2, mn = OM_R(0.0), ne = OM_R(0.0);
     om_real w_mag, dm, hw, mnew, ka, kb;
     om_vec3 acc_down = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0)), w, down_est, down_b, cn, cd;
-    om_mat3 rq, rd;
+    om_mat3 rq;
     om_quat dq;
     uint32_t dus = 0u, flags = 0u;
-    int acc_valid = 0, acc_ok = 0, mag_ok = 0, partial = 0, heading_added = 0, i, j;
+    int acc_valid = 0, acc_ok = 0, mag_ok = 0, partial = 0, heading_added = 0;
 
     if (f == NULL || s == NULL) {
         return OM_E_ARG;
@@ -688,14 +702,7 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
     kb = OM_R(1.0) / mnew;
     ka = f->k_rho * f->m * kb;
     kb *= f->k_new;
-    rd = mat_of_unit(dq); /* |dq| = 1 to rounding by construction */
-    for (j = 0; j < 3; j++) {
-        /* column j of B is a sum of sensor vectors (paired with earth axis j): rotate it */
-        om_real x = f->b.m[0][j], y = f->b.m[1][j], z = f->b.m[2][j];
-        for (i = 0; i < 3; i++) {
-            f->b.m[i][j] = ka * (rd.m[0][i] * x + rd.m[1][i] * y + rd.m[2][i] * z);
-        }
-    }
+    rotate_scale_b(&f->b, dq, ka);
     f->b.m[0][0] += kb * cn.x; f->b.m[1][0] += kb * cn.y; f->b.m[2][0] += kb * cn.z;
     f->b.m[0][2] += kb * cd.x; f->b.m[1][2] += kb * cd.y; f->b.m[2][2] += kb * cd.z;
     f->m = mnew;
