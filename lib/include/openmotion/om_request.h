@@ -8,7 +8,7 @@
  * rotation (K <- Phi K Phi^T, paper's REQUEST step), then fading-memory blending with new
  * observations, K <- (rho m K + dK) / (rho m + dm), and the optimal quaternion as the
  * eigenvector of K's largest eigenvalue found as QUEST does (Newton-Raphson on the
- * characteristic polynomial, capped, with a Jacobi eigen-solver as fallback, and Shuster's
+ * characteristic polynomial, capped, with a repeated-squaring power method as fallback, and Shuster's
  * sequential rotations near 180 deg).
  *
  * Observations: gravity from the accelerometer, and the magnetometer's component
@@ -33,7 +33,7 @@ extern "C" {
 #define OM_REQUEST_REJECT_GYRO 0x10u  /**< gyro not finite: sample rejected */
 #define OM_REQUEST_BAD_DT 0x20u       /**< dt <= 0 or > max_dt_s: no propagation */
 #define OM_REQUEST_AT_REST 0x40u      /**< rest detected (bias learning active) */
-#define OM_REQUEST_FALLBACK 0x80u     /**< eigen-solver fell back to Jacobi */
+#define OM_REQUEST_FALLBACK 0x80u     /**< Newton did not converge: lambda from the squaring fallback */
 
 typedef struct om_request_config {
     om_frame frame;            /**< earth frame of get_quat/set_quat (default NED) */
@@ -83,7 +83,7 @@ typedef struct om_request_stats {
     uint32_t acc_gated;
     uint32_t mag_rejected;
     uint32_t mag_gated;
-    uint32_t fallbacks;         /**< Jacobi fallback used */
+    uint32_t fallbacks;         /**< squaring fallback used */
     uint32_t rotations;         /**< Shuster sequential rotation: changes of the turned frame */
 } om_request_stats;
 
