@@ -152,6 +152,8 @@ bool mekf_vs_pcrb_runs(const std::vector<om::sim::Output> &runs, const PcrbModel
         fc.p0_att_rad = om_real(m.p0_att_rad);
         fc.p0_bias_rad_s = om_real(m.p0_bias_rad_s);
         fc.max_dt_s = om_real(1.0);
+        fc.mag_vector = m.full_mag ? 1 : 0;
+        fc.obs.field_tau_s = om_real(1e9); /* known field: no learning drift */
         om_mekf f;
         if (om_mekf_init(&f, &fc) != OM_OK) {
             err = "pcrb: MEKF configuration refused";
@@ -160,7 +162,9 @@ bool mekf_vs_pcrb_runs(const std::vector<om::sim::Output> &runs, const PcrbModel
         // start from the truth perturbed by the prior (fixed draw per run: 1 sigma on each axis)
         double a = m.p0_att_rad;
         om_quat q0 = om_quat_mul(o.truth_ned[0], om_quat_from_rotvec(om_v3(om_real(a), om_real(-a), om_real(a))));
-        if (om_mekf_set_quat(&f, q0) != OM_OK) {
+        /* the simulation's field is known (as the paper's reference vectors are) */
+        if (om_mekf_set_field(&f, om_real(o.spec.field_ut), om_real(o.spec.dip_deg * M_PI / 180.0)) != OM_OK ||
+            om_mekf_set_quat(&f, q0) != OM_OK) {
             err = "pcrb: bad initial attitude";
             return false;
         }
@@ -185,7 +189,9 @@ bool mekf_vs_pcrb_runs(const std::vector<om::sim::Output> &runs, const PcrbModel
     out.mekf_rms_rad = std::sqrt(se_f / double(cnt));
     out.pcrb_rms_rad = std::sqrt(se_b / double(cnt));
     out.pcrb_full_rms_rad = std::sqrt(se_full / double(cnt));
-    out.ratio = out.mekf_rms_rad / out.pcrb_rms_rad;
+    /* the MEKF ran with the magnetometer model of m (heading-only or vector): compare it
+       with the bound of the same information */
+    out.ratio = out.mekf_rms_rad / (m.full_mag ? out.pcrb_full_rms_rad : out.pcrb_rms_rad);
     return true;
 }
 

@@ -38,8 +38,14 @@ bool pcrb(const om::sim::Output &truth, const PcrbModel &m, std::vector<double> 
 // Monte-Carlo check used by tests and `openmotion mc`: runs the MEKF (paper configuration:
 // raw accelerometer, no gates/rest updates, noise figures from `m`) on `runs` simulations
 // of `cfg` (seeds cfg.seed, cfg.seed+1, ...), and compares its RMS attitude error over the
-// second half of each run (steady state) with the heading-information PCRB over the same
-// samples. ratio = mekf_rms / pcrb_rms (1.0 = efficient).
+// second half of each run (steady state) with the PCRB over the same samples. With
+// m.full_mag the MEKF uses its vector magnetometer model (mag_vector) and the simulation's
+// known field, and ratio = mekf_rms / pcrb_full_rms (the bound of the raw sensors; 1.0 =
+// efficient); otherwise the heading-only MEKF and ratio = mekf_rms / pcrb_rms, where the
+// heading-information model is NOT a bound: it treats the levelled heading as a measurement
+// independent of tilt, i.e. it claims information about rotations about the field that a
+// magnetometer does not have (its information d d^T |B_h|^2/s^2 exceeds the field's
+// (I - b b^T) |B|^2/s^2 along b).
 struct PcrbCheck {
     double mekf_rms_rad = 0, pcrb_rms_rad = 0, pcrb_full_rms_rad = 0, ratio = 0;
     int runs = 0;

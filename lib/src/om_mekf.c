@@ -269,7 +269,7 @@ static int cfg_ok(const om_mekf_config *c)
         !nneg(c->nis_mag) || !nneg(c->acc_tau_s) || !posf(c->p0_att_rad) || !posf(c->p0_bias_rad_s) ||
         !posf(c->max_dt_s) || !nneg(c->mag_holdoff_s) || !nneg(c->field_relearn_s) || !nneg(c->rest_gyro_rad_s) ||
         !posf(c->rest_acc_m_s2) || !posf(c->rest_time_s) || !posf(c->relevel_rad) || !(c->relevel_rad <= OM_PI) ||
-        !posf(c->relevel_time_s)) {
+        !posf(c->relevel_time_s) || (c->mag_vector != 0 && c->mag_vector != 1)) {
         return 0;
     }
     /* variances must be representable above the floors */
@@ -343,6 +343,18 @@ om_status om_mekf_set_cov(om_mekf *f, om_real att_std_rad, om_real bias_std_rad_
         PE(f->P, i, i) = i < 3 ? att_std_rad * att_std_rad : bias_std_rad_s * bias_std_rad_s;
     }
     (void)condition(f->P);
+    return OM_OK;
+}
+
+om_status om_mekf_set_field(om_mekf *f, om_real norm_ut, om_real dip_rad)
+{
+    if (f == NULL || !(norm_ut > OM_R(0.0)) || !(norm_ut < OM_R(1e4)) || !(om_fabs(dip_rad) < OM_R(1.5707963))) {
+        return OM_E_ARG; /* NaN fails every comparison */
+    }
+    f->field.norm_ut = norm_ut;
+    f->field.dip_rad = dip_rad;
+    f->field.age_s = f->cfg->obs.field_tau_s; /* a full time constant: learning is slow */
+    f->field.dist_s = OM_R(0.0);
     return OM_OK;
 }
 
@@ -573,6 +585,34 @@ static om_quat yaw_turn(om_quat q, om_real y)
     return om_quat_normalize(om_quat_mul(om_q(om_cos(OM_R(0.5) * y), OM_R(0.0), OM_R(0.0), om_sin(OM_R(0.5) * y)), q));
 }
 
+/* cfg->mag_vector: the field direction as a vector observation (Markley 2003 with vector
+ * measurements). Measured u = R^T b + noise, b the learned unit field in NED; for a body-
+ * frame error u = bhat - dtheta x bhat = bhat + [bhat x] dtheta, so H = [bhat x]. Its three
+ * rows are dependent (rank 2), but u's three components carry independent noise of variance
+ * var(u) = (sigma_mag/|m|)^2, so three sequential scalar updates give exactly the batch
+ * information H^T H / var = (I - bhat bhat^T) / var: none about rotations about the field.
+ * One linearisation point per sample: innovation u_j - bhat_j - h_j . dx (dx holds this
+ * sample's accelerometer correction). */
+static int mag_vector_update(om_mekf *f, const om_attobs_vec *mv, uint32_t *fl, om_real dx[6])
+{
+    om_vec3 bh = om_quat_rotate_inv(f->q, om_attobs_mag_ref(&f->field));
+    const om_real u[3] = {mv->u.x, mv->u.y, mv->u.z}, b[3] = {bh.x, bh.y, bh.z};
+    int j;
+    for (j = 0; j < 3; j++) {
+        om_vec3 h = j == 0 ? om_v3(OM_R(0.0), -bh.z, bh.y)
+                           : (j == 1 ? om_v3(bh.z, OM_R(0.0), -bh.x) : om_v3(-bh.y, bh.x, OM_R(0.0)));
+        om_real y;
+        y = u[j] - b[j] - om_v3_dot(h, om_v3(dx[0], dx[1], dx[2]));
+        if (!scalar_update(f->P, 0, h, mv->var, y, NULL, dx)) {
+            cov_reset(f);
+            clear(dx);
+            return 0;
+        }
+    }
+    *fl |= OM_MEKF_MAG_USED;
+    return 1;
+}
+
 NOINL static int mag_update(om_mekf *f, om_vec3 mag, uint32_t *fl, om_real dx[6])
 {
     om_attobs_vec mv;
@@ -617,6 +657,9 @@ NOINL static int mag_update(om_mekf *f, om_vec3 mag, uint32_t *fl, om_real dx[6]
         f->state |= ST_HEAD;
         *fl |= OM_MEKF_MAG_USED;
         return 0;
+    }
+    if (f->cfg->mag_vector) {
+        return mag_vector_update(f, &mv, fl, dx);
     }
     /* the heading predicted after this step's accelerometer correction (not folded yet):
      * same linearisation point for every scalar of the sample */

@@ -117,6 +117,13 @@ typedef struct om_mekf_config {
     om_real rest_time_s;       /**< rest: both hold for this long, s (> 0) */
     om_real relevel_rad;       /**< large-error re-initialisation threshold, rad (0, pi] */
     om_real relevel_time_s;    /**< ... persisting this long, s (> 0) */
+    int mag_vector;            /**< 0 (default): the magnetometer corrects heading only;
+                                    1: the field DIRECTION as a 3-vector observation (Markley's
+                                    MEKF with vector measurements): it also carries tilt
+                                    information, which makes it optimal for an undisturbed,
+                                    well-calibrated field (the PCRB experiment) but lets a
+                                    disturbed field tilt the estimate, so it is not the
+                                    default. The gates apply; no heading NIS test. */
 } om_mekf_config;
 
 /** Defaults tuned once for a consumer MEMS IMU (the BROAD trials, 286 Hz); the noise
@@ -132,7 +139,7 @@ typedef struct om_mekf_config {
         OM_FRAME_NED, 1, OM_R(2e-4), OM_R(3e-5), OM_R(0.005), OM_MEKF_OBS_DEFAULT, OM_R(2.5), \
             OM_CHI2_2DOF_999, OM_CHI2_1DOF_999, OM_R(0.2), OM_R(0.01), OM_R(0.5),         \
             OM_R(0.2), OM_R(0.0), OM_R(0.035), OM_R(0.5), OM_R(1.5), OM_R(0.7854),         \
-            OM_R(0.5)                                                                     \
+            OM_R(0.5), 0                                                                  \
     }
 
 /** Per-reading rejection counters (saturating at 65535), since init. */
@@ -182,6 +189,12 @@ om_status om_mekf_set_quat(om_mekf *f, om_quat q) OM_WARN_UNUSED;
 om_status om_mekf_set_cov(om_mekf *f, om_real att_std_rad, om_real bias_std_rad_s) OM_WARN_UNUSED;
 /** Caller-given gyro bias, rad/s. @return OM_OK or OM_E_ARG. */
 om_status om_mekf_set_bias(om_mekf *f, om_vec3 bias_rad_s) OM_WARN_UNUSED;
+/** Known earth field (magnitude uT > 0, dip rad in (-pi/2, pi/2), > 0 pointing down) instead
+ *  of the one learned from the first readings; learning then refines it with
+ *  cfg->obs.field_tau_s (a very long time constant keeps it fixed). For a surveyed site, or
+ *  the vector magnetometer model (mag_vector), whose tilt information is only as good as the
+ *  reference dip. @return OM_OK, OM_E_ARG for NULL or values out of range. */
+om_status om_mekf_set_field(om_mekf *f, om_real norm_ut, om_real dip_rad) OM_WARN_UNUSED;
 /** One sample. A gyro reading that is not finite or exceeds 1000 rad/s on an axis refuses
  *  the whole sample. @return OM_OK, OM_PARTIAL (a reading rejected or gated: see flags),
  *  OM_E_INPUT (whole sample refused: bad dt or non-finite gyro; state untouched),
