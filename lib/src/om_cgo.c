@@ -262,7 +262,6 @@ static OM_NOINLINE om_status step(om_cgo *restrict f, const om_imu_sample *restr
     om_real hx = OM_R(0.0), hy = OM_R(0.0), hz = OM_R(0.0), h;
     om_real ix = OM_R(0.0), iy = OM_R(0.0), iz = OM_R(0.0);
     int integ = 0; /* the bias integrator has an input (ix, iy, iz) */
-    om_real ecx = OM_R(0.0), ecy = OM_R(0.0), ecz = OM_R(0.0);
     om_real acc_n2 = OM_R(-1.0); /* |a|^2 of a used accelerometer reading, -1: none */
     int acc_used = 0;
     uint32_t has;
@@ -401,8 +400,6 @@ static OM_NOINLINE om_status step(om_cgo *restrict f, const om_imu_sample *restr
                 unit_error(&ex, &ey, e2); /* more than 90 deg off, or saturated */
             }
             k = kp_a * c->k_acc;
-            ecx = k * ex;
-            ecy = k * ey;
             hx = (k * h) * ex;
             hy = (k * h) * ey;
             /* R^T e_earth = ex r1 + ey r2 (sensor frame) */
@@ -434,8 +431,11 @@ static OM_NOINLINE om_status step(om_cgo *restrict f, const om_imu_sample *restr
            refuses a zero reading (0 > 0), NaN (comparisons fail) and infinity (h2 is then
            inf or NaN, and inf > inf fails); not_used() tells bad from gated */
         int ok = h2 > OM_R(1e-6) * (h2 + md * md);
-        om_real mh = OM_R(0.0);
+        om_real mh = OM_R(0.0), ih2 = OM_R(0.0);
         if (ok) {
+            /* sqrt(h2) and 1/h2 side by side: -m_e/|m_h| = -m_e |m_h| / h2 without a
+               division waiting for the square root (the longest dependency of the update) */
+            ih2 = OM_R(1.0) / h2;
             mh = om_sqrt(h2);
             if (!(mode & M_CONV)) {
                 if (mode & M_MAGREF) {
@@ -450,13 +450,12 @@ static OM_NOINLINE om_status step(om_cgo *restrict f, const om_imu_sample *restr
             }
         }
         if (ok) {
-            om_real sn = -me / mh; /* sin(heading error) */
+            om_real sn = (-me * ih2) * mh; /* sin(heading error) = -m_e/|m_h| */
             om_real k;
             if (mn < OM_R(0.0)) {
                 sn = me > OM_R(0.0) ? OM_R(-1.0) : OM_R(1.0); /* beyond 90 deg: saturated */
             }
             k = kp_m * c->k_mag;
-            ecz = k * sn;
             hz = (k * h) * sn;
             if (mode & M_MAGCONV) {
                 /* heading converged (1 deg), judged only once the vertical is right */
@@ -568,12 +567,12 @@ static OM_NOINLINE om_status step(om_cgo *restrict f, const om_imu_sample *restr
         }
     }
     {
-        /* the correction rotated the estimated earth frame by w = ecorr dt: rotate the stored
-           low-passed specific force A = (acc_n, acc_e, -g) with it (A += w x A), so that the
-           same tilt is not corrected twice */
+        /* the correction rotated the estimated earth frame by w dt = 2 h_e: rotate the stored
+           low-passed specific force A = (acc_n, acc_e, -g) with it (A += w dt x A), so that
+           the same tilt is not corrected twice */
         om_real an = f->acc_n, ae = f->acc_e;
-        f->acc_n = an - (g * ecy + ecz * ae) * dt;
-        f->acc_e = ae + (g * ecx + ecz * an) * dt;
+        f->acc_n = an - OM_R(2.0) * (g * hy + hz * ae);
+        f->acc_e = ae + OM_R(2.0) * (g * hx + hz * an);
     }
     if (has & OM_HAS_GYRO) {
         f->t_prev_us = s->t_us;
