@@ -128,7 +128,8 @@ bool mekf_vs_pcrb_runs(const std::vector<om::sim::Output> &runs, const PcrbModel
         std::vector<double> b, bf;
         PcrbModel mf = m;
         mf.full_mag = true;
-        if (!pcrb(o, m, b) || !pcrb(o, mf, bf)) {
+        /* with m.full_mag both bounds are the same computation: do it once */
+        if (!pcrb(o, m, b) || !(m.full_mag ? (bf = b, true) : pcrb(o, mf, bf))) {
             err = "pcrb: bad simulation output";
             return false;
         }
