@@ -131,6 +131,22 @@ def parse_map(path):
     return om, rt
 
 
+# OM_SIZE_SYMS=cgo,mekf (make size): also list the library symbols each image links, largest
+# first, to see where a module's flash goes
+SYMS = set(x for x in os.environ.get('OM_SIZE_SYMS', '').split(',') if x)
+
+
+def print_symbols(target, name, nm, elf):
+    rows = []
+    for l in run('%s -S --size-sort -r %s' % (nm, elf)).stdout.split('\n'):
+        p = l.split()
+        if len(p) == 4 and p[2] in 'TtRrDdBb' and p[3] != 'om_size_refs':
+            rows.append((int(p[1], 16), p[3]))
+    print('%s %s: %d symbols, %d bytes' % (target, name, len(rows), sum(r[0] for r in rows)))
+    for sz, sym in rows:
+        print('  %6d  %s' % (sz, sym))
+
+
 def measure(target, cc, objdir, modules, tmp):
     rows = []
     is_rv = 'riscv' in cc
@@ -168,6 +184,8 @@ def measure(target, cc, objdir, modules, tmp):
             print('size: %s %s: minimal image does not link:\n%s' % (target, name, r.stderr), file=sys.stderr)
             continue
         om, rt = parse_map(mp)
+        if name in SYMS:
+            print_symbols(target, name, nm, elf)
         upd = [f for f in funcs if f.endswith(UPDATE_SUFFIX)]
         stk = 0
         if upd:
