@@ -54,6 +54,15 @@ typedef float om_real;
 #define OM_NOINLINE
 #endif
 
+/* OM_SIZE_NOINLINE: a helper used several times on a hot path. Built for size (-Os, GCC and
+   clang define __OPTIMIZE_SIZE__) it stays one out-of-line copy; built for speed it is left
+   to the compiler, which inlines it. Same arithmetic either way. */
+#if defined(__OPTIMIZE_SIZE__) && (defined(__GNUC__) || defined(__clang__))
+#define OM_SIZE_NOINLINE __attribute__((noinline))
+#else
+#define OM_SIZE_NOINLINE
+#endif
+
 /* ---- status codes ------------------------------------------------------- */
 /** One status enum for the whole library: 0 is success, negative is an error,
  *  positive is success with a remark (part of the input was not used). */
