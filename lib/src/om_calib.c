@@ -105,9 +105,9 @@ om_status om_calib_apply(const om_calib *c, om_imu_sample *s)
 
 /* ---- dense helpers ---------------------------------------------------------- */
 
-om_status om_calib_spd_solve(int n, const om_real *A, const om_real *y, om_real *x)
+om_status om_calib_spd_solve_inplace(int n, om_real *A, const om_real *y, om_real *x)
 {
-    om_real L[OM_CALIB_NMAX * OM_CALIB_NMAX], z[OM_CALIB_NMAX], dmax = OM_R(0.0);
+    om_real dmax = OM_R(0.0);
     int i, j, k;
     if (!A || !y || !x || n < 1 || n > OM_CALIB_NMAX) return OM_E_ARG;
     for (i = 0; i < n; i++) {
@@ -116,46 +116,57 @@ om_status om_calib_spd_solve(int n, const om_real *A, const om_real *y, om_real 
         if (d > dmax) dmax = d;
     }
     if (!(dmax > OM_R(0.0))) return OM_E_NUMERIC;
+    /* Cholesky, row by row into A's lower triangle: A[i][j] (j <= i) is read once, just
+     * before L[i][j] replaces it, and every L it needs is already in place */
     for (i = 0; i < n; i++) {
         for (j = 0; j <= i; j++) {
             om_real s = A[i * n + j];
-            for (k = 0; k < j; k++) s -= L[i * n + k] * L[j * n + k];
+            for (k = 0; k < j; k++) s -= A[i * n + k] * A[j * n + k];
             if (i == j) {
                 /* pivot floor relative to the largest diagonal: a pivot this small means
                  * the direction is not determined at this precision */
                 if (!(s > dmax * OM_REAL_EPS * OM_R(16.0)) || !om_isfinite(s)) return OM_E_NUMERIC;
-                L[i * n + i] = om_sqrt(s);
+                A[i * n + i] = om_sqrt(s);
             } else {
-                L[i * n + j] = s / L[j * n + j];
+                A[i * n + j] = s / A[j * n + j];
             }
         }
     }
+    /* L z = y into x (x[i] written after y[i] is read: x may alias y), then L^T x = z in place */
     for (i = 0; i < n; i++) {
         om_real s = y[i];
-        for (k = 0; k < i; k++) s -= L[i * n + k] * z[k];
-        z[i] = s / L[i * n + i];
+        for (k = 0; k < i; k++) s -= A[i * n + k] * x[k];
+        x[i] = s / A[i * n + i];
     }
     for (i = n - 1; i >= 0; i--) {
-        om_real s = z[i];
-        for (k = i + 1; k < n; k++) s -= L[k * n + i] * x[k];
-        x[i] = s / L[i * n + i];
+        om_real s = x[i];
+        for (k = i + 1; k < n; k++) s -= A[k * n + i] * x[k];
+        x[i] = s / A[i * n + i];
     }
     for (i = 0; i < n; i++)
         if (!om_isfinite(x[i])) return OM_E_NUMERIC;
     return OM_OK;
 }
 
-om_status om_calib_sym_eig(int n, const om_real *A, om_real *eval, om_real *V)
+om_status om_calib_spd_solve(int n, const om_real *A, const om_real *y, om_real *x)
 {
-    om_real a[OM_CALIB_NMAX * OM_CALIB_NMAX], v[OM_CALIB_NMAX * OM_CALIB_NMAX];
+    om_real L[OM_CALIB_NMAX * OM_CALIB_NMAX];
+    int i;
+    if (!A || !y || !x || n < 1 || n > OM_CALIB_NMAX) return OM_E_ARG;
+    for (i = 0; i < n * n; i++) L[i] = A[i];
+    return om_calib_spd_solve_inplace(n, L, y, x);
+}
+
+om_status om_calib_sym_eig_inplace(int n, om_real *a, om_real *eval, om_real *v)
+{
     int i, j, p, q, sweep;
-    if (!A || !eval || n < 1 || n > OM_CALIB_NMAX) return OM_E_ARG;
+    if (!a || !eval || n < 1 || n > OM_CALIB_NMAX) return OM_E_ARG;
     for (i = 0; i < n * n; i++) {
-        if (!om_isfinite(A[i])) return OM_E_NUMERIC;
-        a[i] = A[i];
-        v[i] = OM_R(0.0);
+        if (!om_isfinite(a[i])) return OM_E_NUMERIC;
+        if (v) v[i] = OM_R(0.0);
     }
-    for (i = 0; i < n; i++) v[i * n + i] = OM_R(1.0);
+    if (v)
+        for (i = 0; i < n; i++) v[i * n + i] = OM_R(1.0);
     for (sweep = 0; sweep < 60; sweep++) {
         om_real off = OM_R(0.0), diag = OM_R(0.0);
         for (p = 0; p < n; p++) {
@@ -182,11 +193,12 @@ om_status om_calib_sym_eig(int n, const om_real *A, om_real *eval, om_real *V)
                     a[p * n + i] = c * api - s * aqi;
                     a[q * n + i] = s * api + c * aqi;
                 }
-                for (i = 0; i < n; i++) {
-                    om_real vip = v[i * n + p], viq = v[i * n + q];
-                    v[i * n + p] = c * vip - s * viq;
-                    v[i * n + q] = s * vip + c * viq;
-                }
+                if (v)
+                    for (i = 0; i < n; i++) {
+                        om_real vip = v[i * n + p], viq = v[i * n + q];
+                        v[i * n + p] = c * vip - s * viq;
+                        v[i * n + q] = s * vip + c * viq;
+                    }
             }
         }
         if (sweep == 59) return OM_E_NUMERIC;
@@ -201,16 +213,24 @@ om_status om_calib_sym_eig(int n, const om_real *A, om_real *eval, om_real *V)
             om_real t = eval[i];
             eval[i] = eval[m];
             eval[m] = t;
-            for (j = 0; j < n; j++) {
-                t = v[j * n + i];
-                v[j * n + i] = v[j * n + m];
-                v[j * n + m] = t;
-            }
+            if (v)
+                for (j = 0; j < n; j++) {
+                    t = v[j * n + i];
+                    v[j * n + i] = v[j * n + m];
+                    v[j * n + m] = t;
+                }
         }
     }
-    if (V)
-        for (i = 0; i < n * n; i++) V[i] = v[i];
     return OM_OK;
+}
+
+om_status om_calib_sym_eig(int n, const om_real *A, om_real *eval, om_real *V)
+{
+    om_real a[OM_CALIB_NMAX * OM_CALIB_NMAX];
+    int i;
+    if (!A || !eval || n < 1 || n > OM_CALIB_NMAX) return OM_E_ARG;
+    for (i = 0; i < n * n; i++) a[i] = A[i];
+    return om_calib_sym_eig_inplace(n, a, eval, V);
 }
 
 om_status om_calib_sym3_sqrt(const om_real *A, om_real *S, om_real *Sinv)
@@ -221,7 +241,7 @@ om_status om_calib_sym3_sqrt(const om_real *A, om_real *S, om_real *Sinv)
     if (!A) return OM_E_ARG;
     for (i = 0; i < 3; i++)
         for (j = 0; j < 3; j++) a[i * 3 + j] = OM_R(0.5) * (A[i * 3 + j] + A[j * 3 + i]);
-    st = om_calib_sym_eig(3, a, ev, V);
+    st = om_calib_sym_eig_inplace(3, a, ev, V);
     if (st != OM_OK) return st;
     if (!(ev[0] > ev[2] * OM_REAL_EPS * OM_R(16.0)) || !(ev[0] > OM_R(0.0))) return OM_E_NUMERIC;
     for (k = 0; k < 3; k++) {

@@ -83,10 +83,23 @@ om_status om_calib_apply(const om_calib *c, om_imu_sample *s) OM_WARN_UNUSED;
  *  @return OM_OK, OM_E_ARG (n out of range), OM_E_NUMERIC (not positive definite). */
 om_status om_calib_spd_solve(int n, const om_real *A, const om_real *y, om_real *x) OM_WARN_UNUSED;
 
+/** om_calib_spd_solve() without its n x n copy on the stack (same result, bit for bit):
+ *  A's lower triangle (diagonal included) is overwritten by the Cholesky factor L
+ *  (A = L L^T), its strict upper triangle is left as it was; x may alias y.
+ *  @return as om_calib_spd_solve() (after an error A's lower triangle is undefined). */
+om_status om_calib_spd_solve_inplace(int n, om_real *A, const om_real *y, om_real *x) OM_WARN_UNUSED;
+
 /** Eigenvalues (ascending) and optionally eigenvectors (columns of V, row-major n x n) of a
- *  symmetric n x n matrix, cyclic Jacobi with a bounded number of sweeps.
+ *  symmetric n x n matrix, cyclic Jacobi with a bounded number of sweeps. V is used as the
+ *  rotation accumulator (not a stack copy), so after an error its content is undefined.
  *  @return OM_OK, OM_E_ARG, OM_E_NUMERIC (non-finite input or no convergence). */
 om_status om_calib_sym_eig(int n, const om_real *A, om_real *eval, om_real *V) OM_WARN_UNUSED;
+
+/** om_calib_sym_eig() without its n x n copy on the stack (same result, bit for bit): the
+ *  Jacobi rotations are applied to A itself, which is destroyed (its diagonal ends up
+ *  holding the unsorted eigenvalues). V may be NULL: eigenvalues only, and no work is spent
+ *  on the eigenvectors. @return as om_calib_sym_eig(). */
+om_status om_calib_sym_eig_inplace(int n, om_real *A, om_real *eval, om_real *V) OM_WARN_UNUSED;
 
 /** Symmetric positive-definite square root and its inverse of a 3x3 symmetric matrix
  *  (9 values row-major, e.g. &K[0][0]; either output may be NULL).
