@@ -265,30 +265,82 @@ static om_quat frame_turn(om_quat q, om_frame frame)
 om_quat om_quat_from_ned(om_quat q_ned, om_frame frame) { return frame_turn(q_ned, frame); }
 om_quat om_quat_to_ned(om_quat q_frame, om_frame frame) { return frame_turn(q_frame, frame); }
 
+/* (cos(t/2), sin(t/2)) of the angle t = atan2(y, x), without trigonometry: the half angle
+   bisects (1, 0) and (x, y)/r, r = |(x, y)|, so it points along (r + x, y); for x < 0 that
+   sum cancels, and the same direction is (|y|, (r - x) sgn y) (the two differ by the factor
+   (r - x)/|y| > 0). (0, 0) gives (1, 0): angle 0, as atan2(0, 0). */
+static void half_angle(om_real x, om_real y, om_real *c, om_real *s)
+{
+    om_real r = om_sqrt(x * x + y * y), u, v, n;
+    if (x >= OM_R(0.0)) {
+        u = r + x;
+        v = y;
+    } else {
+        u = om_fabs(y);
+        v = y < OM_R(0.0) ? x - r : r - x;
+    }
+    n = om_sqrt(u * u + v * v);
+    if (!(n > OM_R(0.0))) {
+        *c = OM_R(1.0);
+        *s = OM_R(0.0);
+        return;
+    }
+    *c = u / n;
+    *s = v / n;
+}
+
 om_status om_quat_from_acc_mag(om_vec3 acc_m_s2, const om_vec3 *mag, om_quat *q_ned)
 {
-    om_vec3 down, east, north;
-    om_mat3 r;
+    /* ZYX: R = Rz(yaw) Ry(pitch) Rx(roll), so down in the sensor frame is
+       d = -a/|a| = (-sin p, sin r cos p, cos r cos p): roll = atan2(d_y, d_z),
+       pitch = atan2(-d_x, rho), rho = |(d_y, d_z)| = cos p. The magnetometer levelled by
+       Ry Rx has horizontal part (m_n, m_e), and yaw = atan2(-m_e, m_n) zeroes its east
+       component: TRIAD with gravity as the trusted vector, built from half angles (no
+       rotation matrix, no atan2). At the pole (rho = 0) roll is 0, as atan2(0, 0). */
+    om_real n2, k, dx, dy, dz, rho, cr = OM_R(1.0), sr = OM_R(0.0);
+    om_real hrc, hrs, hpc, hps, hyc = OM_R(1.0), hys = OM_R(0.0);
+    om_status st = OM_OK;
+    om_quat q;
     if (q_ned == NULL) {
         return OM_E_ARG;
     }
-    if (om_v3_normalize(om_v3_scale(acc_m_s2, OM_R(-1.0)), OM_R(0.0), &down) != OM_OK) {
-        return OM_E_DEGENERATE;
+    n2 = om_v3_dot(acc_m_s2, acc_m_s2);
+    if (!(n2 > OM_R(0.0)) || !om_isfinite(n2)) {
+        return OM_E_DEGENERATE; /* zero, NaN, infinite (or overflowing) */
     }
-    if (mag == NULL || om_v3_normalize(om_v3_cross(down, *mag), OM_R(1e-3) * om_v3_norm(*mag), &east) != OM_OK) {
-        /* no usable heading reference: tilt only, yaw = 0 (ZYX roll/pitch from down) */
-        om_real roll = om_atan2(down.y, down.z);
-        om_real pitch = om_atan2(-down.x, om_sqrt(down.y * down.y + down.z * down.z));
-        *q_ned = om_quat_from_euler(roll, pitch, OM_R(0.0));
-        return mag == NULL ? OM_OK : OM_PARTIAL;
+    k = OM_R(-1.0) / om_sqrt(n2);
+    dx = acc_m_s2.x * k;
+    dy = acc_m_s2.y * k;
+    dz = acc_m_s2.z * k;
+    rho = om_sqrt(dy * dy + dz * dz);
+    if (rho > OM_R(0.0)) {
+        cr = dz / rho;
+        sr = dy / rho;
     }
-    north = om_v3_cross(east, down);
-    /* rows of R (sensor-to-NED) are the earth axes expressed in the sensor frame */
-    r.m[0][0] = north.x; r.m[0][1] = north.y; r.m[0][2] = north.z;
-    r.m[1][0] = east.x;  r.m[1][1] = east.y;  r.m[1][2] = east.z;
-    r.m[2][0] = down.x;  r.m[2][1] = down.y;  r.m[2][2] = down.z;
-    *q_ned = om_quat_from_mat(&r);
-    return OM_OK;
+    half_angle(dz, dy, &hrc, &hrs);
+    half_angle(rho, -dx, &hpc, &hps);
+    if (mag != NULL) {
+        om_real mx = mag->x, my = mag->y, mz = mag->z;
+        om_real mn = rho * mx - dx * (sr * my + cr * mz);
+        om_real me = cr * my - sr * mz;
+        om_real h2 = mn * mn + me * me, m2 = mx * mx + my * my + mz * mz;
+        /* |(m_n, m_e)| = |d x m|: below 1e-3 |m| the field is (nearly) vertical, no heading */
+        if (h2 > OM_R(1e-6) * m2 && om_isfinite(m2)) {
+            half_angle(mn, -me, &hyc, &hys);
+        } else {
+            st = OM_PARTIAL;
+        }
+    }
+    /* q = (hyc, 0, 0, hys) (x) (hpc, 0, hps, 0) (x) (hrc, hrs, 0, 0) */
+    {
+        om_real pw = hpc * hrc, px = hpc * hrs, py = hps * hrc, pz = -hps * hrs;
+        q.w = hyc * pw - hys * pz;
+        q.x = hyc * px - hys * py;
+        q.y = hyc * py + hys * px;
+        q.z = hyc * pz + hys * pw;
+    }
+    *q_ned = om_quat_canonical(q);
+    return st;
 }
 
 void om_quat_to_paper(om_quat q, om_real qbar[4])

@@ -181,6 +181,61 @@ static void test_acc_mag_attitude_known_values(void)
     OM_CHECK(om_quat_from_acc_mag(a, &a, &q) == OM_PARTIAL);
 }
 
+/* one attitude through om_quat_from_acc_mag: the readings it would give, back to the attitude */
+static void check_acc_mag_round_trip(om_quat truth)
+{
+    const om_vec3 m = om_v3(OM_R(19.0), OM_R(0.0), OM_R(45.0)); /* NED field, dip 67 deg */
+    om_vec3 a = om_quat_rotate_inv(truth, om_v3(OM_R(0.0), OM_R(0.0), OM_R(-9.81)));
+    om_vec3 ms = om_quat_rotate_inv(truth, m), d;
+    om_quat q;
+    om_mat3 r;
+    OM_CHECK(om_quat_from_acc_mag(a, &ms, &q) == OM_OK);
+    OM_CHECK_LE(ang(q, truth), ANG_TOL);
+    OM_CHECK(q.w >= OM_R(0.0)); /* canonical sign, as om_quat_from_mat */
+    /* acc only: the same down (exactly the accelerometer's), ZYX yaw 0 (R21 = cos p sin y = 0,
+       R11 = cos p cos y >= 0) */
+    OM_CHECK(om_quat_from_acc_mag(a, NULL, &q) == OM_OK);
+    d = om_quat_rotate_inv(q, om_v3(OM_R(0.0), OM_R(0.0), OM_R(1.0)));
+    OM_CHECK_LE(om_v3_norm(om_v3_sub(d, om_v3_scale(a, OM_R(-1.0) / om_v3_norm(a)))), 1e-5);
+    r = om_quat_to_mat(q);
+    OM_CHECK_LE(om_fabs(r.m[1][0]), 1e-5);
+    OM_CHECK(r.m[0][0] >= OM_R(-1e-6));
+}
+
+/* the whole sphere and the singular corners of the half-angle construction: roll 180 deg
+   (and just short of it), pitch +-90 deg (gimbal lock: roll and yaw share one axis), yaw
+   180 deg; the truth is compared as a rotation, never component-wise */
+static void test_acc_mag_attitude_whole_sphere_and_corners(void)
+{
+    static const double corners[][3] = {
+        {3.14159265358979, 0.0, 0.0}, {3.14149265358979, 0.0, 0.0}, {-3.14149265358979, 0.3, 0.0},
+        {0.0, 1.5707963267949, 0.0}, {0.0, -1.5707963267949, 0.0}, {0.7, 1.5707963267949, 0.0},
+        {0.0, 0.0, 3.14159265358979}, {0.0, 0.0, -3.14149265358979}, {3.14159265358979, 0.0, 3.14159265358979},
+        {1.0, -0.5, 3.14159265358979}, {0.0, 1.5706963267949, 2.0}, {-2.0, 0.0, 0.0}};
+    unsigned s = 777u;
+    int i;
+    for (i = 0; i < (int)(sizeof corners / sizeof corners[0]); i++) {
+        check_acc_mag_round_trip(om_quat_from_euler((om_real)corners[i][0], (om_real)corners[i][1],
+                                                    (om_real)corners[i][2]));
+    }
+    for (i = 0; i < 2000; i++) {
+        om_quat q;
+        s = s * 1103515245u + 12345u; q.w = (om_real)((int)(s >> 8) % 2001 - 1000);
+        s = s * 1103515245u + 12345u; q.x = (om_real)((int)(s >> 8) % 2001 - 1000);
+        s = s * 1103515245u + 12345u; q.y = (om_real)((int)(s >> 8) % 2001 - 1000);
+        s = s * 1103515245u + 12345u; q.z = (om_real)((int)(s >> 8) % 2001 - 1000);
+        check_acc_mag_round_trip(om_quat_normalize(q));
+    }
+    {
+        om_quat q;
+        om_vec3 a = om_v3(OM_R(0.0), OM_R(0.0), OM_R(-9.81)), bad = om_v3(OM_R(1.0), (om_real)NAN, OM_R(0.0));
+        OM_CHECK(om_quat_from_acc_mag(bad, NULL, &q) == OM_E_DEGENERATE);
+        OM_CHECK(om_quat_from_acc_mag(a, &bad, &q) == OM_PARTIAL); /* non-finite field: tilt only */
+        OM_CHECK_LE(ang(q, om_quat_identity()), ANG_TOL);
+        OM_CHECK(om_quat_from_acc_mag(a, NULL, NULL) == OM_E_ARG);
+    }
+}
+
 int main(void)
 {
     OM_RUN(test_quat_identity_rotates_nothing);
@@ -196,5 +251,6 @@ int main(void)
     OM_RUN(test_paper_attitude_matrix_equals_R);
     OM_RUN(test_frame_ned_enu_round_trip);
     OM_RUN(test_acc_mag_attitude_known_values);
+    OM_RUN(test_acc_mag_attitude_whole_sphere_and_corners);
     OM_TEST_END("test_math");
 }

@@ -157,7 +157,8 @@ om_quat om_quat_to_ned(om_quat q_frame, om_frame frame);
 /**
  * Attitude from one accelerometer (and optionally one magnetometer) reading, NED.
  * The accelerometer gives down = -a/|a|; with mag, east = down x m and north = east x down
- * (TRIAD with gravity as the trusted vector, so the magnetometer only sets heading).
+ * (TRIAD with gravity as the trusted vector, so the magnetometer only sets heading), computed
+ * as ZYX half angles: roll and pitch from down, yaw from the levelled field (no atan2).
  * @param acc_m_s2 specific force (any unit), @param mag  field or NULL for yaw = 0
  * @return OM_OK, OM_E_DEGENERATE for zero/non-finite acc, or mag parallel to gravity
  *         (then *q_ned is the acc-only attitude and OM_PARTIAL is returned).
