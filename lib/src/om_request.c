@@ -17,6 +17,7 @@
 
 #include "openmotion/om_math.h"
 
+#include <stddef.h>
 #include <string.h>
 
 #define NMAX_QUEST 16
@@ -322,29 +323,75 @@ static om_mat3 mat_of_unit(om_quat q)
     return r;
 }
 
+/* Size: the small vector helpers below are one out-of-line copy each in a -Os build
+ * (OM_SIZE_NOINLINE); -O2 inlines them. */
+
+/* om_clamp, one copy */
+static OM_SIZE_NOINLINE om_real clamp(om_real a, om_real lo, om_real hi) { return om_clamp(a, lo, hi); }
+
+/* y + a x */
+static om_vec3 axpy(om_vec3 y, om_real a, om_vec3 x)
+{
+    return om_v3(y.x + a * x.x, y.y + a * x.y, y.z + a * x.z);
+}
+
+/* x levelled against the unit vertical d: x - (x.d) d, and *xd = x.d */
+static om_vec3 level(om_vec3 x, om_vec3 d, om_real *xd)
+{
+    *xd = om_v3_dot(x, d);
+    return axpy(x, -*xd, d);
+}
+
+/* row i of a matrix (rows of the attitude matrix: the earth axes in the sensor frame) */
+static om_vec3 row(const om_mat3 *m, int i)
+{
+    return om_v3(m->m[i][0], m->m[i][1], m->m[i][2]);
+}
+
+/* m^T v */
+static om_vec3 mat_tvec(const om_mat3 *m, om_vec3 v)
+{
+    return axpy(axpy(om_v3_scale(row(m, 0), v.x), v.y, row(m, 1)), v.z, row(m, 2));
+}
+
+/* Ranges of the om_real members, one byte each: the member's offset and a code: bit 0 the
+ * lower bound 0 is exclusive (> 0, else >= 0), bits 1-2 the upper bound: none (+Inf passes),
+ * <= 1, <= 10, < 1e4. NaN fails every test. */
+#define CFG_R(member, code) {(uint8_t)offsetof(om_request_config, member), (uint8_t)(code)}
+static const uint8_t cfg_ranges[][2] = {
+    CFG_R(memory_s, 1 | 6),      CFG_R(weight_acc, 1 | 2),   CFG_R(weight_mag, 1 | 2),
+    CFG_R(init_s, 0),            CFG_R(acc_lp_tau_s, 0),     CFG_R(acc_gate_m_s2, 1),
+    CFG_R(mag_gate_rel, 1),      CFG_R(mag_dip_gate_rad, 1), CFG_R(field_tau_s, 1),
+    CFG_R(rest_gyro_rad_s, 1),   CFG_R(rest_acc_m_s2, 1),    CFG_R(rest_time_s, 0),
+    CFG_R(bias_tau_s, 1),        CFG_R(max_bias_rad_s, 0),   CFG_R(max_dt_s, 1 | 4),
+    CFG_R(solve_fraction, 0 | 2),
+};
+
 static int config_ok(const om_request_config *c)
 {
-    return (c->frame == OM_FRAME_NED || c->frame == OM_FRAME_ENU) && (c->use_mag == 0 || c->use_mag == 1) &&
-           c->memory_s > OM_R(0.0) && c->memory_s < OM_R(1e4) && c->weight_acc > OM_R(0.0) && c->weight_acc <= OM_R(1.0) &&
-           c->weight_mag > OM_R(0.0) && c->weight_mag <= OM_R(1.0) && c->acc_lp_tau_s >= OM_R(0.0) && c->init_s >= OM_R(0.0) && c->acc_gate_m_s2 > OM_R(0.0) &&
-           c->mag_gate_rel > OM_R(0.0) && c->mag_dip_gate_rad > OM_R(0.0) && c->field_tau_s > OM_R(0.0) &&
-           (c->estimate_bias == 0 || c->estimate_bias == 1) && c->rest_gyro_rad_s > OM_R(0.0) &&
-           c->rest_acc_m_s2 > OM_R(0.0) && c->rest_time_s >= OM_R(0.0) && c->bias_tau_s > OM_R(0.0) &&
-           c->max_bias_rad_s >= OM_R(0.0) && c->max_dt_s > OM_R(0.0) && c->max_dt_s <= OM_R(10.0) &&
-           c->newton_max_iter >= 1 && c->newton_max_iter <= 100 && c->solve_fraction >= OM_R(0.0) &&
-           c->solve_fraction <= OM_R(1.0);
+    unsigned k;
+    if ((unsigned)c->frame > 1u || (unsigned)c->use_mag > 1u || (unsigned)c->estimate_bias > 1u ||
+        c->newton_max_iter < 1 || c->newton_max_iter > 100) {
+        return 0;
+    }
+    for (k = 0; k < OM_COUNTOF(cfg_ranges); k++) {
+        om_real v = *(const om_real *)(const void *)((const char *)c + cfg_ranges[k][0]);
+        unsigned code = cfg_ranges[k][1], hi = code >> 1;
+        if (!((code & 1u) ? v > OM_R(0.0) : v >= OM_R(0.0)) ||
+            (hi != 0u && !(hi == 3u ? v < OM_R(1e4) : v <= (hi == 1u ? OM_R(1.0) : OM_R(10.0))))) {
+            return 0;
+        }
+    }
+    return 1;
 }
 
 void om_request_reset(om_request *f)
 {
-    om_request_config c;
     if (f == NULL) {
         return;
     }
-    /* every member zero (B, m, bias, counters, flags, timing) except the few set below */
-    c = f->cfg;
-    memset(f, 0, sizeof(*f));
-    f->cfg = c;
+    /* every member after cfg zero (B, m, bias, counters, flags, timing) except the few set below */
+    memset(&f->b, 0, sizeof(*f) - offsetof(om_request, b));
     f->q.w = OM_R(1.0);
     f->lam_ub = OM_R(1.0);
     f->acc_e.z = -OM_GRAVITY_M_S2;
@@ -432,7 +479,7 @@ static void period_coefficients(om_request *f, uint32_t dus, om_real dt)
 /* Solve K(B) (QUEST) and take the result as the estimate. Newton starts at the tracked
  * upper bound of the largest eigenvalue (see lam_ub in om_request_update), from where it
  * descends monotonically onto the largest root, in 1-2 iterations. */
-static int solve(om_request *f, uint32_t *flags)
+static OM_NOINLINE int solve(om_request *f, uint32_t *flags)
 {
     om_quat qn;
     om_real lam;
@@ -457,52 +504,24 @@ static int solve(om_request *f, uint32_t *flags)
     return 0;
 }
 
-/* first attitude: QUEST on the B of the frame (north, east, down) given by the first down
- * (unit) and the first field (mag, or NULL): north = the levelled field (Wahba/TRIAD with
- * gravity exact); without a usable field the levelled sensor x axis (ZYX yaw = 0), or the
- * sensor y axis as east when x is vertical. */
-static int first_attitude(om_request *f, om_vec3 d, const om_vec3 *mag)
+/* a reading not used: flag it and count it */
+static void drop(uint32_t *flags, uint32_t flag, uint32_t *counter)
 {
-    om_mat3 r;
-    om_vec3 h = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0)), e;
-    om_real h2 = OM_R(0.0);
-    uint32_t fl = 0u;
-    if (mag != NULL) {
-        h = om_v3_sub(*mag, om_v3_scale(d, om_v3_dot(*mag, d)));
-        h2 = om_v3_dot(h, h);
-        /* |d x m| > 1e-3 |m|: the field is not vertical */
-        if (!(h2 > OM_R(1e-6) * om_v3_dot(*mag, *mag))) {
-            h2 = OM_R(0.0);
-        }
-    }
-    if (!(h2 > OM_R(0.0))) {
-        h = om_v3(OM_R(1.0) - d.x * d.x, -d.x * d.y, -d.x * d.z);
-        h2 = OM_R(1.0) - d.x * d.x;
-        if (!(h2 > OM_R(1e-6))) {
-            h = om_v3_cross(om_v3(OM_R(0.0), OM_R(1.0), OM_R(0.0)), d);
-            h2 = om_v3_dot(h, h);
-        }
-    }
-    h = om_v3_scale(h, OM_R(1.0) / om_sqrt(h2));
-    e = om_v3_cross(d, h);
-    r.m[0][0] = h.x; r.m[0][1] = h.y; r.m[0][2] = h.z;
-    r.m[1][0] = e.x; r.m[1][1] = e.y; r.m[1][2] = e.z;
-    r.m[2][0] = d.x; r.m[2][1] = d.y; r.m[2][2] = d.z;
-    seed_b(f, &r);
-    f->q = om_quat_identity();
-    return solve(f, &fl);
+    *flags |= flag;
+    count(counter);
 }
 
 om_status om_request_update(om_request *f, const om_imu_sample *s)
 {
     const om_request_config *c;
-    om_real dt = OM_R(0.0), an = OM_R(0.0), mn2, mn = OM_R(0.0), ne = OM_R(0.0);
-    om_real w_mag, dm, hw, mnew, ka, kb;
-    om_vec3 acc_down = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0)), w, down_est, down_b, cn, cd;
+    om_real dt = OM_R(0.0), an = OM_R(0.0), mn = OM_R(0.0), ne = OM_R(0.0), t;
+    om_real w_mag, wa, dm, hw, mnew, ka, kb;
+    om_vec3 down_b, w, down_est, cn, cd;
     om_mat3 rq;
     om_quat dq;
     uint32_t dus = 0u, flags = 0u;
-    int acc_valid = 0, acc_ok = 0, mag_ok = 0, partial = 0, heading_added = 0;
+    int acc_valid = 0, acc_ok = 0, mag_ok = 0, heading_added = 0, init;
+    const uint32_t partial = OM_REQUEST_REJECT_ACC | OM_REQUEST_GATE_ACC | OM_REQUEST_REJECT_MAG | OM_REQUEST_GATE_MAG;
 
     if (f == NULL || s == NULL) {
         return OM_E_ARG;
@@ -535,45 +554,45 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
     if ((s->has & OM_HAS_ACC) != 0u) {
         om_real an2 = om_v3_dot(s->acc_m_s2, s->acc_m_s2);
         if (!om_isfinite(an2) || !(an2 > OM_R(1e-6))) {
-            flags |= OM_REQUEST_REJECT_ACC;
-            count(&f->stats.acc_rejected);
-            partial = 1;
+            drop(&flags, OM_REQUEST_REJECT_ACC, &f->stats.acc_rejected);
         } else {
             an = om_sqrt(an2);
             acc_valid = 1;
             /* with the earth-frame low-pass the gate applies to the low-passed vector below */
             if (c->acc_lp_tau_s <= OM_R(0.0) && om_fabs(an - OM_GRAVITY_M_S2) > c->acc_gate_m_s2) {
-                flags |= OM_REQUEST_GATE_ACC;
-                count(&f->stats.acc_gated);
-                partial = 1;
+                drop(&flags, OM_REQUEST_GATE_ACC, &f->stats.acc_gated);
             } else {
                 acc_ok = 1;
             }
         }
     }
     if (c->use_mag && (s->has & OM_HAS_MAG) != 0u) {
-        mn2 = om_v3_dot(s->mag_ut, s->mag_ut);
+        om_real mn2 = om_v3_dot(s->mag_ut, s->mag_ut);
         if (!om_isfinite(mn2) || !(mn2 > OM_R(1e-12))) {
-            flags |= OM_REQUEST_REJECT_MAG;
-            count(&f->stats.mag_rejected);
-            partial = 1;
+            drop(&flags, OM_REQUEST_REJECT_MAG, &f->stats.mag_rejected);
         } else {
             mn = om_sqrt(mn2);
             mag_ok = 1;
         }
     }
 
-    /* ---- first attitude (a gated, accelerating but finite reading still gives a usable tilt) */
-    if (!f->initialised) {
-        f->flags = flags;
-        if (!acc_valid || first_attitude(f, om_v3_scale(s->acc_m_s2, OM_R(-1.0) / an), mag_ok ? &s->mag_ut : NULL) != 0) {
-            f->initialised = 0u;
-            return OM_E_NODATA;
-        }
-        return partial ? OM_PARTIAL : OM_OK;
-    }
     if (dus != f->dus) {
         period_coefficients(f, dus, dt);
+    }
+    /* ---- first attitude: the same step from the identity with no time elapsed, memory
+     * replaced by this sample's observations (weight 1): down = the first reading (a gated,
+     * accelerating but finite one still gives a usable tilt), north = the levelled field, or
+     * without a usable one the levelled sensor x axis (ZYX yaw = 0; the hold observation of
+     * the identity), or y x down when x is vertical (Wahba/TRIAD with gravity exact) */
+    init = !f->initialised;
+    if (init) {
+        f->flags = flags;
+        if (!acc_valid) {
+            return OM_E_NODATA;
+        }
+        acc_ok = 1;
+        dt = OM_R(0.0);
+        f->q = om_quat_identity();
     }
 
     /* ---- propagation of the estimate: q <- q (x) dq (B follows in the blend below) */
@@ -587,10 +606,9 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
                 om_fabs(an - OM_GRAVITY_M_S2) < c->rest_acc_m_s2) {
                 f->rest_s += dt;
                 if (f->rest_s >= c->rest_time_s) {
-                    om_vec3 nbias = om_v3_add(f->bias, om_v3_scale(w, f->k_bias));
-                    f->bias.x = om_clamp(nbias.x, -c->max_bias_rad_s, c->max_bias_rad_s);
-                    f->bias.y = om_clamp(nbias.y, -c->max_bias_rad_s, c->max_bias_rad_s);
-                    f->bias.z = om_clamp(nbias.z, -c->max_bias_rad_s, c->max_bias_rad_s);
+                    om_vec3 nbias = axpy(f->bias, f->k_bias, w);
+                    om_real mb = c->max_bias_rad_s;
+                    f->bias = om_v3(clamp(nbias.x, -mb, mb), clamp(nbias.y, -mb, mb), clamp(nbias.z, -mb, mb));
                     flags |= OM_REQUEST_AT_REST;
                 }
             } else {
@@ -602,34 +620,32 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
     f->q = om_quat_normalize(om_quat_mul(f->q, dq));
     /* the propagated attitude as a matrix: its rows are the earth axes in the sensor frame */
     rq = mat_of_unit(f->q);
-    down_est = om_v3(rq.m[2][0], rq.m[2][1], rq.m[2][2]);
+    down_est = row(&rq, 2);
 
     /* ---- gravity: raw, or the low-pass of R a in the earth frame, where the linear
      * acceleration of a device that does not travel far averages out and gravity stays
      * (as VQF does) */
-    if (acc_valid && c->acc_lp_tau_s > OM_R(0.0)) {
-        om_vec3 ae = om_mat3_mul_vec(&rq, s->acc_m_s2);
-        f->acc_e = om_v3_add(f->acc_e, om_v3_scale(om_v3_sub(ae, f->acc_e), f->k_lp));
-        ne = om_v3_norm(f->acc_e);
-        if (acc_ok && om_fabs(ne - OM_GRAVITY_M_S2) > c->acc_gate_m_s2) {
-            /* sustained acceleration survives the low-pass: do not take it for gravity */
-            acc_ok = 0;
-            flags |= OM_REQUEST_GATE_ACC;
-            count(&f->stats.acc_gated);
-            partial = 1;
-        }
-    }
-    if (acc_ok) {
+    down_b = down_est;
+    if (acc_valid) {
         om_vec3 v = s->acc_m_s2;
-        om_real k = OM_R(-1.0) / an;
-        if (c->acc_lp_tau_s > OM_R(0.0) && ne > OM_R(1e-3)) {
-            /* down in the sensor frame = R^T (-acc_e) / |acc_e| (R orthonormal) */
-            v = om_v3(rq.m[0][0] * f->acc_e.x + rq.m[1][0] * f->acc_e.y + rq.m[2][0] * f->acc_e.z,
-                      rq.m[0][1] * f->acc_e.x + rq.m[1][1] * f->acc_e.y + rq.m[2][1] * f->acc_e.z,
-                      rq.m[0][2] * f->acc_e.x + rq.m[1][2] * f->acc_e.y + rq.m[2][2] * f->acc_e.z);
-            k = OM_R(-1.0) / ne;
+        t = an;
+        if (c->acc_lp_tau_s > OM_R(0.0) && !init) {
+            f->acc_e = axpy(f->acc_e, f->k_lp, om_v3_sub(om_mat3_mul_vec(&rq, v), f->acc_e));
+            ne = om_v3_norm(f->acc_e);
+            if (acc_ok && om_fabs(ne - OM_GRAVITY_M_S2) > c->acc_gate_m_s2) {
+                /* sustained acceleration survives the low-pass: do not take it for gravity */
+                acc_ok = 0;
+                drop(&flags, OM_REQUEST_GATE_ACC, &f->stats.acc_gated);
+            }
+            if (ne > OM_R(1e-3)) {
+                /* down in the sensor frame = R^T (-acc_e) / |acc_e| (R orthonormal) */
+                v = mat_tvec(&rq, f->acc_e);
+                t = ne;
+            }
         }
-        acc_down = om_v3_scale(v, k);
+        if (acc_ok) {
+            down_b = om_v3_scale(v, OM_R(-1.0) / t);
+        }
     }
 
     /* ---- new observations. Each step adds one tilt and one heading observation; where the
@@ -641,33 +657,32 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
     /* convergence phase: full heading trust at first, ramping down to weight_mag */
     if (f->run_s < c->init_s) {
         f->run_s += dt;
-        w_mag += (OM_R(1.0) - c->weight_mag) * om_clamp(OM_R(1.0) - f->run_s / c->init_s, OM_R(0.0), OM_R(1.0));
+        w_mag += (OM_R(1.0) - c->weight_mag) * clamp(OM_R(1.0) - f->run_s / c->init_s, OM_R(0.0), OM_R(1.0));
     }
-    /* tilt: the measured vertical with weight w_acc, the held one with 1 - w_acc, so that the
-     * tilt time constant is memory_s / w_acc; total weight 1 */
-    down_b = acc_ok ? acc_down : down_est;
-    cd = acc_ok ? om_v3_add(om_v3_scale(acc_down, c->weight_acc), om_v3_scale(down_est, OM_R(1.0) - c->weight_acc))
-                : down_est;
+    if (init) {
+        w_mag = OM_R(1.0);
+    }
+    /* tilt: the measured vertical (down_b) with weight w_acc, the held one with 1 - w_acc, so
+     * that the tilt time constant is memory_s / w_acc; total weight 1 (without a measured
+     * vertical down_b is the held one: wa = 0 gives it exactly) */
+    wa = acc_ok ? c->weight_acc : OM_R(0.0);
+    cd = axpy(om_v3_scale(down_est, OM_R(1.0) - wa), wa, down_b);
     dm = OM_R(1.0);
     cn = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
     if (mag_ok) {
-        om_real md = om_v3_dot(s->mag_ut, down_b);
-        om_real sd = md / mn; /* sin(dip) measured */
+        om_vec3 hm = level(s->mag_ut, down_b, &t);
+        om_real sd = t / mn; /* sin(dip) measured */
         om_real hs = OM_R(1.0) - sd * sd;
         if (!(hs > OM_R(0.01))) {
             /* field (almost) vertical: no heading information */
-            flags |= OM_REQUEST_REJECT_MAG;
-            count(&f->stats.mag_rejected);
-            partial = 1;
+            drop(&flags, OM_REQUEST_REJECT_MAG, &f->stats.mag_rejected);
         } else if (f->have_field && (om_fabs(mn - f->field_ut) > c->mag_gate_rel * f->field_ut ||
                                      om_fabs(sd - f->dip_sin) > c->mag_dip_gate_rad)) {
             /* (dip gate on sin(dip): within 1% of the angle gate for |dip| < 70 deg) */
-            flags |= OM_REQUEST_GATE_MAG;
-            count(&f->stats.mag_gated);
-            partial = 1;
+            drop(&flags, OM_REQUEST_GATE_MAG, &f->stats.mag_gated);
         } else {
             /* heading only: the levelled field (|m - (m.d) d| = |m| sqrt(hs)) pairs with north */
-            cn = om_v3_scale(om_v3_sub(s->mag_ut, om_v3_scale(down_b, md)), w_mag / (mn * om_sqrt(hs)));
+            cn = om_v3_scale(hm, w_mag / (mn * om_sqrt(hs)));
             dm += w_mag;
             heading_added = 1;
             if (!f->have_field) {
@@ -685,11 +700,14 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
      * fields hold it fully */
     hw = heading_added ? OM_R(1.0) - w_mag : OM_R(1.0);
     if (hw > OM_R(0.0)) {
-        om_vec3 n = om_v3(rq.m[0][0], rq.m[0][1], rq.m[0][2]);
-        om_real nd = om_v3_dot(n, down_b);
-        om_real h2 = OM_R(1.0) - nd * nd;
+        om_vec3 hn = level(row(&rq, 0), down_b, &t);
+        om_real h2 = OM_R(1.0) - t * t;
+        if (init && !(h2 > OM_R(0.01))) {
+            hn = om_v3(down_b.z, OM_R(0.0), -down_b.x); /* y x down */
+            h2 = om_v3_dot(hn, hn);
+        }
         if (h2 > OM_R(0.01)) {
-            cn = om_v3_add(cn, om_v3_scale(om_v3_sub(n, om_v3_scale(down_b, nd)), hw / om_sqrt(h2)));
+            cn = axpy(cn, hw / om_sqrt(h2), hn);
             dm += hw;
         }
     }
@@ -698,10 +716,16 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
      * B <- ka R(dq)^T B + kb dB, i.e. K <- (rho m Phi K Phi^T + (dt/tau) dK) / (rho m + dm dt/tau)
      * (with q_new = q_old (x) dq every earlier observation seen in the new sensor frame is
      * R(dq)^T b; K is linear in B, so this is the paper's K <- Phi K Phi^T, Phi = [dq]_R) */
-    mnew = f->k_rho * f->m + dm * f->k_new;
-    kb = OM_R(1.0) / mnew;
-    ka = f->k_rho * f->m * kb;
-    kb *= f->k_new;
+    if (init) {
+        mnew = OM_R(1.0);
+        ka = OM_R(0.0);
+        kb = OM_R(1.0) / dm;
+    } else {
+        mnew = f->k_rho * f->m + dm * f->k_new;
+        kb = OM_R(1.0) / mnew;
+        ka = f->k_rho * f->m * kb;
+        kb *= f->k_new;
+    }
     rotate_scale_b(&f->b, dq, ka);
     f->b.m[0][0] += kb * cn.x; f->b.m[1][0] += kb * cn.y; f->b.m[2][0] += kb * cn.z;
     f->b.m[0][2] += kb * cd.x; f->b.m[1][2] += kb * cd.y; f->b.m[2][2] += kb * cd.z;
@@ -714,11 +738,19 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
 
     /* ---- QUEST solve, once enough new observation weight has entered (solve_fraction; in
      * between, the estimate is the last solution propagated with the gyro) */
-    if (f->since >= c->solve_fraction) {
-        solve(f, &flags);
+    if (init || f->since >= c->solve_fraction) {
+        if (solve(f, &flags) != 0) {
+            if (init) {
+                return OM_E_NODATA;
+            }
+        } else if (init) {
+            /* the memory starts as the attitude alone (three axes, weight 1), as set_quat does */
+            rq = mat_of_unit(f->q);
+            seed_b(f, &rq);
+        }
     }
     f->flags = flags;
-    return partial ? OM_PARTIAL : OM_OK;
+    return (flags & partial) != 0u ? OM_PARTIAL : OM_OK;
 }
 
 om_quat om_request_get_quat(const om_request *f)

@@ -89,7 +89,7 @@ typedef struct om_request_stats {
 
 /** REQUEST state: caller-owned, members private. */
 typedef struct om_request {
-    om_request_config cfg;
+    om_request_config cfg; /* first: om_request_reset clears everything after it */
     om_mat3 b;            /* normalised attitude profile matrix B (K = K(B)), NED */
     om_real m;            /* accumulated weight (fading) */
     om_quat q;            /* sensor-to-NED estimate */
