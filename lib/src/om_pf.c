@@ -4,6 +4,9 @@
 #include "openmotion/om_pf.h"
 #include "openmotion/om_math.h"
 
+#include <stddef.h>
+#include <string.h>
+
 #define GRP_MAX OM_R(3.9) /* |p| = 4 is 180 deg; 3.9 is 177 deg */
 
 /* The update is split into phases that are not inlined into each other, so the stack is the
@@ -50,11 +53,20 @@ static om_quat dq_small(om_vec3 c)
     return om_q(OM_R(1.0) - t2 * (OM_R(0.125) - t2 * (OM_R(1.0) / OM_R(384.0))), c.x * s, c.y * s, c.z * s);
 }
 
-static om_vec3 normal3(om_rng *r, om_real s)
+/* row and column of the packed symmetric 3x3 {00, 01, 02, 11, 12, 22} */
+static const uint8_t SYM_I[6] = {0u, 0u, 0u, 1u, 1u, 2u};
+static const uint8_t SYM_J[6] = {0u, 1u, 2u, 1u, 2u, 2u};
+
+/* the GRP chart ends at |p| = 4 (180 deg): keep |p| <= GRP_MAX */
+static void clamp_grp(om_real p[3])
 {
-    om_real e[3];
-    om_rng_normal_n(r, e, 3);
-    return om_v3(e[0] * s, e[1] * s, e[2] * s);
+    om_real m = om_sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2]);
+    if (m > GRP_MAX) {
+        om_real s = GRP_MAX / m;
+        p[0] *= s;
+        p[1] *= s;
+        p[2] *= s;
+    }
 }
 
 /* The bias random walk is drawn in blocks of this duration with the block's variance
@@ -69,8 +81,6 @@ static om_real quad3(const om_real P[6], om_vec3 a, om_vec3 b)
     return a.x * (P[0] * b.x + P[1] * b.y + P[2] * b.z) + a.y * (P[1] * b.x + P[3] * b.y + P[4] * b.z) +
            a.z * (P[2] * b.x + P[4] * b.y + P[5] * b.z);
 }
-
-static int pos_finite(om_real x) { return om_isfinite(x) && x > OM_R(0.0); }
 
 static void inc(uint32_t *c)
 {
@@ -110,26 +120,23 @@ static om_real k_form(const om_real k[10], om_quat q)
 /* Draws the cloud around f->q (spread sig_att per axis, bias around `bias`). */
 static NOINLINE void draw_cloud(om_pf *f, om_real sig_att, om_vec3 bias)
 {
-    uint32_t i;
-    om_real s2 = sig_att * sig_att;
+    uint32_t i, k;
+    const om_real mean[6] = {OM_R(0.0), OM_R(0.0), OM_R(0.0), bias.x, bias.y, bias.z};
     for (i = 0; i < f->n; i++) {
         om_pf_particle *p = &f->part[i];
-        om_vec3 e = normal3(&f->rng, sig_att);
-        om_vec3 b = om_v3_add(bias, normal3(&f->rng, f->cfg.sigma_bias0_rad_s));
-        om_real m = om_v3_norm(e);
-        if (m > GRP_MAX) {
-            e = om_v3_scale(e, GRP_MAX / m);
+        for (k = 0; k < 6u; k++) {
+            p->x[k] = mean[k] + om_rng_normal(&f->rng) * (k < 3u ? sig_att : f->cfg.sigma_bias0_rad_s);
         }
-        p->p[0] = e.x; p->p[1] = e.y; p->p[2] = e.z;
-        p->b[0] = b.x; p->b[1] = b.y; p->b[2] = b.z;
+        clamp_grp(p->x);
         p->lw = OM_R(0.0);
     }
     f->lw_off = om_log((om_real)f->n);
     f->neff = (om_real)f->n;
     f->pend = om_quat_identity();
     f->bias = bias;
-    f->patt[0] = s2; f->patt[1] = OM_R(0.0); f->patt[2] = OM_R(0.0);
-    f->patt[3] = s2; f->patt[4] = OM_R(0.0); f->patt[5] = s2;
+    for (k = 0; k < 6u; k++) {
+        f->patt[k] = SYM_I[k] == SYM_J[k] ? sig_att * sig_att : OM_R(0.0);
+    }
     f->nis_reject_s = OM_R(0.0);
 }
 
@@ -146,10 +153,11 @@ static void spread_modes(om_pf *f, const om_quat *mode, uint32_t k)
     }
     for (i = 0; i < f->n; i++) {
         om_pf_particle *p = &f->part[i];
-        om_quat d = om_quat_mul(om_quat_mul(om_quat_conj(f->q), mode[i % k]), grp_to_quat(p->p));
-        quat_to_grp(om_quat_normalize(d), p->p);
-        sp[0] += p->p[0] * p->p[0]; sp[1] += p->p[0] * p->p[1]; sp[2] += p->p[0] * p->p[2];
-        sp[3] += p->p[1] * p->p[1]; sp[4] += p->p[1] * p->p[2]; sp[5] += p->p[2] * p->p[2];
+        om_quat d = om_quat_mul(om_quat_mul(om_quat_conj(f->q), mode[i % k]), grp_to_quat(p->x));
+        quat_to_grp(om_quat_normalize(d), p->x);
+        for (j = 0; j < 6u; j++) {
+            sp[j] += p->x[SYM_I[j]] * p->x[SYM_J[j]];
+        }
     }
     for (j = 0; j < 6u; j++) {
         sp[j] /= (om_real)f->n;
@@ -178,38 +186,35 @@ static void reinit(om_pf *f)
 
 /* ---- configuration ------------------------------------------------------------ */
 
+/* The om_real members max_dt_s .. rest_sigma_rad_s, in declaration order, must be finite and
+   >= 0; those in CFG_POS strictly > 0; reinit_loglik (CFG_NEG) strictly < 0. Upper bounds below. */
+#define CFG_NREAL 20u
+#define CFG_NEG (1u << 9)
+#define CFG_POS (1u << 0 | 1u << 1 | 1u << 4 | 1u << 6 | 1u << 7 | CFG_NEG | 1u << 17 | 1u << 18 | 1u << 19)
+typedef char cfg_reals_are_contiguous[(offsetof(om_pf_config, rest_sigma_rad_s) - offsetof(om_pf_config, max_dt_s) ==
+                                       (CFG_NREAL - 1u) * sizeof(om_real) &&
+                                       offsetof(om_pf_config, reinit_loglik) - offsetof(om_pf_config, max_dt_s) ==
+                                           9u * sizeof(om_real))
+                                          ? 1
+                                          : -1];
+
 static om_status check_config(const om_pf_config *c)
 {
-    if (c->frame != OM_FRAME_NED && c->frame != OM_FRAME_ENU) {
+    const char *base = (const char *)c + offsetof(om_pf_config, max_dt_s);
+    unsigned i;
+    if ((unsigned)c->frame > (unsigned)OM_FRAME_ENU || (unsigned)c->use_mag > 1u) {
         return OM_E_ARG;
     }
-    if (c->use_mag != 0 && c->use_mag != 1) {
-        return OM_E_ARG;
+    for (i = 0; i < CFG_NREAL; i++) {
+        om_real x = *(const om_real *)(const void *)(base + i * sizeof(om_real));
+        if ((CFG_NEG >> i) & 1u) {
+            x = -x;
+        }
+        if (!om_isfinite(x) || x < OM_R(0.0) || (((CFG_POS >> i) & 1u) && !(x > OM_R(0.0)))) {
+            return OM_E_ARG;
+        }
     }
-    if (!pos_finite(c->max_dt_s) || !pos_finite(c->gyro_noise_rad_s_rthz) || !pos_finite(c->sigma_att0_rad) ||
-        !pos_finite(c->sigma_reinit_rad) || !pos_finite(c->resample_frac) || c->resample_frac > OM_R(1.0)) {
-        return OM_E_ARG;
-    }
-    if (!om_isfinite(c->gyro_scale_noise_rthz) || c->gyro_scale_noise_rthz < OM_R(0.0) ||
-        !om_isfinite(c->bias_rw_rad_s2_rthz) || c->bias_rw_rad_s2_rthz < OM_R(0.0) ||
-        !om_isfinite(c->sigma_bias0_rad_s) || c->sigma_bias0_rad_s < OM_R(0.0)) {
-        return OM_E_ARG;
-    }
-    if (!om_isfinite(c->roughen_h) || c->roughen_h < OM_R(0.0) || !(c->roughen_h < OM_R(1.0))) {
-        return OM_E_ARG;
-    }
-    if (!om_isfinite(c->reinit_loglik) || !(c->reinit_loglik < OM_R(0.0))) {
-        return OM_E_ARG;
-    }
-    if (!om_isfinite(c->acc_nis_gate) || c->acc_nis_gate < OM_R(0.0) || !om_isfinite(c->mag_nis_gate) ||
-        c->mag_nis_gate < OM_R(0.0) || !om_isfinite(c->nis_lockout_s) || c->nis_lockout_s < OM_R(0.0)) {
-        return OM_E_ARG;
-    }
-    if (!om_isfinite(c->mag_outlier_prob) || c->mag_outlier_prob < OM_R(0.0) ||
-        !(c->mag_outlier_prob < OM_R(1.0)) || !om_isfinite(c->mag_relearn_s) || c->mag_relearn_s < OM_R(0.0) ||
-        !om_isfinite(c->acc_lp_tau_s) || c->acc_lp_tau_s < OM_R(0.0) || !om_isfinite(c->rest_gyro_rad_s) ||
-        c->rest_gyro_rad_s < OM_R(0.0) || !pos_finite(c->rest_acc_m_s2) || !pos_finite(c->rest_time_s) ||
-        !pos_finite(c->rest_sigma_rad_s)) {
+    if (c->resample_frac > OM_R(1.0) || !(c->roughen_h < OM_R(1.0)) || !(c->mag_outlier_prob < OM_R(1.0))) {
         return OM_E_ARG;
     }
     return om_attobs_config_check(&c->obs);
@@ -232,34 +237,15 @@ om_status om_pf_init(om_pf *f, const om_pf_config *cfg, om_pf_particle *particle
 
 void om_pf_reset(om_pf *f)
 {
-    om_pf_stats z = {{0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u}, 0u, 0u, 0u, 0u};
     if (f == NULL) {
         return;
     }
+    /* everything after the buffer binding: 0 (0.0 in IEEE 754; counters, flags, field, sums) */
+    memset(&f->rng, 0, sizeof(*f) - offsetof(om_pf, rng));
     om_rng_seed(&f->rng, (uint64_t)f->cfg.seed);
     f->q = om_quat_identity();
-    f->pend = om_quat_identity();
-    f->bias = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
-    f->last_gyro = f->bias;
-    f->lw_off = OM_R(0.0);
+    f->pend = f->q;
     f->neff = (om_real)f->n;
-    f->nis_reject_s = OM_R(0.0);
-    f->mag_dt_s = OM_R(0.0);
-    f->acc_dt_s = OM_R(0.0);
-    f->acc_lp = f->bias;
-    f->have_lp = 0u;
-    f->acc_rest_lp = f->bias;
-    f->rest_s = OM_R(0.0);
-    f->brw_s = OM_R(0.0);
-    f->mag_nis_reject_s = OM_R(0.0);
-    f->mag_gap_s = OM_R(0.0);
-    f->t_prev = 0u;
-    f->flags = 0u;
-    f->initialised = 0u;
-    f->have_t = 0u;
-    f->have_gyro = 0u;
-    om_attobs_field_reset(&f->field);
-    f->stats = z;
 }
 
 om_status om_pf_set_quat(om_pf *f, om_quat q) { return om_pf_set_modes(f, &q, 1u); }
@@ -315,8 +301,9 @@ static NOINLINE void resample(om_pf *f, const om_real pbar[3])
         om_pf_particle *p = &f->part[i];
         om_real w = om_exp(p->lw - f->lw_off);
         om_real x[6];
-        x[0] = p->p[0] - xb[0]; x[1] = p->p[1] - xb[1]; x[2] = p->p[2] - xb[2];
-        x[3] = p->b[0] - xb[3]; x[4] = p->b[1] - xb[4]; x[5] = p->b[2] - xb[5];
+        for (r = 0; r < 6; r++) {
+            x[r] = p->x[r] - xb[r];
+        }
         for (r = 0, k = 0; r < 6; r++) {
             om_real wx = w * x[r];
             for (m = 0; m <= r; m++, k++) {
@@ -376,26 +363,18 @@ static NOINLINE void resample(om_pf *f, const om_real pbar[3])
     /* Liu-West kernel: x <- a x + (1 - a) xbar + h L eps keeps mean and covariance */
     for (i = 0; i < n; i++) {
         om_pf_particle *p = &f->part[i];
-        om_real e[6], x[6];
-        om_real pm;
+        om_real e[6];
         for (k = 0; k < 6; k++) {
             e[k] = om_rng_normal(&f->rng);
         }
-        x[0] = p->p[0]; x[1] = p->p[1]; x[2] = p->p[2];
-        x[3] = p->b[0]; x[4] = p->b[1]; x[5] = p->b[2];
         for (r = 0; r < 6; r++) {
             om_real j6 = OM_R(0.0);
             for (m = 0; m <= r; m++) {
                 j6 += l[r * (r + 1) / 2 + m] * e[m];
             }
-            x[r] = xb[r] + a * (x[r] - xb[r]) + h * j6;
+            p->x[r] = xb[r] + a * (p->x[r] - xb[r]) + h * j6;
         }
-        pm = om_sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2]);
-        if (pm > GRP_MAX) {
-            x[0] *= GRP_MAX / pm; x[1] *= GRP_MAX / pm; x[2] *= GRP_MAX / pm;
-        }
-        p->p[0] = x[0]; p->p[1] = x[1]; p->p[2] = x[2];
-        p->b[0] = x[3]; p->b[1] = x[4]; p->b[2] = x[5];
+        clamp_grp(p->x);
         p->lw = OM_R(0.0);
     }
     f->lw_off = om_log(nn);
@@ -599,35 +578,38 @@ static NOINLINE void weigh(om_pf *f, om_vec3 gyro)
     const om_real lw_off = f->lw_off, kacc = w->kacc;
     const int obs = w->use_acc || w->use_mag;
     const om_quat lq = w->lq;
+    const om_real g[3] = {gyro.x, gyro.y, gyro.z};
     om_real s0 = OM_R(0.0), s2 = OM_R(0.0), lwmax = OM_R(-1e30);
+    om_real *sum = w->sum;
     uint32_t i, j;
-    w->sq = om_q(OM_R(0.0), OM_R(0.0), OM_R(0.0), OM_R(0.0));
-    w->sbias = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
-    for (j = 0; j < 3u; j++) {
-        w->sp[j] = OM_R(0.0);
-    }
-    for (j = 0; j < 6u; j++) {
-        w->spp[j] = OM_R(0.0);
+    for (j = 0; j < 16u; j++) {
+        sum[j] = OM_R(0.0);
     }
     for (i = 0; i < f->n; i++) {
         om_pf_particle *p = &f->part[i];
-        om_vec3 c;
-        om_quat d = om_quat_mul(lq, grp_to_quat(p->p));
+        om_real *b = p->x + 3;
+        om_real c[3], dv[4];
+        om_quat d = om_quat_mul(lq, grp_to_quat(p->x));
         om_real wi, lw = p->lw - lw_off;
-        c = om_v3_scale(om_v3(gyro.x - p->b[0], gyro.y - p->b[1], gyro.z - p->b[2]), dt);
-        c = om_v3_add(c, normal3(&f->rng, sg));
-        d = om_quat_mul(d, dq_small(c));
+        for (j = 0; j < 3u; j++) {
+            c[j] = (g[j] - b[j]) * dt + om_rng_normal(&f->rng) * sg;
+        }
+        d = om_quat_mul(d, dq_small(om_v3(c[0], c[1], c[2])));
         if (d.w < OM_R(0.0)) {
             d = om_q(-d.w, -d.x, -d.y, -d.z);
         }
         if (sb > OM_R(0.0)) {
-            om_vec3 nb = normal3(&f->rng, sb);
-            p->b[0] += nb.x; p->b[1] += nb.y; p->b[2] += nb.z;
+            for (j = 0; j < 3u; j++) {
+                b[j] += om_rng_normal(&f->rng) * sb;
+            }
         }
         if (krest > OM_R(0.0)) {
             /* zero-rate likelihood: omega = b + N(0, rest_sigma^2) */
-            om_real ex = gyro.x - p->b[0], ey = gyro.y - p->b[1], ez = gyro.z - p->b[2];
-            lw -= krest * (ex * ex + ey * ey + ez * ez);
+            om_real e2 = OM_R(0.0);
+            for (j = 0; j < 3u; j++) {
+                e2 += (g[j] - b[j]) * (g[j] - b[j]);
+            }
+            lw -= krest * e2;
         }
         if (obs) {
             /* log-likelihood relative to a perfect fit: r.Rb - 1 <= 0 per observation */
@@ -641,15 +623,17 @@ static NOINLINE void weigh(om_pf *f, om_vec3 gyro)
         }
         p->lw = lw;
         wi = om_exp(lw);
-        quat_to_grp(d, p->p);
+        quat_to_grp(d, p->x);
         s0 += wi;
         s2 += wi * wi;
-        w->sq.w += wi * d.w; w->sq.x += wi * d.x; w->sq.y += wi * d.y; w->sq.z += wi * d.z;
-        w->sbias.x += wi * p->b[0]; w->sbias.y += wi * p->b[1]; w->sbias.z += wi * p->b[2];
-        w->sp[0] += wi * p->p[0]; w->sp[1] += wi * p->p[1]; w->sp[2] += wi * p->p[2];
-        w->spp[0] += wi * p->p[0] * p->p[0]; w->spp[1] += wi * p->p[0] * p->p[1];
-        w->spp[2] += wi * p->p[0] * p->p[2]; w->spp[3] += wi * p->p[1] * p->p[1];
-        w->spp[4] += wi * p->p[1] * p->p[2]; w->spp[5] += wi * p->p[2] * p->p[2];
+        dv[0] = d.w; dv[1] = d.x; dv[2] = d.y; dv[3] = d.z;
+        for (j = 0; j < 4u; j++) {
+            sum[j] += wi * dv[j];
+        }
+        for (j = 0; j < 6u; j++) {
+            sum[4u + j] += wi * p->x[(j + 3u) % 6u]; /* bias, then p */
+            sum[10u + j] += wi * p->x[SYM_I[j]] * p->x[SYM_J[j]];
+        }
     }
     w->s0 = s0;
     w->s2 = s2;
@@ -687,7 +671,8 @@ static NOINLINE void commit(om_pf *f)
 {
     om_pf_scratch *w = &f->scr;
     om_real inv = OM_R(1.0) / w->s0, pbar[3];
-    om_quat qbar = om_quat_normalize(w->sq);
+    const om_real *sum = w->sum;
+    om_quat qbar = om_quat_normalize(om_q(sum[0], sum[1], sum[2], sum[3]));
     uint32_t i;
     f->lw_off = om_log(w->s0);
     /* when every weight is tiny (all log-weights near reinit_loglik) s0^2 and s2 underflow to 0
@@ -696,22 +681,15 @@ static NOINLINE void commit(om_pf *f)
     if (!(f->neff <= (om_real)f->n)) {
         f->neff = (om_real)f->n;
     }
-    f->bias = om_v3_scale(w->sbias, inv);
-    pbar[0] = w->sp[0] * inv; pbar[1] = w->sp[1] * inv; pbar[2] = w->sp[2] * inv;
-    f->patt[0] = w->spp[0] * inv - pbar[0] * pbar[0];
-    f->patt[1] = w->spp[1] * inv - pbar[0] * pbar[1];
-    f->patt[2] = w->spp[2] * inv - pbar[0] * pbar[2];
-    f->patt[3] = w->spp[3] * inv - pbar[1] * pbar[1];
-    f->patt[4] = w->spp[4] * inv - pbar[1] * pbar[2];
-    f->patt[5] = w->spp[5] * inv - pbar[2] * pbar[2];
-    for (i = 0; i < 6u; i++) {
-        if (!om_isfinite(f->patt[i])) {
-            f->patt[i] = OM_R(0.0);
-        }
+    f->bias = om_v3(sum[4] * inv, sum[5] * inv, sum[6] * inv);
+    for (i = 0; i < 3u; i++) {
+        pbar[i] = sum[7u + i] * inv;
     }
-    if (f->patt[0] < OM_R(0.0)) { f->patt[0] = OM_R(0.0); }
-    if (f->patt[3] < OM_R(0.0)) { f->patt[3] = OM_R(0.0); }
-    if (f->patt[5] < OM_R(0.0)) { f->patt[5] = OM_R(0.0); }
+    for (i = 0; i < 6u; i++) {
+        om_real v = sum[10u + i] * inv - pbar[SYM_I[i]] * pbar[SYM_J[i]];
+        /* a non-finite entry, or a negative variance (rounding of a collapsed cloud), is 0 */
+        f->patt[i] = !om_isfinite(v) || (SYM_I[i] == SYM_J[i] && v < OM_R(0.0)) ? OM_R(0.0) : v;
+    }
     /* reference reset to the weighted mean (CC sec. III): q = q- (x) qbar; the particles'
        re-expression qbar^* (x) dq_i is folded into the next propagation through pend */
     f->q = om_quat_canonical(om_quat_normalize(om_quat_mul(w->qp, qbar)));
@@ -750,7 +728,7 @@ om_status om_pf_update(om_pf *f, const om_imu_sample *s)
     om_pf_scratch *w;
     om_real dt = OM_R(0.0);
     uint32_t afl = 0u, mfl, i;
-    int has_acc, has_mag;
+    int has_acc, has_mag, bad;
     om_status ret = OM_OK;
 
     if (f == NULL || s == NULL || f->part == NULL) {
@@ -789,12 +767,7 @@ om_status om_pf_update(om_pf *f, const om_imu_sample *s)
 
     predict(f, f->last_gyro, dt);
     w->dt = dt;
-    for (i = 0; i < 10u; i++) {
-        w->k[i] = OM_R(0.0);
-        w->kk[i] = OM_R(0.0);
-    }
-    w->kacc = w->kmag = w->mix = w->krest = OM_R(0.0);
-    w->use_acc = w->use_mag = w->bypass = 0u;
+    memset(w, 0, offsetof(om_pf_scratch, sg)); /* K, kappas, use flags */
     if (has_acc) {
         afl = observe_acc(f, s, om_attobs_up(w->qp));
         if (afl != 0u) {
@@ -822,9 +795,11 @@ om_status om_pf_update(om_pf *f, const om_imu_sample *s)
     weigh(f, f->last_gyro);
     inc(&f->stats.updates);
 
-    if (!om_isfinite(w->s0) || !(w->s0 > OM_R(0.0)) || !om_isfinite(w->s2) || !om_quat_isfinite(w->sq) ||
-        !om_v3_isfinite(w->sbias) ||
-        ((w->use_acc || w->use_mag || w->krest > OM_R(0.0)) && w->lwmax < cfg->reinit_loglik) || w->bypass) {
+    bad = !om_isfinite(w->s0) || !(w->s0 > OM_R(0.0)) || !om_isfinite(w->s2);
+    for (i = 0; i < 16u; i++) {
+        bad |= !om_isfinite(w->sum[i]);
+    }
+    if (bad || ((w->use_acc || w->use_mag || w->krest > OM_R(0.0)) && w->lwmax < cfg->reinit_loglik) || w->bypass) {
         recover(f, s);
         return ret;
     }

@@ -287,13 +287,13 @@ static void test_pf_resampling_preserves_weighted_mean(void)
             int i, j;
             for (i = 0; i < NP; i++)
                 for (j = 0; j < 3; j++) {
-                    m[j] += (double)g_buf[i].p[j] / NP;
-                    mb[j] += (double)g_buf[i].b[j] / NP;
+                    m[j] += (double)g_buf[i].x[j] / NP;
+                    mb[j] += (double)g_buf[i].x[3 + j] / NP;
                 }
             for (i = 0; i < NP; i++)
                 for (j = 0; j < 3; j++) {
-                    v += ((double)g_buf[i].p[j] - m[j]) * ((double)g_buf[i].p[j] - m[j]) / (3.0 * NP);
-                    vb += ((double)g_buf[i].b[j] - mb[j]) * ((double)g_buf[i].b[j] - mb[j]) / (3.0 * NP);
+                    v += ((double)g_buf[i].x[j] - m[j]) * ((double)g_buf[i].x[j] - m[j]) / (3.0 * NP);
+                    vb += ((double)g_buf[i].x[3 + j] - mb[j]) * ((double)g_buf[i].x[3 + j] - mb[j]) / (3.0 * NP);
                 }
             pm[0] = (om_real)m[0]; pm[1] = (om_real)m[1]; pm[2] = (om_real)m[2];
             {

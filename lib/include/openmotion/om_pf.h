@@ -71,8 +71,8 @@ extern "C" {
 
 /** One particle (the caller declares an array of these). Members are private. */
 typedef struct om_pf_particle {
-    om_real p[3];  /**< GRP attitude error (a = 1, f = 4) relative to the reference, body frame */
-    om_real b[3];  /**< gyro bias, rad/s */
+    om_real x[6];  /**< x[0..2]: GRP attitude error (a = 1, f = 4) relative to the reference, body
+                        frame; x[3..5]: gyro bias, rad/s */
     om_real lw;    /**< log weight (normalised with om_pf.lw_off) */
 } om_pf_particle;
 
@@ -152,15 +152,18 @@ typedef struct om_pf_stats {
 
 /** Scratch of one update, kept in the state so that the update's stack stays small (private). */
 typedef struct om_pf_scratch {
+    /* cleared at the start of every update: */
     om_real k[10], kk[10];  /* Davenport K of the Gaussian terms and of the mixture heading term */
+    om_real kacc, kmag, mix, krest;
+    uint8_t use_acc, use_mag, bypass;
+    /* set before use: */
+    om_real sg, sb, dt;
     om_real c[21], l[21];   /* resampling: weighted (p, b) covariance and its Cholesky factor */
     om_quat qp, lq;         /* propagated reference; chart change applied to the particles */
-    om_quat sq;             /* weighted sums of the particles: quaternion, bias, p, p p^T */
-    om_vec3 sbias, acc_u;   /* ...; gravity direction used (body frame, for a re-levelling) */
-    om_real sp[3], spp[6];
+    om_vec3 acc_u;          /* gravity direction used (body frame, for a re-levelling) */
+    om_real sum[16];        /* weighted sums of the particles: quaternion (4), bias (3), p (3),
+                               p p^T packed {00, 01, 02, 11, 12, 22} (6) */
     om_real s0, s2, lwmax;
-    om_real kacc, kmag, mix, krest, sg, sb, dt;
-    uint8_t use_acc, use_mag, bypass;
 } om_pf_scratch;
 
 /** Filter state (caller-owned; members private). */
