@@ -24,33 +24,26 @@
 
 /* ---- QUEST core ---------------------------------------------------------------------- */
 
-/* Quantities of Shuster's characteristic polynomial for one profile matrix */
-typedef struct quest_terms {
-    om_real sigma, kappa, delta;
-    om_real s[3][3];
-    om_vec3 z, sz;
-} quest_terms;
-
 /* Terms of B in the earth frame turned 180 deg about axis `axis` (-1: not turned): with
  * r' = T r, T = diag(+-1) keeping that axis, B' = B T negates the columns j != axis, and the
  * solution there is q' = t (x) q, t = (0, e_axis) (Shuster's sequential rotations). */
-static void terms_from_b(const om_mat3 *bm, int axis, quest_terms *t)
+static void terms_from_b(const om_mat3 *bm, int axis, om_request_terms *t)
 {
-    om_real b[3][3];
+    const om_real(*b)[3] = bm->m;
     om_real(*s)[3] = t->s;
+    om_real g[3];
     int i, j;
     for (i = 0; i < 3; i++) {
-        for (j = 0; j < 3; j++) {
-            b[i][j] = (axis < 0 || j == axis) ? bm->m[i][j] : -bm->m[i][j];
-        }
+        g[i] = (axis < 0 || i == axis) ? OM_R(1.0) : OM_R(-1.0);
     }
+    /* b'_ij = g_j b_ij (multiplying by +-1 is exact) */
     for (i = 0; i < 3; i++) {
         for (j = 0; j < 3; j++) {
-            s[i][j] = b[i][j] + b[j][i];
+            s[i][j] = g[j] * b[i][j] + g[i] * b[j][i];
         }
     }
-    t->sigma = b[0][0] + b[1][1] + b[2][2];
-    t->z = om_v3(b[1][2] - b[2][1], b[2][0] - b[0][2], b[0][1] - b[1][0]);
+    t->sigma = g[0] * b[0][0] + g[1] * b[1][1] + g[2] * b[2][2];
+    t->z = om_v3(g[2] * b[1][2] - g[1] * b[2][1], g[0] * b[2][0] - g[2] * b[0][2], g[1] * b[0][1] - g[0] * b[1][0]);
     /* kappa = tr adj(S), Delta = det S */
     t->kappa = (s[1][1] * s[2][2] - s[1][2] * s[1][2]) + (s[0][0] * s[2][2] - s[0][2] * s[0][2]) +
                (s[0][0] * s[1][1] - s[0][1] * s[0][1]);
@@ -63,7 +56,7 @@ static void terms_from_b(const om_mat3 *bm, int axis, quest_terms *t)
 
 /* Newton-Raphson on lambda^4 - (a+b) lambda^2 - c lambda + (ab + c sigma - d) = 0 from lam0.
  * Returns 0 when it converged to a finite root. */
-static int quest_newton(const quest_terms *t, om_real lam0, int max_iter, om_real *lam_out)
+static int quest_newton(const om_request_terms *t, om_real lam0, int max_iter, om_real *lam_out)
 {
     om_real zz = om_v3_dot(t->z, t->z);
     om_real a = t->sigma * t->sigma - t->kappa;
@@ -97,7 +90,7 @@ static int quest_newton(const quest_terms *t, om_real lam0, int max_iter, om_rea
 
 /* Shuster's optimal quaternion for a given lambda: x = (alpha I + beta S + S^2) z,
  * gamma = (lambda + sigma) alpha - Delta; q_bar = (x, gamma). Unnormalised. */
-static om_quat quest_vector(const quest_terms *t, om_real lam)
+static om_quat quest_vector(const om_request_terms *t, om_real lam)
 {
     om_real alpha = lam * lam - t->sigma * t->sigma + t->kappa;
     om_real beta = lam - t->sigma;
@@ -110,69 +103,87 @@ static om_quat quest_vector(const quest_terms *t, om_real lam)
     return om_q(gamma, x.x, x.y, x.z);
 }
 
-/* Davenport's K (paper eq. 14) in scalar-first order */
-static void k_from_b(const om_mat3 *bm, om_real k[4][4])
+/* Packed storage of a symmetric 4x4 matrix: element (i, j) at sym4[i][j] (10 values) */
+static const uint8_t sym4[4][4] = {{0, 1, 2, 3}, {1, 4, 5, 6}, {2, 5, 7, 8}, {3, 6, 8, 9}};
+
+/* Davenport's K (paper eq. 14) of the terms, in the paper's vector-first order, packed:
+ * K = [[S - sigma I, z], [z^T, sigma]] */
+static void k_of_terms(const om_request_terms *t, om_real k[10])
 {
-    const om_real(*b)[3] = bm->m;
-    om_real sg = b[0][0] + b[1][1] + b[2][2];
     int i, j;
-    k[0][0] = sg;
-    k[0][1] = k[1][0] = b[1][2] - b[2][1];
-    k[0][2] = k[2][0] = b[2][0] - b[0][2];
-    k[0][3] = k[3][0] = b[0][1] - b[1][0];
     for (i = 0; i < 3; i++) {
-        for (j = 0; j < 3; j++) {
-            k[i + 1][j + 1] = b[i][j] + b[j][i] - (i == j ? sg : OM_R(0.0));
+        for (j = i; j < 3; j++) {
+            k[sym4[i][j]] = t->s[i][j] - (i == j ? t->sigma : OM_R(0.0));
+        }
+    }
+    k[3] = t->z.x;
+    k[6] = t->z.y;
+    k[8] = t->z.z;
+    k[9] = t->sigma;
+}
+
+void om_request_k_from_b(const om_mat3 *b, om_real k[4][4])
+{
+    om_request_terms t;
+    om_real kp[10];
+    int i, j;
+    terms_from_b(b, -1, &t);
+    k_of_terms(&t, kp);
+    /* scalar-first: index 0 is the paper's 3 */
+    for (i = 0; i < 4; i++) {
+        for (j = 0; j < 4; j++) {
+            k[i][j] = kp[sym4[(i + 3) & 3][(j + 3) & 3]];
         }
     }
 }
-
-void om_request_k_from_b(const om_mat3 *b, om_real k[4][4]) { k_from_b(b, k); }
 
 /* The robust fallback when Newton does not converge (a near-multiple top root): K's
  * eigenvalues lie in [-1, 1] (normalised weights), so M = K + I is positive semi-definite
  * with K's eigenvectors; repeated squaring M <- M^2 / tr(M^2) is the power method with 2^10
  * steps (eigenvalue ratio r -> r^1024), after which M is the projector onto the top
  * eigenvector(s), trace 1, and tr(K M) is K's largest eigenvalue (NaN or 0 when M vanishes
- * or is not finite). */
-static OM_NOINLINE om_real top_lambda(const om_mat3 *b)
+ * or is not finite). K of any turned frame will do (similar matrices). Symmetric matrices
+ * packed (sym4): 80 bytes of stack. */
+static OM_NOINLINE om_real top_lambda(const om_request_terms *t)
 {
-    om_real m[4][4], t[4][4];
+    om_real m[10], p[10];
     om_real tr = OM_R(0.0);
-    int i, j, it;
-    k_from_b(b, m);
+    int i, j, l, it;
+    k_of_terms(t, m);
     for (i = 0; i < 4; i++) {
-        m[i][i] += OM_R(1.0);
+        m[sym4[i][i]] += OM_R(1.0);
     }
     for (it = 0; it < 10; it++) {
         tr = OM_R(0.0);
         for (i = 0; i < 4; i++) {
-            for (j = 0; j < 4; j++) {
-                t[i][j] = m[i][0] * m[0][j] + m[i][1] * m[1][j] + m[i][2] * m[2][j] + m[i][3] * m[3][j];
+            for (j = i; j < 4; j++) {
+                om_real acc = OM_R(0.0);
+                for (l = 0; l < 4; l++) {
+                    acc += m[sym4[i][l]] * m[sym4[l][j]];
+                }
+                p[sym4[i][j]] = acc;
             }
-            tr += t[i][i];
+            tr += p[sym4[i][i]];
         }
         if (!(tr > OM_R(0.0)) || !om_isfinite(tr)) {
             return tr - tr;
         }
-        for (i = 0; i < 4; i++) {
-            for (j = 0; j < 4; j++) {
-                m[i][j] = t[i][j] / tr;
-            }
+        for (i = 0; i < 10; i++) {
+            m[i] = p[i] / tr;
         }
     }
-    k_from_b(b, t);
+    k_of_terms(t, p);
     tr = OM_R(0.0);
     for (i = 0; i < 4; i++) {
         for (j = 0; j < 4; j++) {
-            tr += t[i][j] * m[j][i];
+            tr += p[sym4[i][j]] * m[sym4[i][j]];
         }
     }
     return tr;
 }
 
 /* Shuster's vector for lambda in the frame turned about `axis`, and its squared norm */
-static om_quat frame_vector(const om_mat3 *b, int axis, om_real lam, quest_terms *t, om_real *n2)
+static om_quat frame_vector(const om_mat3 *b, int axis, om_real lam, om_request_terms *t, om_real *n2)
 {
     om_quat v;
     terms_from_b(b, axis, t);
@@ -198,12 +209,12 @@ static om_quat unturn(om_quat v, int axis)
  * together, so the problem is solved in a frame turned 180 deg about the axis that makes
  * gamma largest. A recursive filter keeps the turn while it works and re-chooses it only
  * when the attitude in the turned frame approaches 180 deg again.
- * rc: 0 ok, 1 ok via the squaring fallback (lambda only), -1 degenerate; *switched = 1 when
- * the turn changed. */
-static int quest_solve_b(const om_mat3 *b, om_real lam0, int max_iter, om_quat *q_out, om_real *lam_out, int *axis,
-                         int *switched)
+ * rc: -1 degenerate, else bit 0: lambda via the squaring fallback, bit 1: the turn changed.
+ * *q_io (in: the sign reference, out: the solution with that sign), *lam_out and *axis are
+ * written only on success. */
+static int quest_solve_b(const om_mat3 *b, om_real lam0, int max_iter, om_quat *q_io, om_real *lam_out, int *axis,
+                         om_request_terms *t)
 {
-    quest_terms t;
     om_real lam, n2;
     om_quat v;
     int a = *axis, fallback = 0;
@@ -213,15 +224,15 @@ static int quest_solve_b(const om_mat3 *b, om_real lam0, int max_iter, om_quat *
 
     /* lambda is the same in every turned frame (K' = T K T^T is similar to K): solve for it in
      * the frame in use, whose terms also give the eigenvector */
-    terms_from_b(b, a, &t);
-    if (quest_newton(&t, lam0, max_iter, &lam) != 0) {
-        lam = top_lambda(b);
+    terms_from_b(b, a, t);
+    if (quest_newton(t, lam0, max_iter, &lam) != 0) {
+        lam = top_lambda(t);
         if (!om_isfinite(lam)) {
             return -1;
         }
         fallback = 1;
     }
-    v = quest_vector(&t, lam);
+    v = quest_vector(t, lam);
     n2 = om_quat_dot(v, v);
     /* exactly 180 deg in the frame in use: the first frame where the vector is determined */
     if (!(n2 >= degen2)) {
@@ -229,7 +240,7 @@ static int quest_solve_b(const om_mat3 *b, om_real lam0, int max_iter, om_quat *
         for (i = -1; i < 3 && !(n2 >= degen2); i++) {
             if (i != *axis) {
                 a = i;
-                v = frame_vector(b, a, lam, &t, &n2);
+                v = frame_vector(b, a, lam, t, &n2);
             }
         }
     }
@@ -251,15 +262,16 @@ static int quest_solve_b(const om_mat3 *b, om_real lam0, int max_iter, om_quat *
         }
         if (best - 1 != a) {
             a = best - 1;
-            v = frame_vector(b, a, lam, &t, &n2);
+            v = frame_vector(b, a, lam, t, &n2);
             if (!(n2 >= degen2) || !om_isfinite(n2)) {
                 return -1;
             }
         }
     }
-    *switched = a != *axis;
+    fallback |= a != *axis ? 2 : 0;
     *axis = a;
-    *q_out = om_quat_canonical(om_quat_normalize(unturn(v, a)));
+    v = om_quat_canonical(om_quat_normalize(unturn(v, a)));
+    *q_io = om_quat_dot(v, *q_io) < OM_R(0.0) ? om_q(-v.w, -v.x, -v.y, -v.z) : v;
     *lam_out = lam;
     return fallback;
 }
@@ -267,8 +279,10 @@ static int quest_solve_b(const om_mat3 *b, om_real lam0, int max_iter, om_quat *
 om_status om_quest_solve(const om_vec3 *b, const om_vec3 *r, const om_real *w, int n, om_quat *q, om_real *lambda_out)
 {
     om_mat3 bm;
+    om_request_terms t;
+    om_quat qs;
     om_real wsum = OM_R(0.0), lam;
-    int i, j, axis = -1, sw;
+    int i, j, axis = -1;
     if (b == NULL || r == NULL || w == NULL || q == NULL || n < 1 || n > NMAX_QUEST) {
         return OM_E_ARG;
     }
@@ -293,9 +307,11 @@ om_status om_quest_solve(const om_vec3 *b, const om_vec3 *r, const om_real *w, i
             bm.m[2][j] += bu.z * ra[j];
         }
     }
-    if (quest_solve_b(&bm, OM_R(1.0), 20, q, &lam, &axis, &sw) < 0) {
+    qs = om_quat_identity(); /* sign reference: the canonical solution stays as it is */
+    if (quest_solve_b(&bm, OM_R(1.0), 20, &qs, &lam, &axis, &t) < 0) {
         return OM_E_DEGENERATE;
     }
+    *q = qs;
     if (lambda_out != NULL) {
         *lambda_out = lam;
     }
@@ -481,26 +497,20 @@ static void period_coefficients(om_request *f, uint32_t dus, om_real dt)
  * descends monotonically onto the largest root, in 1-2 iterations. */
 static OM_NOINLINE int solve(om_request *f, uint32_t *flags)
 {
-    om_quat qn;
-    om_real lam;
-    int rot = 0, axis = f->axis;
-    int rc = quest_solve_b(&f->b, f->lam_ub, f->cfg.newton_max_iter, &qn, &lam, &axis, &rot);
-    f->axis = (int8_t)axis;
+    int rc = quest_solve_b(&f->b, f->lam_ub, f->cfg.newton_max_iter, &f->q, &f->lam_ub, &f->axis, &f->terms);
     if (rc < 0) {
         /* degenerate K (cannot happen with the hold observations): keep the propagated
          * estimate and try again at the next sample */
         return -1;
     }
-    if (rc == 1) {
+    if ((rc & 1) != 0) {
         *flags |= OM_REQUEST_FALLBACK;
         count(&f->stats.fallbacks);
     }
-    if (rot) {
+    if ((rc & 2) != 0) {
         count(&f->stats.rotations);
     }
-    f->lam_ub = lam;
     f->since = OM_R(0.0);
-    f->q = om_quat_dot(qn, f->q) < OM_R(0.0) ? om_q(-qn.w, -qn.x, -qn.y, -qn.z) : qn;
     return 0;
 }
 

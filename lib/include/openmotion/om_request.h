@@ -87,6 +87,14 @@ typedef struct om_request_stats {
     uint32_t rotations;         /**< Shuster sequential rotation: changes of the turned frame */
 } om_request_stats;
 
+/** QUEST solver scratch (private): Shuster's characteristic-polynomial terms of one profile
+ *  matrix. In the state, not on the stack, to bound the stack of an update. */
+typedef struct om_request_terms {
+    om_real s[3][3];      /* S = B + B^T */
+    om_vec3 z, sz;        /* z (paper eq. 15), S z */
+    om_real sigma, kappa, delta; /* tr B, tr adj S, det S */
+} om_request_terms;
+
 /** REQUEST state: caller-owned, members private. */
 typedef struct om_request {
     om_request_config cfg; /* first: om_request_reset clears everything after it */
@@ -107,9 +115,10 @@ typedef struct om_request {
     uint8_t initialised;
     uint8_t have_t;
     uint8_t have_field;
-    int8_t axis;          /* earth-frame 180 deg turn QUEST solves in (-1: none) */
+    int axis;             /* earth-frame 180 deg turn QUEST solves in (-1: none) */
     uint32_t flags;
     om_request_stats stats;
+    om_request_terms terms; /* solver scratch */
 } om_request;
 
 /** Validate cfg and initialise. OM_E_ARG for NULL or out-of-range values. */
