@@ -53,6 +53,10 @@ static om_quat dq_small(om_vec3 c)
     return om_q(OM_R(1.0) - t2 * (OM_R(0.125) - t2 * (OM_R(1.0) / OM_R(384.0))), c.x * s, c.y * s, c.z * s);
 }
 
+/* the weighted sums of om_pf_scratch.sum after the 16 moments */
+#define SUM_S0 16u /* sum w */
+#define SUM_S2 17u /* sum w^2 */
+
 /* row and column of the packed symmetric 3x3 {00, 01, 02, 11, 12, 22} */
 static const uint8_t SYM_I[6] = {0u, 0u, 0u, 1u, 1u, 2u};
 static const uint8_t SYM_J[6] = {0u, 1u, 2u, 1u, 2u, 2u};
@@ -258,11 +262,8 @@ om_status om_pf_set_modes(om_pf *f, const om_quat *modes, size_t k)
         return OM_E_ARG;
     }
     for (j = 0; j < k; j++) {
-        om_real n2;
-        if (!om_quat_isfinite(modes[j])) {
-            return OM_E_ARG;
-        }
-        n2 = om_quat_dot(modes[j], modes[j]);
+        /* a non-finite component makes the squared norm NaN or Inf */
+        om_real n2 = om_quat_dot(modes[j], modes[j]);
         if (!om_isfinite(n2) || !(n2 > OM_R(1e-12))) {
             return OM_E_ARG;
         }
@@ -402,11 +403,9 @@ static NOINLINE om_status first_sample(om_pf *f, const om_imu_sample *s, int has
         f->flags = has_acc ? OM_PF_ACC_INVALID : 0u;
         return OM_E_STATE;
     }
-    if (cfg->use_mag && (!has_mag || om_quat_from_acc_mag(s->acc_m_s2, &s->mag_ut, &q0) != OM_OK)) {
-        f->flags = has_mag ? OM_PF_MAG_INVALID : 0u;
-        return OM_E_STATE;
-    }
-    if (!cfg->use_mag && om_quat_from_acc_mag(s->acc_m_s2, NULL, &q0) != OM_OK) {
+    if ((cfg->use_mag && !has_mag) ||
+        om_quat_from_acc_mag(s->acc_m_s2, cfg->use_mag ? &s->mag_ut : NULL, &q0) != OM_OK) {
+        f->flags = cfg->use_mag && has_mag ? OM_PF_MAG_INVALID : 0u;
         return OM_E_STATE;
     }
     f->q = om_quat_canonical(q0);
@@ -635,8 +634,8 @@ static NOINLINE void weigh(om_pf *f, om_vec3 gyro)
             sum[10u + j] += wi * p->x[SYM_I[j]] * p->x[SYM_J[j]];
         }
     }
-    w->s0 = s0;
-    w->s2 = s2;
+    sum[SUM_S0] = s0;
+    sum[SUM_S2] = s2;
     w->lwmax = lwmax;
 }
 
@@ -670,14 +669,14 @@ static NOINLINE void recover(om_pf *f, const om_imu_sample *s)
 static NOINLINE void commit(om_pf *f)
 {
     om_pf_scratch *w = &f->scr;
-    om_real inv = OM_R(1.0) / w->s0, pbar[3];
+    om_real inv = OM_R(1.0) / w->sum[SUM_S0], pbar[3];
     const om_real *sum = w->sum;
     om_quat qbar = om_quat_normalize(om_q(sum[0], sum[1], sum[2], sum[3]));
     uint32_t i;
-    f->lw_off = om_log(w->s0);
+    f->lw_off = om_log(w->sum[SUM_S0]);
     /* when every weight is tiny (all log-weights near reinit_loglik) s0^2 and s2 underflow to 0
        and the quotient is NaN: taken as N (no resampling; the next update renormalises) */
-    f->neff = w->s0 * w->s0 / w->s2;
+    f->neff = w->sum[SUM_S0] * w->sum[SUM_S0] / w->sum[SUM_S2];
     if (!(f->neff <= (om_real)f->n)) {
         f->neff = (om_real)f->n;
     }
@@ -727,7 +726,7 @@ om_status om_pf_update(om_pf *f, const om_imu_sample *s)
     const om_pf_config *cfg;
     om_pf_scratch *w;
     om_real dt = OM_R(0.0);
-    uint32_t afl = 0u, mfl, i;
+    uint32_t afl = 0u, i;
     int has_acc, has_mag, bad;
     om_status ret = OM_OK;
 
@@ -768,20 +767,18 @@ om_status om_pf_update(om_pf *f, const om_imu_sample *s)
     predict(f, f->last_gyro, dt);
     w->dt = dt;
     memset(w, 0, offsetof(om_pf_scratch, sg)); /* K, kappas, use flags */
-    if (has_acc) {
-        afl = observe_acc(f, s, om_attobs_up(w->qp));
-        if (afl != 0u) {
-            om_attobs_count(&f->stats.obs, 0, afl);
-            f->flags |= (afl & OM_ATTOBS_INVALID) ? OM_PF_ACC_INVALID : OM_PF_ACC_GATED;
-            ret = OM_PARTIAL;
-        }
-    }
-    if (has_mag) {
-        mfl = observe_mag(f, s, om_attobs_up(w->qp));
-        if (mfl != 0u) {
-            om_attobs_count(&f->stats.obs, 1, mfl);
-            f->flags |= (mfl & OM_ATTOBS_INVALID) ? OM_PF_MAG_INVALID : OM_PF_MAG_GATED;
-            ret = OM_PARTIAL;
+    for (i = 0; i < 2u; i++) { /* accelerometer, then magnetometer */
+        if (i ? has_mag : has_acc) {
+            uint32_t fl = i ? observe_mag(f, s, om_attobs_up(w->qp)) : observe_acc(f, s, om_attobs_up(w->qp));
+            if (i == 0u) {
+                afl = fl;
+            }
+            if (fl != 0u) {
+                om_attobs_count(&f->stats.obs, (int)i, fl);
+                /* OM_PF_MAG_* are OM_PF_ACC_* << 2 */
+                f->flags |= ((fl & OM_ATTOBS_INVALID) ? OM_PF_ACC_INVALID : OM_PF_ACC_GATED) << (2u * i);
+                ret = OM_PARTIAL;
+            }
         }
     }
     if (!w->use_mag) {
@@ -795,8 +792,8 @@ om_status om_pf_update(om_pf *f, const om_imu_sample *s)
     weigh(f, f->last_gyro);
     inc(&f->stats.updates);
 
-    bad = !om_isfinite(w->s0) || !(w->s0 > OM_R(0.0)) || !om_isfinite(w->s2);
-    for (i = 0; i < 16u; i++) {
+    bad = !(w->sum[SUM_S0] > OM_R(0.0));
+    for (i = 0; i < 18u; i++) {
         bad |= !om_isfinite(w->sum[i]);
     }
     if (bad || ((w->use_acc || w->use_mag || w->krest > OM_R(0.0)) && w->lwmax < cfg->reinit_loglik) || w->bypass) {

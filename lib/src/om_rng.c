@@ -89,45 +89,16 @@ static const om_real ZIG_X[129] = {
 
 static om_real zig_f(om_real x) { return om_exp(OM_R(-0.5) * x * x); }
 
-static om_real normal_slow(om_rng *r, uint32_t b);
-
 om_real om_rng_normal(om_rng *r)
 {
-    uint32_t b = om_rng_u32(r);
-    unsigned i = (unsigned)(b & 127u);
-    om_real u = ((om_real)(int32_t)((b >> 8) & 0xFFFFFFu) - OM_R(8388607.5)) * OM_R(1.1920928955078125e-07);
-    om_real x = u * ZIG_X[i];
-    if (om_fabs(x) < ZIG_X[i + 1]) {
-        return x;
-    }
-    return normal_slow(r, b);
-}
-
-void om_rng_normal_n(om_rng *r, om_real *out, size_t n)
-{
-    size_t k;
-    for (k = 0; k < n; k++) {
-        out[k] = om_rng_normal(r);
-    }
-}
-
-/* the ~1.2 % of draws outside the layer rectangles; b is the draw already taken */
-static om_real normal_slow(om_rng *r, uint32_t b)
-{
-    int first = 1;
-    unsigned i;
-    om_real u, x;
     for (;;) {
-        if (!first) {
-            b = om_rng_u32(r);
-        }
-        first = 0;
         /* bits 8..31: u uniform in (-1, 1), symmetric, never 0 or +-1; bits 0..6: layer */
-        i = (unsigned)(b & 127u);
-        u = ((om_real)(int32_t)((b >> 8) & 0xFFFFFFu) - OM_R(8388607.5)) * OM_R(1.1920928955078125e-07);
-        x = u * ZIG_X[i];
+        uint32_t b = om_rng_u32(r);
+        unsigned i = (unsigned)(b & 127u);
+        om_real u = ((om_real)(int32_t)((b >> 8) & 0xFFFFFFu) - OM_R(8388607.5)) * OM_R(1.1920928955078125e-07);
+        om_real x = u * ZIG_X[i];
         if (om_fabs(x) < ZIG_X[i + 1]) {
-            return x; /* inside the layer's rectangle */
+            return x; /* inside the layer's rectangle: ~98.8 % of the calls */
         }
         if (i == 0) {
             /* tail beyond r (Marsaglia 1964): x = -ln(U1)/r, accept if -2 ln(U2) > x^2 */
@@ -145,5 +116,13 @@ static om_real normal_slow(om_rng *r, uint32_t b)
                 return x;
             }
         }
+    }
+}
+
+void om_rng_normal_n(om_rng *r, om_real *out, size_t n)
+{
+    size_t k;
+    for (k = 0; k < n; k++) {
+        out[k] = om_rng_normal(r);
     }
 }

@@ -161,9 +161,9 @@ typedef struct om_pf_scratch {
     om_real c[21], l[21];   /* resampling: weighted (p, b) covariance and its Cholesky factor */
     om_quat qp, lq;         /* propagated reference; chart change applied to the particles */
     om_vec3 acc_u;          /* gravity direction used (body frame, for a re-levelling) */
-    om_real sum[16];        /* weighted sums of the particles: quaternion (4), bias (3), p (3),
-                               p p^T packed {00, 01, 02, 11, 12, 22} (6) */
-    om_real s0, s2, lwmax;
+    om_real sum[18];        /* weighted sums of the particles: quaternion (4), bias (3), p (3),
+                               p p^T packed {00, 01, 02, 11, 12, 22} (6), sum w, sum w^2 */
+    om_real lwmax;
 } om_pf_scratch;
 
 /** Filter state (caller-owned; members private). */
