@@ -182,11 +182,14 @@ static OM_NOINLINE om_real top_lambda(const om_request_terms *t)
     return tr;
 }
 
-/* Shuster's vector for lambda in the frame turned about `axis`, and its squared norm */
+/* Shuster's vector for lambda in the frame turned about `axis` (b == NULL: *t holds that
+ * frame's terms already), and its squared norm */
 static om_quat frame_vector(const om_mat3 *b, int axis, om_real lam, om_request_terms *t, om_real *n2)
 {
     om_quat v;
-    terms_from_b(b, axis, t);
+    if (b != NULL) {
+        terms_from_b(b, axis, t);
+    }
     v = quest_vector(t, lam);
     *n2 = om_quat_dot(v, v);
     return v;
@@ -217,7 +220,7 @@ static int quest_solve_b(const om_mat3 *b, om_real lam0, int max_iter, om_quat *
 {
     om_real lam, n2;
     om_quat v;
-    int a = *axis, fallback = 0;
+    int a = *axis, fallback = 0, i;
     /* below this the eigenvector is not determined: |(gamma, x)| is a product of eigen-gaps;
      * float rounding of x and gamma is ~1e-7 of O(1) terms */
     const om_real degen2 = OM_REAL_IS_DOUBLE ? OM_R(1e-24) : OM_R(1e-8);
@@ -232,45 +235,39 @@ static int quest_solve_b(const om_mat3 *b, om_real lam0, int max_iter, om_quat *
         }
         fallback = 1;
     }
-    v = quest_vector(t, lam);
-    n2 = om_quat_dot(v, v);
+    v = frame_vector(NULL, a, lam, t, &n2);
     /* exactly 180 deg in the frame in use: the first frame where the vector is determined */
-    if (!(n2 >= degen2)) {
-        int i;
-        for (i = -1; i < 3 && !(n2 >= degen2); i++) {
-            if (i != *axis) {
-                a = i;
-                v = frame_vector(b, a, lam, t, &n2);
-            }
+    for (i = -1; i < 3 && !(n2 >= degen2); i++) {
+        if (i != *axis) {
+            a = i;
+            v = frame_vector(b, a, lam, t, &n2);
         }
-    }
-    if (!(n2 >= degen2) || !om_isfinite(n2)) {
-        return -1;
     }
     /* w^2 < 0.1 |v|^2: more than ~140 deg from the frame in use: turn to the frame where the
      * scalar part is largest. In the frame turned about axis i the scalar part is -q_i of the
-     * solution q in the untouched frame, so the choice is the largest component of q. */
+     * solution q in the untouched frame, so the choice is the largest component of q; q_k is
+     * +-v_(k xor (a+1)) (see unturn). (Degenerate and non-finite n2 fall through to the test
+     * below.) */
     if (v.w * v.w < OM_R(0.1) * n2) {
-        om_quat q = unturn(v, a);
         om_real c[4];
-        int i, best = 0;
-        c[0] = q.w * q.w; c[1] = q.x * q.x; c[2] = q.y * q.y; c[3] = q.z * q.z;
+        int best = 0;
+        c[0] = v.w; c[1] = v.x; c[2] = v.y; c[3] = v.z;
         for (i = 1; i < 4; i++) {
-            if (c[i] > c[best]) {
+            if (c[i ^ (a + 1)] * c[i ^ (a + 1)] > c[best ^ (a + 1)] * c[best ^ (a + 1)]) {
                 best = i;
             }
         }
         if (best - 1 != a) {
             a = best - 1;
             v = frame_vector(b, a, lam, t, &n2);
-            if (!(n2 >= degen2) || !om_isfinite(n2)) {
-                return -1;
-            }
         }
+    }
+    if (!(n2 >= degen2) || !om_isfinite(n2)) {
+        return -1;
     }
     fallback |= a != *axis ? 2 : 0;
     *axis = a;
-    v = om_quat_canonical(om_quat_normalize(unturn(v, a)));
+    v = om_quat_normalize(unturn(v, a));
     *q_io = om_quat_dot(v, *q_io) < OM_R(0.0) ? om_q(-v.w, -v.x, -v.y, -v.z) : v;
     *lam_out = lam;
     return fallback;
@@ -294,20 +291,23 @@ om_status om_quest_solve(const om_vec3 *b, const om_vec3 *r, const om_real *w, i
     }
     memset(&bm, 0, sizeof(bm));
     for (i = 0; i < n; i++) {
-        om_vec3 bu, ru;
+        /* a_i b_i r_i^T of the unit vectors: one scale w_i / (wsum |b_i| |r_i|); a NaN/Inf
+         * component, overflow or a zero vector makes the norm product non-finite or 0 */
+        om_real p = om_v3_norm(b[i]) * om_v3_norm(r[i]);
+        om_vec3 bu;
         om_real ra[3];
-        if (om_v3_normalize(b[i], OM_R(0.0), &bu) != OM_OK || om_v3_normalize(r[i], OM_R(0.0), &ru) != OM_OK) {
+        if (!(p > OM_R(0.0)) || !om_isfinite(p)) {
             return OM_E_DEGENERATE;
         }
-        bu = om_v3_scale(bu, w[i] / wsum);
-        ra[0] = ru.x; ra[1] = ru.y; ra[2] = ru.z;
+        bu = om_v3_scale(b[i], w[i] / (wsum * p));
+        ra[0] = r[i].x; ra[1] = r[i].y; ra[2] = r[i].z;
         for (j = 0; j < 3; j++) {
             bm.m[0][j] += bu.x * ra[j];
             bm.m[1][j] += bu.y * ra[j];
             bm.m[2][j] += bu.z * ra[j];
         }
     }
-    qs = om_quat_identity(); /* sign reference: the canonical solution stays as it is */
+    qs = om_quat_identity(); /* sign reference: w >= 0 */
     if (quest_solve_b(&bm, OM_R(1.0), 20, &qs, &lam, &axis, &t) < 0) {
         return OM_E_DEGENERATE;
     }
@@ -450,7 +450,7 @@ om_status om_request_set_quat(om_request *f, om_quat q)
     if (f == NULL || !om_quat_isfinite(q) || !(om_quat_norm(q) > OM_R(0.5))) {
         return OM_E_ARG;
     }
-    q = om_quat_canonical(om_quat_to_ned(om_quat_normalize(q), f->cfg.frame));
+    q = om_quat_to_ned(om_quat_normalize(q), f->cfg.frame);
     r = mat_of_unit(q);
     seed_b(f, &r);
     f->q = q;
@@ -542,7 +542,8 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
     count(&f->stats.updates);
 
     /* ---- time step and gyro: a bad one refuses the sample, the state is untouched */
-    if ((s->has & OM_HAS_GYRO) != 0u && !om_v3_isfinite(s->gyro_rad_s)) {
+    /* (any NaN/Inf component, or an absurd > 1e19 rad/s, makes the square non-finite) */
+    if ((s->has & OM_HAS_GYRO) != 0u && !om_isfinite(om_v3_dot(s->gyro_rad_s, s->gyro_rad_s))) {
         f->flags = OM_REQUEST_REJECT_GYRO;
         count(&f->stats.rejected_samples);
         return OM_E_INPUT;
