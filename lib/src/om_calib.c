@@ -157,6 +157,18 @@ om_status om_calib_spd_solve(int n, const om_real *A, const om_real *y, om_real 
     return om_calib_spd_solve_inplace(n, L, y, x);
 }
 
+/* Givens rotation of two strided vectors: x <- c x - s y, y <- s x + c y (one out-of-line
+ * copy for the three updates of a Jacobi step: a small leaf frame, one body of code) */
+static OM_NOINLINE void rotate(om_real *x, om_real *y, int stride, int n, om_real c, om_real s)
+{
+    int i;
+    for (i = 0; i < n; i++, x += stride, y += stride) {
+        om_real xi = *x, yi = *y;
+        *x = c * xi - s * yi;
+        *y = s * xi + c * yi;
+    }
+}
+
 om_status om_calib_sym_eig_inplace(int n, om_real *a, om_real *eval, om_real *v)
 {
     int i, j, p, q, sweep;
@@ -183,22 +195,9 @@ om_status om_calib_sym_eig_inplace(int n, om_real *a, om_real *eval, om_real *v)
                     (om_fabs(theta) + om_sqrt(theta * theta + OM_R(1.0)));
                 c = OM_R(1.0) / om_sqrt(t * t + OM_R(1.0));
                 s = t * c;
-                for (i = 0; i < n; i++) {
-                    om_real aip = a[i * n + p], aiq = a[i * n + q];
-                    a[i * n + p] = c * aip - s * aiq;
-                    a[i * n + q] = s * aip + c * aiq;
-                }
-                for (i = 0; i < n; i++) {
-                    om_real api = a[p * n + i], aqi = a[q * n + i];
-                    a[p * n + i] = c * api - s * aqi;
-                    a[q * n + i] = s * api + c * aqi;
-                }
-                if (v)
-                    for (i = 0; i < n; i++) {
-                        om_real vip = v[i * n + p], viq = v[i * n + q];
-                        v[i * n + p] = c * vip - s * viq;
-                        v[i * n + q] = s * vip + c * viq;
-                    }
+                rotate(a + p, a + q, n, n, c, s);         /* columns p, q of a */
+                rotate(a + p * n, a + q * n, 1, n, c, s); /* rows p, q of a */
+                if (v) rotate(v + p, v + q, n, n, c, s);  /* columns p, q of v */
             }
         }
         if (sweep == 59) return OM_E_NUMERIC;
@@ -235,17 +234,17 @@ om_status om_calib_sym_eig(int n, const om_real *A, om_real *eval, om_real *V)
 
 om_status om_calib_sym3_sqrt(const om_real *A, om_real *S, om_real *Sinv)
 {
-    om_real a[9], ev[3], V[9], r[3], ri[3];
+    om_real a[9], r[3], V[9], *ri = a; /* a is spent once the eigensolver has run */
     int i, j, k;
     om_status st;
     if (!A) return OM_E_ARG;
     for (i = 0; i < 3; i++)
         for (j = 0; j < 3; j++) a[i * 3 + j] = OM_R(0.5) * (A[i * 3 + j] + A[j * 3 + i]);
-    st = om_calib_sym_eig_inplace(3, a, ev, V);
+    st = om_calib_sym_eig_inplace(3, a, r, V);
     if (st != OM_OK) return st;
-    if (!(ev[0] > ev[2] * OM_REAL_EPS * OM_R(16.0)) || !(ev[0] > OM_R(0.0))) return OM_E_NUMERIC;
+    if (!(r[0] > r[2] * OM_REAL_EPS * OM_R(16.0)) || !(r[0] > OM_R(0.0))) return OM_E_NUMERIC;
     for (k = 0; k < 3; k++) {
-        r[k] = om_sqrt(ev[k]);
+        r[k] = om_sqrt(r[k]); /* eigenvalue -> its square root, in place */
         ri[k] = OM_R(1.0) / r[k];
     }
     for (i = 0; i < 3; i++)

@@ -58,10 +58,14 @@ typedef struct om_magcal_result {
     uint32_t n_rejected;       /**< non-finite samples skipped */
 } om_magcal_result;
 
-/** Solver workspace (private; caller-owned, ~1 KB in float). */
+/** Solver workspace (private; caller-owned, 844 B in float, 1688 B in double). Every
+ *  temporary of the solver larger than a few scalars lives here, not on the stack, so that
+ *  the solve runs in a small, bounded stack (see om_magcal_solve()). */
 typedef struct om_magcal {
     om_real H[81], g[9], th[9], step[9], trial[9];
     om_real c0[3], s0;
+    om_real Hc[45], gc[9];   /* one chunk's partial sums (Hessian / normal matrix: packed upper triangle) */
+    om_real J[3][9], gr[9];  /* one reading's Jacobian dy/dth and gradient of its residual */
 } om_magcal;
 
 /**
@@ -74,6 +78,8 @@ typedef struct om_magcal {
  * @return OM_OK; OM_E_ARG (NULL, bad config); OM_E_NODATA (fewer than 12 finite readings);
  *         OM_E_DEGENERATE (planar or too narrow cloud: the ellipsoid is not determined);
  *         OM_E_NUMERIC (the least-squares ellipsoid is not an ellipsoid).
+ * Stack: bounded and independent of n (worst case through the call graph, -Os: see
+ * `make size` / tools/stack.py; ~350 B on Cortex-M4F); the matrices are in ws.
  */
 om_status om_magcal_solve(om_magcal *ws, const om_magcal_config *cfg, const om_vec3 *raw, size_t n,
                           om_magcal_result *res) OM_WARN_UNUSED;
