@@ -447,7 +447,9 @@ static void seed_b(om_request *f, const om_mat3 *r)
 om_status om_request_set_quat(om_request *f, om_quat q)
 {
     om_mat3 r;
-    if (f == NULL || !om_quat_isfinite(q) || !(om_quat_norm(q) > OM_R(0.5))) {
+    /* |q| > 0.5; any NaN/Inf component makes |q|^2 non-finite */
+    om_real n2 = om_quat_dot(q, q);
+    if (f == NULL || !(n2 > OM_R(0.25)) || !om_isfinite(n2)) {
         return OM_E_ARG;
     }
     q = om_quat_to_ned(om_quat_normalize(q), f->cfg.frame);
