@@ -29,7 +29,7 @@ static om_quat grp_to_quat(const om_real p[3])
 }
 
 /* unit quaternion -> GRP of its w >= 0 representative: p = 4 v / (1 + w) */
-static void quat_to_grp(om_quat q, om_real p[3])
+static OM_SIZE_NOINLINE void quat_to_grp(om_quat q, om_real p[3])
 {
     om_real k;
     if (q.w < OM_R(0.0)) {
@@ -112,6 +112,15 @@ static void k_add(om_real k[10], om_vec3 r, om_vec3 b, om_real kappa)
     k[9] += kappa * (OM_R(2.0) * r.z * b.z - rb);
 }
 
+/* canonical (w >= 0) unit quaternion of a (x) b */
+static OM_SIZE_NOINLINE om_quat mul_unit(om_quat a, om_quat b)
+{
+    return om_quat_canonical(om_quat_normalize(om_quat_mul(a, b)));
+}
+
+/* The sensor-to-NED rotation of om_math.h, one out-of-line copy in -Os builds. */
+static OM_SIZE_NOINLINE om_vec3 rotate(om_quat q, om_vec3 v) { return om_quat_rotate(q, v); }
+
 static om_real k_form(const om_real k[10], om_quat q)
 {
     return q.w * (k[0] * q.w + OM_R(2.0) * (k[1] * q.x + k[2] * q.y + k[3] * q.z)) +
@@ -173,12 +182,12 @@ static void spread_modes(om_pf *f, const om_quat *mode, uint32_t k)
    a (x) q with a = (1 + v.t, v x t) normalised, v = R(q) up_body, t = NED up (0, 0, -1). */
 static NOINLINE om_quat tilt_align(om_quat q, om_vec3 up_body)
 {
-    om_vec3 v = om_quat_rotate(q, up_body);
+    om_vec3 v = rotate(q, up_body);
     om_quat a = om_q(OM_R(1.0) - v.z, -v.y, v.x, OM_R(0.0));
     if (!(a.w > OM_R(1e-6))) {
         a = om_q(OM_R(0.0), OM_R(1.0), OM_R(0.0), OM_R(0.0)); /* upside down: any horizontal half turn */
     }
-    return om_quat_canonical(om_quat_normalize(om_quat_mul(om_quat_normalize(a), q)));
+    return mul_unit(om_quat_normalize(a), q);
 }
 
 static void reinit(om_pf *f)
@@ -422,7 +431,7 @@ static NOINLINE om_status first_sample(om_pf *f, const om_imu_sample *s, int has
     f->t_prev = s->t_us;
     f->mag_dt_s = OM_R(0.0);
     f->acc_dt_s = OM_R(0.0);
-    f->acc_lp = om_quat_rotate(f->q, s->acc_m_s2);
+    f->acc_lp = rotate(f->q, s->acc_m_s2);
     f->have_lp = 1u;
     f->acc_rest_lp = s->acc_m_s2;
     f->rest_s = OM_R(0.0);
@@ -464,7 +473,7 @@ static NOINLINE uint32_t observe_acc(om_pf *f, const om_imu_sample *s, om_vec3 u
     uint32_t afl = om_attobs_acc(&cfg->obs, s->acc_m_s2, &av);
     if ((afl & OM_ATTOBS_INVALID) == 0u && cfg->acc_lp_tau_s > OM_R(0.0)) {
         /* earth-frame low-pass (VQF): linear acceleration averages out in NED, gravity does not */
-        om_vec3 ae = om_quat_rotate(w->qp, s->acc_m_s2);
+        om_vec3 ae = rotate(w->qp, s->acc_m_s2);
         if (!f->have_lp) {
             f->acc_lp = ae;
             f->have_lp = 1u;
@@ -473,7 +482,7 @@ static NOINLINE uint32_t observe_acc(om_pf *f, const om_imu_sample *s, om_vec3 u
             f->acc_lp = om_v3_add(f->acc_lp, om_v3_scale(om_v3_sub(ae, f->acc_lp), al));
         }
         f->acc_dt_s = OM_R(0.0);
-        afl = om_attobs_acc(&cfg->obs, om_quat_rotate_inv(w->qp, f->acc_lp), &av);
+        afl = om_attobs_acc(&cfg->obs, rotate(om_quat_conj(w->qp), f->acc_lp), &av);
     }
     if (afl == 0u && cfg->acc_nis_gate > OM_R(0.0)) {
         om_vec3 e1, e2, h1, h2;
@@ -547,19 +556,19 @@ static NOINLINE uint32_t observe_mag(om_pf *f, const om_imu_sample *s, om_vec3 u
     if (mfl == 0u) {
         /* heading only: horizontal part of m in the nominal frame against north */
         om_vec3 mh = om_v3_sub(s->mag_ut, om_v3_scale(down, om_v3_dot(s->mag_ut, down)));
-        om_vec3 mhu, north;
-        om_mat3 rm = om_quat_to_mat(w->qp);
-        north = om_v3(rm.m[0][0], rm.m[0][1], rm.m[0][2]); /* R^T (1,0,0) */
-        if (om_v3_normalize(mh, OM_R(0.0), &mhu) == OM_OK) {
+        om_real n2 = om_v3_dot(mh, mh);
+        if (om_isfinite(n2) && n2 > OM_R(0.0)) {
+            /* north in the sensor frame, R^T (1,0,0): the first row of om_quat_to_mat */
+            om_quat q = om_quat_normalize(w->qp);
+            om_vec3 north = om_v3(OM_R(1.0) - OM_R(2.0) * (q.y * q.y + q.z * q.z), OM_R(2.0) * (q.x * q.y - q.w * q.z),
+                                  OM_R(2.0) * (q.x * q.z + q.w * q.y));
             w->kmag = OM_R(1.0) / hd.var_rad2;
             if (cfg->mag_outlier_prob > OM_R(0.0)) {
                 /* (1-eps) N(psi; 0, var) + eps / (2 pi), relative to the Gaussian's peak */
                 w->mix = cfg->mag_outlier_prob / (OM_R(1.0) - cfg->mag_outlier_prob) *
                          om_sqrt(hd.var_rad2 / (OM_R(2.0) * OM_PI));
-                k_add(w->kk, north, mhu, w->kmag);
-            } else {
-                k_add(w->k, north, mhu, w->kmag);
             }
+            k_add(cfg->mag_outlier_prob > OM_R(0.0) ? w->kk : w->k, north, om_v3_scale(mh, OM_R(1.0) / om_sqrt(n2)), w->kmag);
             w->use_mag = 1u;
         } else {
             mfl = OM_ATTOBS_DEGEN;
@@ -691,7 +700,7 @@ static NOINLINE void commit(om_pf *f)
     }
     /* reference reset to the weighted mean (CC sec. III): q = q- (x) qbar; the particles'
        re-expression qbar^* (x) dq_i is folded into the next propagation through pend */
-    f->q = om_quat_canonical(om_quat_normalize(om_quat_mul(w->qp, qbar)));
+    f->q = mul_unit(w->qp, qbar);
     f->pend = qbar;
     if (qbar.w < OM_R(0.996)) {
         /* the reference jumped > 10 deg (a mode of a multi-modal cloud won): the earth-frame
