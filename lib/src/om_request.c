@@ -29,21 +29,21 @@
  * solution there is q' = t (x) q, t = (0, e_axis) (Shuster's sequential rotations). */
 static void terms_from_b(const om_mat3 *bm, int axis, om_request_terms *t)
 {
-    const om_real(*b)[3] = bm->m;
     om_real(*s)[3] = t->s;
-    om_real g[3];
+    om_real b[3][3];
     int i, j;
     for (i = 0; i < 3; i++) {
-        g[i] = (axis < 0 || i == axis) ? OM_R(1.0) : OM_R(-1.0);
-    }
-    /* b'_ij = g_j b_ij (multiplying by +-1 is exact) */
-    for (i = 0; i < 3; i++) {
         for (j = 0; j < 3; j++) {
-            s[i][j] = g[j] * b[i][j] + g[i] * b[j][i];
+            b[i][j] = (axis < 0 || j == axis) ? bm->m[i][j] : -bm->m[i][j];
         }
     }
-    t->sigma = g[0] * b[0][0] + g[1] * b[1][1] + g[2] * b[2][2];
-    t->z = om_v3(g[2] * b[1][2] - g[1] * b[2][1], g[0] * b[2][0] - g[2] * b[0][2], g[1] * b[0][1] - g[0] * b[1][0]);
+    for (i = 0; i < 3; i++) {
+        for (j = 0; j < 3; j++) {
+            s[i][j] = b[i][j] + b[j][i];
+        }
+    }
+    t->sigma = b[0][0] + b[1][1] + b[2][2];
+    t->z = om_v3(b[1][2] - b[2][1], b[2][0] - b[0][2], b[0][1] - b[1][0]);
     /* kappa = tr adj(S), Delta = det S */
     t->kappa = (s[1][1] * s[2][2] - s[1][2] * s[1][2]) + (s[0][0] * s[2][2] - s[0][2] * s[0][2]) +
                (s[0][0] * s[1][1] - s[0][1] * s[0][1]);
