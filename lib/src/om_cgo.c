@@ -33,6 +33,9 @@
  *     with length sin(heading error) = -m_e/|m_h|, |m_h| = sqrt(m_n^2 + m_e^2). So
  *     e2 = (-m_e/|m_h|) r3: a rotation about the estimated vertical only, which cannot
  *     change the inclination. (Beyond 90 deg of heading error the sine is saturated to +-1.)
+ *     Once a reference field is learned, |m_h| is replaced by the reference's horizontal
+ *     part |ref_h|, which the gate keeps within mag_gate of it: the same direction, a gain
+ *     within +-mag_gate of k_mag, and 1/|ref_h| is known before the reading arrives.
  *     Gate: (|m_h|, m_d) must lie within mag_gate |ref| of the learned reference field
  *     (ref_h, ref_v); the reference is learned with time constant mag_tau_s from readings
  *     used while the accelerometer is also trusted (the field's dip needs a good vertical).
@@ -431,11 +434,9 @@ static OM_NOINLINE om_status step(om_cgo *restrict f, const om_imu_sample *restr
            refuses a zero reading (0 > 0), NaN (comparisons fail) and infinity (h2 is then
            inf or NaN, and inf > inf fails); not_used() tells bad from gated */
         int ok = h2 > OM_R(1e-6) * (h2 + md * md);
-        om_real mh = OM_R(0.0), ih2 = OM_R(0.0);
+        /* 1/|ref_h| depends on nothing of this sample: it is ready long before m_e */
+        om_real mh = OM_R(0.0), irh = (mode & M_MAGREF) ? OM_R(1.0) / f->mag_ref_h : OM_R(0.0);
         if (ok) {
-            /* sqrt(h2) and 1/h2 side by side: -m_e/|m_h| = -m_e |m_h| / h2 without a
-               division waiting for the square root (the longest dependency of the update) */
-            ih2 = OM_R(1.0) / h2;
             mh = om_sqrt(h2);
             if (!(mode & M_CONV)) {
                 if (mode & M_MAGREF) {
@@ -450,8 +451,16 @@ static OM_NOINLINE om_status step(om_cgo *restrict f, const om_imu_sample *restr
             }
         }
         if (ok) {
-            om_real sn = (-me * ih2) * mh; /* sin(heading error) = -m_e/|m_h| */
-            om_real k;
+            om_real sn, k;
+            if (irh > OM_R(0.0) && !(mode & M_CONV)) {
+                /* sin(heading error) = -m_e/|m_h|, with |m_h| the learned horizontal field
+                   (the gate holds the reading within mag_gate of it): the reciprocal was
+                   formed at the start, so the correction does not wait for this sample's
+                   square root and division (the longest dependency of the update) */
+                sn = -me * irh; /* |sn| <= |m_h|/|ref_h| <= 1 + mag_gate |ref|/|ref_h| */
+            } else {
+                sn = -me / mh; /* converging (raw readings) or first reading (ref = m_h) */
+            }
             if (mn < OM_R(0.0)) {
                 sn = me > OM_R(0.0) ? OM_R(-1.0) : OM_R(1.0); /* beyond 90 deg: saturated */
             }

@@ -340,6 +340,15 @@ om_status om_cgo_q31_update(om_cgo_q31 *f, const om_imu_sample_q31 *s)
             if (ok && normalize3(h, hu)) {
                 mh = dot_r(hu, h);                     /* |m_h|, Q16 */
                 sn = -hu[1];                           /* sin(heading error) = -m_e/|m_h| */
+                if (!(mode & M_CONV) && (mode & M_MAGREF) && f->mag_ref_h >= 256) {
+                    /* as the float CGO: |m_h| replaced by the learned |ref_h| (gated to
+                       within mag_gate of it). 1/ref_h = y 2^-sh (raw Q16, sh >= 38 since
+                       ref_h >= 2^8), so -m_e/ref_h in Q30 is -m_e y 2^(30 - sh);
+                       |m_e| y < 2^62 */
+                    unsigned shr;
+                    uint32_t yr = om_fix_rsqrt64(sq(f->mag_ref_h), &shr);
+                    sn = rsh(-(int64_t)me * (int64_t)yr, shr - 30u); /* as the float: unclamped */
+                }
                 if (!(mode & M_CONV)) {
                     if (!(mode & M_MAGREF)) {
                         f->mag_ref_h = mh;
