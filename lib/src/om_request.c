@@ -643,7 +643,8 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
         om_vec3 v = s->acc_m_s2;
         t = an;
         if (c->acc_lp_tau_s > OM_R(0.0) && !init) {
-            f->acc_e = axpy(f->acc_e, f->k_lp, om_v3_sub(om_mat3_mul_vec(&rq, v), f->acc_e));
+            f->acc_e = axpy(f->acc_e, f->k_lp,
+                           om_v3_sub(om_v3(om_v3_dot(row(&rq, 0), v), om_v3_dot(row(&rq, 1), v), om_v3_dot(row(&rq, 2), v)), f->acc_e));
             ne = om_v3_norm(f->acc_e);
             if (acc_ok && om_fabs(ne - OM_GRAVITY_M_S2) > c->acc_gate_m_s2) {
                 /* sustained acceleration survives the low-pass: do not take it for gravity */
