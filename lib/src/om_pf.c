@@ -17,6 +17,15 @@
 #define NOINLINE
 #endif
 
+/* UNROLL(n) before a short fixed loop of the per-particle pass: unrolled in speed builds (GCC
+   does not unroll them at -O2 and they cost ~8 % of the update), left a loop under -Os. */
+#if defined(__GNUC__) && !defined(__clang__) && !defined(__OPTIMIZE_SIZE__) && __GNUC__ >= 8
+#define OM_PF_PRAGMA(x) _Pragma(#x)
+#define UNROLL(n) OM_PF_PRAGMA(GCC unroll n)
+#else
+#define UNROLL(n)
+#endif
+
 /* ---- small helpers ---------------------------------------------------------- */
 
 /* GRP (a = 1, f = 4) -> unit quaternion, exact: ((16 - |p|^2), 8 p) / (16 + |p|^2) */
@@ -463,6 +472,23 @@ static NOINLINE void predict(om_pf *f, om_vec3 gyro, om_real dt)
     f->patt[0] += qn; f->patt[3] += qn; f->patt[5] += qn;
 }
 
+/* An innovation-gate result fl of one sensor. A run of rejections longer than nis_lockout_s
+   (*run_s, advanced by dt) means the cloud, not the reading, is wrong: the gate is bypassed
+   (the reading used, scr.bypass set: the cloud is redrawn) until a reading passes it again. */
+static OM_SIZE_NOINLINE uint32_t lockout(om_pf *f, uint32_t fl, om_real *run_s, om_real dt)
+{
+    if (fl == 0u) {
+        *run_s = OM_R(0.0);
+        return 0u;
+    }
+    *run_s += dt;
+    if (f->cfg.nis_lockout_s > OM_R(0.0) && *run_s > f->cfg.nis_lockout_s) {
+        f->scr.bypass = 1u;
+        return 0u;
+    }
+    return fl;
+}
+
 /* Accelerometer: validity, earth-frame low-pass, |a| gate, 2-dof innovation gate; adds its
    K to scr.k. Returns the reading's OM_ATTOBS_* flags (0: used). */
 static NOINLINE uint32_t observe_acc(om_pf *f, const om_imu_sample *s, om_vec3 up)
@@ -495,19 +521,9 @@ static NOINLINE uint32_t observe_acc(om_pf *f, const om_imu_sample *s, om_vec3 u
         s00 = quad3(P, h1, h1) + av.var;
         s01 = quad3(P, h1, h2);
         s11 = quad3(P, h2, h2) + av.var;
-        afl = om_attobs_nis_gate(om_attobs_nis2(om_v3_dot(e1, av.u), om_v3_dot(e2, av.u), s00, s01, s11),
-                                 cfg->acc_nis_gate);
-        if (afl != 0u) {
-            /* a run of innovation rejections longer than nis_lockout_s means the cloud, not the
-               reading, is wrong: bypass the gate until a reading passes it again */
-            f->nis_reject_s += w->dt;
-            if (cfg->nis_lockout_s > OM_R(0.0) && f->nis_reject_s > cfg->nis_lockout_s) {
-                afl = 0u;
-                w->bypass = 1u;
-            }
-        } else {
-            f->nis_reject_s = OM_R(0.0);
-        }
+        afl = lockout(f, om_attobs_nis_gate(om_attobs_nis2(om_v3_dot(e1, av.u), om_v3_dot(e2, av.u), s00, s01, s11),
+                                            cfg->acc_nis_gate),
+                      &f->nis_reject_s, w->dt);
     }
     if (afl == 0u) {
         w->kacc = OM_R(1.0) / av.var;
@@ -541,16 +557,8 @@ static NOINLINE uint32_t observe_mag(om_pf *f, const om_imu_sample *s, om_vec3 u
         if (om_attobs_mag_heading(&cfg->obs, w->qp, s->mag_ut, tilt, &hd) != OM_OK) {
             mfl = OM_ATTOBS_DEGEN;
         } else if (cfg->mag_nis_gate > OM_R(0.0)) {
-            mfl = om_attobs_nis_gate(om_attobs_nis_scalar(hd.y_rad, pdd + hd.var_rad2), cfg->mag_nis_gate);
-            if (mfl != 0u) {
-                f->mag_nis_reject_s += f->mag_gap_s;
-                if (cfg->nis_lockout_s > OM_R(0.0) && f->mag_nis_reject_s > cfg->nis_lockout_s) {
-                    mfl = 0u; /* heading lock-out: bypass, as for gravity */
-                    w->bypass = 1u;
-                }
-            } else {
-                f->mag_nis_reject_s = OM_R(0.0);
-            }
+            mfl = lockout(f, om_attobs_nis_gate(om_attobs_nis_scalar(hd.y_rad, pdd + hd.var_rad2), cfg->mag_nis_gate),
+                          &f->mag_nis_reject_s, f->mag_gap_s);
         }
     }
     if (mfl == 0u) {
@@ -590,15 +598,14 @@ static NOINLINE void weigh(om_pf *f, om_vec3 gyro)
     om_real s0 = OM_R(0.0), s2 = OM_R(0.0), lwmax = OM_R(-1e30);
     om_real *sum = w->sum;
     uint32_t i, j;
-    for (j = 0; j < 16u; j++) {
-        sum[j] = OM_R(0.0);
-    }
+    memset(sum, 0, 16u * sizeof(om_real));
     for (i = 0; i < f->n; i++) {
         om_pf_particle *p = &f->part[i];
         om_real *b = p->x + 3;
         om_real c[3], dv[4];
         om_quat d = om_quat_mul(lq, grp_to_quat(p->x));
         om_real wi, lw = p->lw - lw_off;
+        UNROLL(3)
         for (j = 0; j < 3u; j++) {
             c[j] = (g[j] - b[j]) * dt + om_rng_normal(&f->rng) * sg;
         }
@@ -607,6 +614,7 @@ static NOINLINE void weigh(om_pf *f, om_vec3 gyro)
             d = om_q(-d.w, -d.x, -d.y, -d.z);
         }
         if (sb > OM_R(0.0)) {
+            UNROLL(3)
             for (j = 0; j < 3u; j++) {
                 b[j] += om_rng_normal(&f->rng) * sb;
             }
@@ -614,6 +622,7 @@ static NOINLINE void weigh(om_pf *f, om_vec3 gyro)
         if (krest > OM_R(0.0)) {
             /* zero-rate likelihood: omega = b + N(0, rest_sigma^2) */
             om_real e2 = OM_R(0.0);
+            UNROLL(3)
             for (j = 0; j < 3u; j++) {
                 e2 += (g[j] - b[j]) * (g[j] - b[j]);
             }
@@ -635,9 +644,11 @@ static NOINLINE void weigh(om_pf *f, om_vec3 gyro)
         s0 += wi;
         s2 += wi * wi;
         dv[0] = d.w; dv[1] = d.x; dv[2] = d.y; dv[3] = d.z;
+        UNROLL(4)
         for (j = 0; j < 4u; j++) {
             sum[j] += wi * dv[j];
         }
+        UNROLL(6)
         for (j = 0; j < 6u; j++) {
             sum[4u + j] += wi * p->x[(j + 3u) % 6u]; /* bias, then p */
             sum[10u + j] += wi * p->x[SYM_I[j]] * p->x[SYM_J[j]];
