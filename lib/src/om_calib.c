@@ -232,15 +232,13 @@ om_status om_calib_sym_eig(int n, const om_real *A, om_real *eval, om_real *V)
     return om_calib_sym_eig_inplace(n, a, eval, V);
 }
 
-om_status om_calib_sym3_sqrt(const om_real *A, om_real *S, om_real *Sinv)
+om_status om_calib_sym3_sqrt_inplace(om_real *A, om_real *V, om_real *S, om_real *Sinv)
 {
-    om_real a[9], r[3], V[9], *ri = a; /* a is spent once the eigensolver has run */
+    om_real r[3], *ri = A; /* A is spent once the eigensolver has run */
     int i, j, k;
     om_status st;
-    if (!A) return OM_E_ARG;
-    for (i = 0; i < 3; i++)
-        for (j = 0; j < 3; j++) a[i * 3 + j] = OM_R(0.5) * (A[i * 3 + j] + A[j * 3 + i]);
-    st = om_calib_sym_eig_inplace(3, a, r, V);
+    if (!A || !V) return OM_E_ARG;
+    st = om_calib_sym_eig_inplace(3, A, r, V);
     if (st != OM_OK) return st;
     if (!(r[0] > r[2] * OM_REAL_EPS * OM_R(16.0)) || !(r[0] > OM_R(0.0))) return OM_E_NUMERIC;
     for (k = 0; k < 3; k++) {
@@ -258,4 +256,14 @@ om_status om_calib_sym3_sqrt(const om_real *A, om_real *S, om_real *Sinv)
             if (Sinv) Sinv[i * 3 + j] = si;
         }
     return OM_OK;
+}
+
+om_status om_calib_sym3_sqrt(const om_real *A, om_real *S, om_real *Sinv)
+{
+    om_real a[9], V[9];
+    int i, j;
+    if (!A) return OM_E_ARG;
+    for (i = 0; i < 3; i++)
+        for (j = 0; j < 3; j++) a[i * 3 + j] = OM_R(0.5) * (A[i * 3 + j] + A[j * 3 + i]);
+    return om_calib_sym3_sqrt_inplace(a, V, S, Sinv);
 }

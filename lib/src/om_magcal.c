@@ -135,12 +135,13 @@ static OM_NOINLINE om_real eval_cost(om_magcal *ws, const om_vec3 *raw, size_t n
 /* centred algebraic ellipsoid (TWOSTEP's first step): with the cloud centred on its
  * centroid (inside the ellipsoid), x^T A x + p^T x = 1 is linear in the 9 unknowns;
  * then b = -A^-1 p / 2, K = sqrt(A / (1 + b^T A b)). Result in ws->th.
- * Scratch in ws: normal matrix in H (Cholesky in place), chunk sums in Hc and gc, right-hand
- * side in g, solution in step; then A in trial, A^-1 in g, sqrt(A) in gc. */
+ * Scratch in ws: normal matrix in H (Cholesky in place), chunk sums in Hc and gc, regressors
+ * in gr, right-hand side in g, solution in step; then A in trial, A^-1 in g, sqrt(A) in gc
+ * (its eigenvectors in J). */
 static OM_NOINLINE om_status twostep(om_magcal *ws, const om_vec3 *raw, size_t n)
 {
     om_real *N = ws->H, *Nc = ws->Hc, *y = ws->g, *yc = ws->gc, *v = ws->step;
-    om_real *A = ws->trial, *Ai = ws->g, *S = ws->gc, *th = ws->th, b[3], k;
+    om_real *A = ws->trial, *Ai = ws->g, *S = ws->gc, *th = ws->th, *ph = ws->gr, *b = ws->th, k;
     size_t i, cnt = 0;
     int a, m, c;
     om_status st;
@@ -148,7 +149,7 @@ static OM_NOINLINE om_status twostep(om_magcal *ws, const om_vec3 *raw, size_t n
     for (a = 0; a < UT(NP - 1, NP - 1) + 1; a++) Nc[a] = OM_R(0.0);
     for (a = 0; a < NP; a++) y[a] = yc[a] = OM_R(0.0);
     for (i = 0; i < n; i++) {
-        om_real x0, x1, x2, ph[NP], *np = Nc;
+        om_real x0, x1, x2, *np = Nc;
         if (!sample_ok(&raw[i])) continue;
         x0 = (raw[i].x - ws->c0[0]) / ws->s0;
         x1 = (raw[i].y - ws->c0[1]) / ws->s0;
@@ -182,17 +183,19 @@ static OM_NOINLINE om_status twostep(om_magcal *ws, const om_vec3 *raw, size_t n
         for (m = 0; m < 3; m++) k += b[a] * A[a * 3 + m] * b[m];
     if (!(k > OM_R(0.0))) return OM_E_NUMERIC;
     for (a = 0; a < 9; a++) A[a] /= k;
-    if (om_calib_sym3_sqrt(A, S, NULL) != OM_OK) return OM_E_NUMERIC; /* not an ellipsoid */
-    th[0] = b[0]; th[1] = b[1]; th[2] = b[2];
+    /* A is symmetric by construction: om_calib_sym3_sqrt()'s symmetrisation would be exact */
+    if (om_calib_sym3_sqrt_inplace(A, &ws->J[0][0], S, NULL) != OM_OK) return OM_E_NUMERIC; /* not an ellipsoid */
+    /* th[0..2] = b already */
     th[3] = S[0]; th[4] = S[4]; th[5] = S[8];
     th[6] = S[1]; th[7] = S[2]; th[8] = S[5];
     return OM_OK;
 }
 
-static void to_result(const om_magcal *ws, const om_real *th, om_real field_cfg, om_calib_sensor *cal,
+/* K in ws->trial (spent by then) */
+static void to_result(om_magcal *ws, const om_real *th, om_real field_cfg, om_calib_sensor *cal,
                       om_real *field)
 {
-    om_real K[3][3], det, F;
+    om_real(*K)[3] = (om_real(*)[3])ws->trial, det, F;
     int i, j;
     th_to_K(th, K);
     for (i = 0; i < 3; i++)
@@ -368,23 +371,23 @@ static OM_NOINLINE om_status finish(om_magcal *ws, const om_magcal_config *cfg, 
 om_status om_magcal_solve(om_magcal *ws, const om_magcal_config *cfg_in, const om_vec3 *raw, size_t n,
                           om_magcal_result *res)
 {
-    om_magcal_config cfg = OM_MAGCAL_CONFIG_DEFAULT;
+    static const om_magcal_config dflt = OM_MAGCAL_CONFIG_DEFAULT;
+    const om_magcal_config *cfg = cfg_in ? cfg_in : &dflt; /* read only: no copy on the stack */
     om_real f;
     int a;
     om_status st;
     if (!ws || !raw || !res) return OM_E_ARG;
-    if (cfg_in) cfg = *cfg_in;
-    if (!(cfg.field >= OM_R(0.0)) || !om_isfinite(cfg.field) || cfg.max_iter < 1 || cfg.max_iter > 500 ||
-        !(cfg.min_spread >= OM_R(0.0)) || !(cfg.min_spread < OM_R(1.0)))
+    if (!(cfg->field >= OM_R(0.0)) || !om_isfinite(cfg->field) || cfg->max_iter < 1 || cfg->max_iter > 500 ||
+        !(cfg->min_spread >= OM_R(0.0)) || !(cfg->min_spread < OM_R(1.0)))
         return OM_E_ARG;
     for (a = 0; a < (int)sizeof(*res); a++) ((unsigned char *)res)[a] = 0;
     om_calib_sensor_identity(&res->cal);
-    st = prepare(ws, &cfg, raw, n, res);
+    st = prepare(ws, cfg, raw, n, res);
     if (st != OM_OK) return st;
     st = twostep(ws, raw, n);
     if (st != OM_OK) return st;
     f = eval_cost(ws, raw, n, ws->th, NULL, NULL);
     res->residual_twostep = om_sqrt(OM_R(2.0) * f / (om_real)res->n_used);
-    refine(ws, &cfg, raw, n, f, res);
-    return finish(ws, &cfg, raw, n, res);
+    refine(ws, cfg, raw, n, f, res);
+    return finish(ws, cfg, raw, n, res);
 }

@@ -101,20 +101,21 @@ static om_real rel_resid(const om_magonline *m, const om_calib_sensor *cal, om_r
     return om_sqrt(s / (om_real)n) / F;
 }
 
-/* linear sphere fit in the space of the current K: |K h - c|^2 = F^2 */
-static om_status fit_hard(const om_magonline *m, const om_real *K, om_calib_sensor *out, om_real *F)
+/* linear sphere fit in the space of the current K: |K h - c|^2 = F^2. Scratch: the normal
+ * equations (N, y, x) and K^-1 in m->tcnt (free between fits), and out holds K (b = 0)
+ * while the points are mapped */
+static OM_NOINLINE om_status fit_hard(om_magonline *m, const om_real *K, om_calib_sensor *out, om_real *F)
 {
-    om_real N[16], y[4], x[4], Ki[3][3], cy[3] = { OM_R(0.0), OM_R(0.0), OM_R(0.0) };
+    om_real *N = m->tcnt, *y = N + 16, *x = y + 4, *Ki = x + 4, cy[3] = { OM_R(0.0), OM_R(0.0), OM_R(0.0) };
     int k, a, b, n = 0;
-    om_calib_sensor kc;
     for (a = 0; a < 3; a++) {
-        kc.b[a] = OM_R(0.0);
-        for (b = 0; b < 3; b++) kc.K[a][b] = K[a * 3 + b];
+        out->b[a] = OM_R(0.0);
+        for (b = 0; b < 3; b++) out->K[a][b] = K[a * 3 + b];
     }
     for (k = 0; k < NB; k++) {
         om_vec3 v;
         if (!(m->cnt[k] > OM_R(0.0))) continue;
-        v = om_calib_sensor_apply(&kc, m->pts[k]);
+        v = om_calib_sensor_apply(out, m->pts[k]);
         cy[0] += v.x; cy[1] += v.y; cy[2] += v.z;
         n++;
     }
@@ -126,7 +127,7 @@ static om_status fit_hard(const om_magonline *m, const om_real *K, om_calib_sens
         om_vec3 v;
         om_real z[4], r;
         if (!(m->cnt[k] > OM_R(0.0))) continue;
-        v = om_calib_sensor_apply(&kc, m->pts[k]);
+        v = om_calib_sensor_apply(out, m->pts[k]);
         z[0] = OM_R(2.0) * (v.x - cy[0]);
         z[1] = OM_R(2.0) * (v.y - cy[1]);
         z[2] = OM_R(2.0) * (v.z - cy[2]);
@@ -137,36 +138,34 @@ static om_status fit_hard(const om_magonline *m, const om_real *K, om_calib_sens
             for (b = 0; b < 4; b++) N[a * 4 + b] += z[a] * z[b];
         }
     }
-    if (om_calib_spd_solve(4, N, y, x) != OM_OK) return OM_E_DEGENERATE;
+    if (om_calib_spd_solve_inplace(4, N, y, x) != OM_OK) return OM_E_DEGENERATE;
     {
         om_real r2 = x[3] + x[0] * x[0] + x[1] * x[1] + x[2] * x[2];
         om_real c[3];
         if (!(r2 > OM_R(0.0))) return OM_E_NUMERIC;
         *F = om_sqrt(r2);
         for (a = 0; a < 3; a++) c[a] = x[a] + cy[a];
-        if (om_calib_mat3_inv(K, &Ki[0][0]) != OM_OK) return OM_E_NUMERIC;
-        for (a = 0; a < 3; a++) {
-            out->b[a] = Ki[a][0] * c[0] + Ki[a][1] * c[1] + Ki[a][2] * c[2];
-            for (b = 0; b < 3; b++) out->K[a][b] = K[a * 3 + b];
-        }
+        if (om_calib_mat3_inv(K, Ki) != OM_OK) return OM_E_NUMERIC;
+        for (a = 0; a < 3; a++) out->b[a] = Ki[a * 3 + 0] * c[0] + Ki[a * 3 + 1] * c[1] + Ki[a * 3 + 2] * c[2];
     }
     return OM_OK;
 }
 
+/* hard and soft iron by om_magcal on the filled buckets (compacted into m->tmp); its
+ * workspace and result are in the state */
 static om_status fit_soft(om_magonline *m, om_calib_sensor *out, om_real *F)
 {
     om_magcal_config mc = OM_MAGCAL_CONFIG_DEFAULT;
-    om_magcal_result r;
     om_status st;
     int k, n = 0;
     for (k = 0; k < NB; k++)
         if (m->cnt[k] > OM_R(0.0)) m->tmp[n++] = m->pts[k];
     mc.field = m->committed ? m->field : OM_R(0.0);
     mc.max_iter = 30;
-    st = om_magcal_solve(&m->ws, &mc, m->tmp, (size_t)n, &r);
+    st = om_magcal_solve(&m->ws, &mc, m->tmp, (size_t)n, &m->res);
     if (st != OM_OK) return st;
-    *out = r.cal;
-    *F = r.field;
+    *out = m->res.cal;
+    *F = m->res.field;
     return OM_OK;
 }
 
@@ -203,38 +202,40 @@ static void rebucket(om_magonline *m)
     }
 }
 
-static void try_fit(om_magonline *m)
+/* a fit attempt (every cfg.fit_every accepted readings); out of line, so that the update's
+ * common path does not carry its frame. The candidate is m->cand. */
+static OM_NOINLINE void try_fit(om_magonline *m)
 {
-    om_calib_sensor cand;
+    om_calib_sensor *cand = &m->cand;
     om_real F = OM_R(0.0), cr, old;
-    int filled, faces, soft, k, emptied = 0;
-    om_status st;
+    int filled, faces, soft, k, pass;
     coverage(m, &filled, &faces);
     if ((om_real)filled < m->cfg.min_coverage_hard * (om_real)NB) return;
     soft = (om_real)filled >= m->cfg.min_coverage_soft * (om_real)NB && faces == 6;
     m->fits++;
-    st = fit_candidate(m, soft, &cand, &F);
-    if (st != OM_OK) return;
-    /* buckets that the candidate cannot explain were spoiled (disturbance): forget, refit */
-    for (k = 0; k < NB; k++) {
-        om_real e;
-        if (!(m->cnt[k] > OM_R(0.0))) continue;
-        e = om_v3_norm(om_calib_sensor_apply(&cand, m->pts[k])) - F;
-        if (om_fabs(e) > m->cfg.outlier_rel * F) {
-            m->cnt[k] = OM_R(0.0);
-            emptied++;
+    /* fit; buckets that the candidate cannot explain were spoiled (disturbance): forget them
+     * and fit once more (one call site, so that the fit is inlined and its frame not stacked) */
+    for (pass = 0;; pass++) {
+        int emptied = 0;
+        if (fit_candidate(m, soft, cand, &F) != OM_OK) return;
+        if (pass) break;
+        for (k = 0; k < NB; k++) {
+            om_real e;
+            if (!(m->cnt[k] > OM_R(0.0))) continue;
+            e = om_v3_norm(om_calib_sensor_apply(cand, m->pts[k])) - F;
+            if (om_fabs(e) > m->cfg.outlier_rel * F) {
+                m->cnt[k] = OM_R(0.0);
+                emptied++;
+            }
         }
-    }
-    if (emptied) {
+        if (!emptied) break;
         coverage(m, &filled, &faces);
         if ((om_real)filled < m->cfg.min_coverage_hard * (om_real)NB) return;
         soft = soft && (om_real)filled >= m->cfg.min_coverage_soft * (om_real)NB && faces == 6;
-        st = fit_candidate(m, soft, &cand, &F);
-        if (st != OM_OK) return;
     }
-    if (om_calib_sensor_validate(&cand) != OM_OK || !(F > OM_R(0.0)) || !om_isfinite(F)) return;
+    if (om_calib_sensor_validate(cand) != OM_OK || !(F > OM_R(0.0)) || !om_isfinite(F)) return;
     if (F < m->cfg.min_field || F > m->cfg.max_field) return;
-    cr = rel_resid(m, &cand, F);
+    cr = rel_resid(m, cand, F);
     if (!(cr <= m->cfg.max_resid_rel)) return;
     {
         /* coverage as the candidate sees the data (tcnt as scratch) */
@@ -243,7 +244,7 @@ static void try_fit(om_magonline *m)
         for (k = 0; k < NB; k++) {
             int j;
             if (!(m->cnt[k] > OM_R(0.0))) continue;
-            j = bucket_of(m, &cand, 1, m->pts[k]);
+            j = bucket_of(m, cand, 1, m->pts[k]);
             if (j >= 0 && m->tcnt[j] == OM_R(0.0)) {
                 m->tcnt[j] = OM_R(1.0);
                 n++;
@@ -253,7 +254,7 @@ static void try_fit(om_magonline *m)
     }
     old = (m->committed && m->gating) ? rel_resid(m, &m->cal, m->field) : OM_R(1e30);
     if (!(cr < old * (OM_R(1.0) - m->cfg.improve))) return;
-    m->cal = cand;
+    m->cal = *cand;
     m->field = F;
     m->committed = soft ? 2 : (m->committed == 2 ? 2 : 1);
     m->commits++;
@@ -261,10 +262,11 @@ static void try_fit(om_magonline *m)
     rebucket(m);
 }
 
-om_status om_magonline_update(om_magonline *m, om_vec3 raw)
+/* the reading's share of om_magonline_update() (gate, centre, bucket); OM_OK with
+ * m->since_fit counted when it was bucketed. Out of line: its frame is not under the fit's. */
+static OM_NOINLINE om_status learn(om_magonline *m, om_vec3 raw)
 {
     int k;
-    if (!m) return OM_E_ARG;
     if (!om_v3_isfinite(raw) || om_v3_dot(raw, raw) == OM_R(0.0)) {
         m->rejected++;
         return OM_E_INPUT;
@@ -301,11 +303,21 @@ om_status om_magonline_update(om_magonline *m, om_vec3 raw)
         m->pts[k] = om_v3_add(m->pts[k], om_v3_scale(om_v3_sub(raw, m->pts[k]), w));
     }
     m->accepted++;
-    if (++m->since_fit >= m->cfg.fit_every) {
+    m->since_fit++;
+    return OM_OK;
+}
+
+om_status om_magonline_update(om_magonline *m, om_vec3 raw)
+{
+    om_status st;
+    if (!m) return OM_E_ARG;
+    st = learn(m, raw);
+    /* since_fit < fit_every holds between updates, so only a bucketed reading can trigger */
+    if (st == OM_OK && m->since_fit >= m->cfg.fit_every) {
         m->since_fit = 0;
         try_fit(m);
     }
-    return OM_OK;
+    return st;
 }
 
 om_status om_magonline_get(const om_magonline *m, om_calib_sensor *cal)

@@ -106,6 +106,12 @@ om_status om_calib_sym_eig_inplace(int n, om_real *A, om_real *eval, om_real *V)
  *  @return OM_OK, OM_E_NUMERIC (not positive definite). */
 om_status om_calib_sym3_sqrt(const om_real *A, om_real *S, om_real *Sinv) OM_WARN_UNUSED;
 
+/** om_calib_sym3_sqrt() of an exactly symmetric A without its copies on the stack: A is
+ *  destroyed, V (9 values) is the caller's scratch for the eigenvectors; S and Sinv (either
+ *  may be NULL) must not alias A or V. @return OM_OK, OM_E_ARG (A or V NULL),
+ *  OM_E_NUMERIC (not positive definite). */
+om_status om_calib_sym3_sqrt_inplace(om_real *A, om_real *V, om_real *S, om_real *Sinv) OM_WARN_UNUSED;
+
 /** Inverse of a 3x3 matrix (9 values row-major; inv may alias A).
  *  @return OM_OK, OM_E_RANGE (singular or non-finite; inv untouched). */
 om_status om_calib_mat3_inv(const om_real *A, om_real *inv) OM_WARN_UNUSED;
