@@ -70,6 +70,8 @@
  * scalars; no arrays. The fixed-point twin om_cgo_q31.c follows the same steps.
  */
 #include "openmotion/om_cgo.h"
+
+#include <stddef.h>
 #include "openmotion/om_math.h"
 
 /* private mode bits */
@@ -93,22 +95,39 @@ static void count(uint16_t *c)
     }
 }
 
-static int pos_finite(om_real v) { return om_isfinite(v) && v > OM_R(0.0); }
-static int nonneg_finite(om_real v) { return om_isfinite(v) && v >= OM_R(0.0); }
+/* every om_real member of the config with its lower bound: GE0 >= 0, GT0 > 0, GE1 >= 1
+   (all must be finite). One loop over a table instead of a chain of tests (flash) */
+enum { GE0, GT0, GE1 };
+static const struct cgo_check {
+    uint8_t offset, kind;
+} k_checks[] = {
+    {offsetof(om_cgo_config, kp_rad_s), GE0},        {offsetof(om_cgo_config, ki_rad_s2), GE0},
+    {offsetof(om_cgo_config, k_acc), GE0},           {offsetof(om_cgo_config, k_mag), GE0},
+    {offsetof(om_cgo_config, kp_boost), GE1},        {offsetof(om_cgo_config, gravity_m_s2), GT0},
+    {offsetof(om_cgo_config, acc_gate_m_s2), GT0},   {offsetof(om_cgo_config, acc_tau_s), GE0},
+    {offsetof(om_cgo_config, mag_gate), GT0},        {offsetof(om_cgo_config, mag_tau_s), GT0},
+    {offsetof(om_cgo_config, rest_gyro_rad_s), GE0}, {offsetof(om_cgo_config, rest_acc_m_s2), GE0},
+    {offsetof(om_cgo_config, rest_min_s), GT0},      {offsetof(om_cgo_config, rest_tau_s), GT0},
+    {offsetof(om_cgo_config, bias_max_rad_s), GT0},  {offsetof(om_cgo_config, max_dt_s), GT0},
+    {offsetof(om_cgo_config, ki_rest_rad_s2), GE0},  {offsetof(om_cgo_config, bias_gate_m_s2), GT0},
+};
 
 om_status om_cgo_init(om_cgo *f, const om_cgo_config *cfg)
 {
+    size_t i;
     if (f == NULL || cfg == NULL) {
         return OM_E_ARG;
     }
-    if ((cfg->frame != OM_FRAME_NED && cfg->frame != OM_FRAME_ENU) || (cfg->use_mag != 0 && cfg->use_mag != 1) ||
-        !nonneg_finite(cfg->kp_rad_s) || !nonneg_finite(cfg->ki_rad_s2) || !nonneg_finite(cfg->k_acc) ||
-        !nonneg_finite(cfg->k_mag) || !(om_isfinite(cfg->kp_boost) && cfg->kp_boost >= OM_R(1.0)) ||
-        !pos_finite(cfg->gravity_m_s2) || !pos_finite(cfg->acc_gate_m_s2) ||
-        !pos_finite(cfg->mag_gate) || !pos_finite(cfg->mag_tau_s) || !nonneg_finite(cfg->rest_gyro_rad_s) ||
-        !nonneg_finite(cfg->rest_acc_m_s2) || !pos_finite(cfg->rest_min_s) || !pos_finite(cfg->rest_tau_s) ||
-        !pos_finite(cfg->bias_max_rad_s) || !pos_finite(cfg->max_dt_s) || !nonneg_finite(cfg->ki_rest_rad_s2) || !pos_finite(cfg->bias_gate_m_s2) || !nonneg_finite(cfg->acc_tau_s)) {
+    if ((cfg->frame != OM_FRAME_NED && cfg->frame != OM_FRAME_ENU) || (cfg->use_mag != 0 && cfg->use_mag != 1)) {
         return OM_E_ARG;
+    }
+    for (i = 0; i < sizeof k_checks / sizeof k_checks[0]; i++) {
+        om_real v = *(const om_real *)(const void *)((const char *)cfg + k_checks[i].offset);
+        om_real lo = k_checks[i].kind == GE1 ? OM_R(1.0) : OM_R(0.0);
+        /* NaN fails every comparison; v - v is NaN for an infinity */
+        if (!(v >= lo) || !(v - v == OM_R(0.0)) || (k_checks[i].kind == GT0 && !(v > lo))) {
+            return OM_E_ARG;
+        }
     }
     f->cfg = cfg;
     om_cgo_reset(f);
@@ -137,15 +156,21 @@ void om_cgo_reset(om_cgo *f)
 
 om_status om_cgo_set_quat(om_cgo *f, om_quat q)
 {
-    om_real n2;
-    if (f == NULL || f->cfg == NULL || !om_quat_isfinite(q)) {
+    om_real n2, k;
+    if (f == NULL || f->cfg == NULL) {
         return OM_E_ARG;
     }
+    /* a NaN or infinite component makes |q|^2 NaN or +inf: both fail */
     n2 = om_quat_dot(q, q);
-    if (!om_isfinite(n2) || !(n2 > OM_R(1e-12))) {
+    if (!(n2 > OM_R(1e-12)) || !(n2 - n2 == OM_R(0.0))) {
         return OM_E_ARG;
     }
-    f->q = om_quat_to_ned(om_quat_normalize(q), f->cfg->frame);
+    k = OM_R(1.0) / om_sqrt(n2);
+    q.w *= k;
+    q.x *= k;
+    q.y *= k;
+    q.z *= k;
+    f->q = om_quat_to_ned(q, f->cfg->frame);
     f->mode = (uint8_t)(f->mode | M_INIT | M_CONV | M_MAGCONV);
     return OM_OK;
 }

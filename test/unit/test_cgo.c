@@ -2,6 +2,8 @@
  * 180 deg, heading-only magnetometer, rest bias learning, multi-rate input, frames.
  * Synthetic noise-free sensor readings from a known attitude (NED, field 50 uT, dip 60 deg). */
 #include "om_test.h"
+
+#include <stddef.h>
 #include "openmotion/om_cgo.h"
 #include "openmotion/om_math.h"
 
@@ -46,6 +48,39 @@ static void upd(om_cgo *f, const om_imu_sample *s)
 {
     om_status st = om_cgo_update(f, s);
     (void)st;
+}
+
+/* every om_real member against its documented range: all refuse NaN, +inf and -1; the
+   rates, thresholds and time constants that may be 0 (gains, acc_tau_s = raw readings, rest
+   thresholds, k_I) accept 0, the others refuse it; kp_boost must be >= 1 */
+static void test_cgo_init_validates_every_real_member(void)
+{
+#define M(name, zero_ok) {offsetof(om_cgo_config, name), zero_ok}
+    static const struct { size_t off; int zero_ok; } members[] = {
+        M(kp_rad_s, 1), M(ki_rad_s2, 1), M(k_acc, 1), M(k_mag, 1), M(kp_boost, 0),
+        M(gravity_m_s2, 0), M(acc_gate_m_s2, 0), M(acc_tau_s, 1), M(mag_gate, 0), M(mag_tau_s, 0),
+        M(rest_gyro_rad_s, 1), M(rest_acc_m_s2, 1), M(rest_min_s, 0), M(rest_tau_s, 0),
+        M(bias_max_rad_s, 0), M(max_dt_s, 0), M(ki_rest_rad_s2, 1), M(bias_gate_m_s2, 0)};
+#undef M
+    const om_real bad[3] = {(om_real)NAN, (om_real)INFINITY, OM_R(-1.0)};
+    size_t i;
+    int j;
+    for (i = 0; i < sizeof members / sizeof members[0]; i++) {
+        om_cgo f;
+        om_cgo_config c = g_cfg;
+        om_real *v = (om_real *)(void *)((char *)&c + members[i].off);
+        for (j = 0; j < 3; j++) {
+            *v = bad[j];
+            OM_CHECK(om_cgo_init(&f, &c) == OM_E_ARG);
+        }
+        *v = OM_R(0.0);
+        OM_CHECK(om_cgo_init(&f, &c) == (members[i].zero_ok ? OM_OK : OM_E_ARG));
+        *v = OM_R(0.99);
+        OM_CHECK(om_cgo_init(&f, &c) == (members[i].off == offsetof(om_cgo_config, kp_boost) ? OM_E_ARG : OM_OK));
+    }
+    /* 18 om_real members: a new one must be added here (and to the library's table) */
+    OM_CHECK(sizeof members / sizeof members[0] * sizeof(om_real) ==
+             sizeof(om_cgo_config) - offsetof(om_cgo_config, kp_rad_s));
 }
 
 static void test_cgo_init_validates_config(void)
@@ -394,6 +429,7 @@ static void test_cgo_reset_forgets_state_keeps_config(void)
 int main(void)
 {
     OM_RUN(test_cgo_init_validates_config);
+    OM_RUN(test_cgo_init_validates_every_real_member);
     OM_RUN(test_cgo_first_sample_initialises_attitude);
     OM_RUN(test_cgo_rejected_samples_leave_no_trace);
     OM_RUN(test_cgo_bad_acc_or_mag_equals_missing_reading);
