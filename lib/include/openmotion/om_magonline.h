@@ -93,11 +93,8 @@ typedef struct om_magonline_quality {
  *  workspace), so that om_magonline_update() runs in a small bounded stack (<= 512 B on
  *  Cortex-M4F through its whole call graph, the refit included; `make size`). */
 typedef struct om_magonline {
+    /* scalars and small members first: short offsets from the state pointer (smaller code) */
     om_magonline_config cfg;
-    om_vec3 pts[OM_MAGONLINE_BUCKETS];
-    om_real cnt[OM_MAGONLINE_BUCKETS];
-    om_vec3 tmp[OM_MAGONLINE_BUCKETS];  /* the filled buckets, compacted for om_magcal; rebucketing scratch */
-    om_real tcnt[OM_MAGONLINE_BUCKETS]; /* scratch: rebucketing, candidate coverage, hard-iron normal equations */
     om_calib_sensor cal;       /* committed */
     om_real field;
     int committed;
@@ -107,6 +104,10 @@ typedef struct om_magonline {
     om_real center_n;
     uint32_t since_fit, accepted, gated, rejected, fits, commits, relearns;
     om_calib_sensor cand;      /* the fit's candidate */
+    om_vec3 pts[OM_MAGONLINE_BUCKETS];
+    om_real cnt[OM_MAGONLINE_BUCKETS];
+    om_vec3 tmp[OM_MAGONLINE_BUCKETS];  /* the filled buckets, compacted for om_magcal; rebucketing scratch */
+    om_real tcnt[OM_MAGONLINE_BUCKETS]; /* scratch: rebucketing, candidate coverage, hard-iron normal equations */
     om_magcal_result res;      /* the soft-iron solve's result */
     om_magcal ws;
 } om_magonline;
