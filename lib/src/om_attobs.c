@@ -174,12 +174,14 @@ void om_attobs_field_learn(om_attobs_field *fld, const om_attobs_config *cfg, ui
  * costs one division. */
 static om_real atan2_small(om_real y, om_real x)
 {
+#ifndef __OPTIMIZE_SIZE__ /* size builds: libm's atan2 only (the same value to float rounding) */
     if (!OM_REAL_IS_DOUBLE && x > OM_R(0.0) && om_fabs(y) <= OM_R(0.125) * x) {
         om_real t = y / x, t2 = t * t;
         return t * (OM_R(1.0) -
                     t2 * (OM_R(1.0) / OM_R(3.0) -
                           t2 * (OM_R(0.2) - t2 * (OM_R(1.0) / OM_R(7.0) - t2 * (OM_R(1.0) / OM_R(9.0))))));
     }
+#endif
     return om_atan2(y, x);
 }
 

@@ -1,6 +1,9 @@
 /* om_mekf.c - multiplicative EKF (Markley 2003); model and equations in om_mekf.h. */
 #include "openmotion/om_mekf.h"
 
+#include <stddef.h>
+#include <string.h>
+
 #define ST_INIT 0x01u
 #define ST_TIME 0x02u
 #define ST_HEAD 0x04u
@@ -54,16 +57,21 @@ static const uint8_t IX[6][6] = {{0, 1, 2, 3, 4, 5},      {1, 6, 7, 8, 9, 10},  
                                  {3, 8, 12, 15, 16, 17}, {4, 9, 13, 16, 18, 19}, {5, 10, 14, 17, 19, 20}};
 #define PE(P, i, j) ((P)[IX[i][j]])
 
-static void cov_init(const om_mekf_config *c, om_real P[21])
+/* diagonal P: attitude variance va, bias variance vb */
+static void cov_diag(om_real P[21], om_real va, om_real vb)
 {
     int i;
-    om_real va = c->p0_att_rad * c->p0_att_rad, vb = c->p0_bias_rad_s * c->p0_bias_rad_s;
     for (i = 0; i < 21; i++) {
         P[i] = OM_R(0.0);
     }
     for (i = 0; i < 6; i++) {
         PE(P, i, i) = i < 3 ? va : vb;
     }
+}
+
+static void cov_init(const om_mekf_config *c, om_real P[21])
+{
+    cov_diag(P, c->p0_att_rad * c->p0_att_rad, c->p0_bias_rad_s * c->p0_bias_rad_s);
 }
 
 /* Floors/ceilings on the diagonal, PD-preserving; 0 if P is not finite (caller resets). */
@@ -117,21 +125,29 @@ static void inc(uint16_t *c)
     }
 }
 
-/* one observation's OM_ATTOBS_* flags into the saturating counters */
+/* one observation's OM_ATTOBS_* flags into the saturating counters: flag bit k (INVALID,
+ * ACC_GATE, MAG_NORM, MAG_DIP, NIS, DEGEN) counts in member CNT_OFF[is_mag][k] (bits a
+ * sensor never sets map to its invalid counter) */
+#define CNT_OFF(m) (uint8_t) offsetof(om_mekf_counters, m)
+static const uint8_t CNT_OFF[2][6] = {
+    {CNT_OFF(acc_invalid), CNT_OFF(acc_gated), CNT_OFF(acc_invalid), CNT_OFF(acc_invalid), CNT_OFF(acc_nis),
+     CNT_OFF(acc_invalid)},
+    {CNT_OFF(mag_invalid), CNT_OFF(mag_invalid), CNT_OFF(mag_norm), CNT_OFF(mag_dip), CNT_OFF(mag_nis),
+     CNT_OFF(mag_degenerate)}};
+
 static void count(om_mekf_counters *c, int is_mag, uint32_t fl)
 {
-    if (!is_mag) {
-        if (fl & OM_ATTOBS_INVALID) { inc(&c->acc_invalid); }
-        if (fl & OM_ATTOBS_ACC_GATE) { inc(&c->acc_gated); }
-        if (fl & OM_ATTOBS_NIS) { inc(&c->acc_nis); }
-    } else {
-        if (fl & OM_ATTOBS_INVALID) { inc(&c->mag_invalid); }
-        if (fl & OM_ATTOBS_MAG_NORM) { inc(&c->mag_norm); }
-        if (fl & OM_ATTOBS_MAG_DIP) { inc(&c->mag_dip); }
-        if (fl & OM_ATTOBS_NIS) { inc(&c->mag_nis); }
-        if (fl & OM_ATTOBS_DEGEN) { inc(&c->mag_degenerate); }
+    int k;
+    for (k = 0; k < 6; k++) {
+        if (fl & (1u << k)) {
+            inc((uint16_t *)(void *)((char *)c + CNT_OFF[is_mag][k]));
+        }
     }
 }
+
+/* unit axes (rows of I) */
+static const om_vec3 AXIS[3] = {{OM_R(1.0), OM_R(0.0), OM_R(0.0)}, {OM_R(0.0), OM_R(1.0), OM_R(0.0)},
+                                {OM_R(0.0), OM_R(0.0), OM_R(1.0)}};
 
 static void cov_reset(om_mekf *f)
 {
@@ -228,6 +244,24 @@ static void clear(om_real dx[6])
     }
 }
 
+/* n sequential scalar updates of rows h[j] on the error block at off, one linearisation
+ * point per sample: innovation y[j] minus the part h[j] . dx already estimated in this step.
+ * A failed update (P no longer PSD) resets P, drops this step's error and returns 0. */
+static int rows(om_mekf *f, int off, const om_vec3 *h, const om_real *y, int n, om_real r, const om_vec3 *proj,
+                om_real dx[6])
+{
+    int j;
+    for (j = 0; j < n; j++) {
+        if (!scalar_update(f->P, off, h[j], r, y[j] - om_v3_dot(h[j], om_v3(dx[off], dx[off + 1], dx[off + 2])), proj,
+                           dx)) {
+            cov_reset(f);
+            clear(dx);
+            return 0;
+        }
+    }
+    return 1;
+}
+
 /* q <- q (x) [a/2; 1]/sqrt(1+|a|^2/4) (2 x Gibbs reset, Markley 2003), b <- b + db */
 static void fold(om_mekf *f, om_real dx[6])
 {
@@ -253,27 +287,49 @@ static om_vec3 paa_mul(const om_real P[21], om_vec3 h)
                  P[2] * h.x + P[7] * h.y + P[11] * h.z);
 }
 
-/* finite and > 0 / finite and >= 0 (out of line: one copy of the tests for all fields) */
-NOINL static int posf(om_real x) { return om_isfinite(x) && x > OM_R(0.0); }
-NOINL static int nneg(om_real x) { return om_isfinite(x) && x >= OM_R(0.0); }
+/* rotation by q (out of line in size builds: one copy for every caller) */
+OM_SIZE_NOINLINE static om_vec3 rot(om_quat q, om_vec3 v) { return om_quat_rotate(q, v); }
+
+/* NED <-> ENU, the frame turn of om_quat_to_ned/om_quat_from_ned (its own inverse) written
+ * out: (0, h, h, 0) (x) q, h = 1/sqrt2 (180 deg about (1,1,0)/sqrt2), sign w >= 0; here so
+ * that the filter does not link the general conversion */
+static om_quat frame_turn(om_quat q, om_frame frame)
+{
+    const om_real h = OM_R(0.70710678118654752);
+    om_real s;
+    if (frame != OM_FRAME_ENU) {
+        return q;
+    }
+    s = q.x + q.y > OM_R(0.0) ? -h : h; /* w' = -s (x + y) >= 0 */
+    return om_q(-s * (q.x + q.y), s * (q.w + q.z), s * (q.w - q.z), s * (q.y - q.x));
+}
+
+/* The om_real members that must be finite and > 0, then those finite and >= 0 (offsets;
+ * one loop instead of a test per member) */
+#define CFG_OFF(m) (uint8_t) offsetof(om_mekf_config, m)
+#define CFG_NPOS 9
+static const uint8_t cfg_off[] = {
+    CFG_OFF(sigma_v_rad_s),   CFG_OFF(sigma_u_rad_s2), CFG_OFF(p0_att_rad),      CFG_OFF(p0_bias_rad_s),
+    CFG_OFF(max_dt_s),        CFG_OFF(rest_acc_m_s2),  CFG_OFF(rest_time_s),     CFG_OFF(relevel_rad),
+    CFG_OFF(relevel_time_s),  CFG_OFF(sigma_rel_sqrt_s), CFG_OFF(nis_acc),       CFG_OFF(nis_mag),
+    CFG_OFF(acc_tau_s),       CFG_OFF(mag_holdoff_s),  CFG_OFF(field_relearn_s), CFG_OFF(rest_gyro_rad_s),
+};
 
 static int cfg_ok(const om_mekf_config *c)
 {
-    if (c->frame != OM_FRAME_NED && c->frame != OM_FRAME_ENU) {
+    unsigned k;
+    if ((unsigned)c->frame > 1u || (unsigned)c->use_mag > 1u || (unsigned)c->mag_vector > 1u) {
         return 0;
     }
-    if (c->use_mag != 0 && c->use_mag != 1) {
-        return 0;
-    }
-    if (!posf(c->sigma_v_rad_s) || !posf(c->sigma_u_rad_s2) || !nneg(c->sigma_rel_sqrt_s) || !nneg(c->nis_acc) ||
-        !nneg(c->nis_mag) || !nneg(c->acc_tau_s) || !posf(c->p0_att_rad) || !posf(c->p0_bias_rad_s) ||
-        !posf(c->max_dt_s) || !nneg(c->mag_holdoff_s) || !nneg(c->field_relearn_s) || !nneg(c->rest_gyro_rad_s) ||
-        !posf(c->rest_acc_m_s2) || !posf(c->rest_time_s) || !posf(c->relevel_rad) || !(c->relevel_rad <= OM_PI) ||
-        !posf(c->relevel_time_s) || (c->mag_vector != 0 && c->mag_vector != 1)) {
-        return 0;
+    for (k = 0; k < sizeof cfg_off; k++) {
+        om_real v = *(const om_real *)(const void *)((const char *)c + cfg_off[k]);
+        if (!om_isfinite(v) || !(v > OM_R(0.0) || (k >= CFG_NPOS && v == OM_R(0.0)))) {
+            return 0;
+        }
     }
     /* variances must be representable above the floors */
-    if (c->p0_att_rad * c->p0_att_rad > VAR_ATT_MAX || c->p0_bias_rad_s * c->p0_bias_rad_s > VAR_BIAS_MAX) {
+    if (!(c->relevel_rad <= OM_PI) || c->p0_att_rad * c->p0_att_rad > VAR_ATT_MAX ||
+        c->p0_bias_rad_s * c->p0_bias_rad_s > VAR_BIAS_MAX) {
         return 0;
     }
     return om_attobs_config_check(&c->obs) == OM_OK;
@@ -291,39 +347,26 @@ om_status om_mekf_init(om_mekf *f, const om_mekf_config *cfg)
 
 void om_mekf_reset(om_mekf *f)
 {
-    om_mekf_counters z = {0, 0, 0, 0, 0, 0, 0, 0};
     if (f == NULL || f->cfg == NULL) {
         return;
     }
-    f->q = om_quat_identity();
-    f->b = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
+    /* every member after cfg zero (bias, low-passes, timers, field, counters, flags, state)
+     * except the few set below */
+    memset(&f->q, 0, sizeof(*f) - offsetof(om_mekf, q));
+    f->q.w = OM_R(1.0);
     cov_init(f->cfg, f->P);
     f->cos_relevel = om_cos(f->cfg->relevel_rad);
-    f->gyro = f->b;
-    f->acc_lp = f->b;
-    f->rest_sum = f->b;
-    f->rest_s = f->rest_win_s = f->mag_dt_s = f->big_acc_s = f->big_mag_s = OM_R(0.0);
     f->mag_clean_s = f->cfg->mag_holdoff_s;
-    om_attobs_field_reset(&f->field);
-    f->stats.obs = z;
-    f->stats.input_rejected = f->stats.cov_resets = f->stats.relevels = f->stats.rest_updates = 0u;
-    f->t_prev = 0u;
-    f->flags = 0u;
-    f->state = 0u;
-    f->pad_ = 0u;
 }
 
 om_status om_mekf_set_quat(om_mekf *f, om_quat q)
 {
-    om_real n;
-    if (f == NULL || f->cfg == NULL || !om_quat_isfinite(q)) {
+    /* a non-finite component makes |q|^2 NaN or Inf; |q| > 1e-6 */
+    om_real n2 = om_quat_dot(q, q);
+    if (f == NULL || f->cfg == NULL || !om_isfinite(n2) || !(n2 > OM_R(1e-12))) {
         return OM_E_ARG;
     }
-    n = om_quat_norm(q);
-    if (!(n > OM_R(1e-6)) || !om_isfinite(n)) {
-        return OM_E_ARG;
-    }
-    f->q = om_quat_normalize(om_quat_to_ned(om_quat_normalize(q), f->cfg->frame));
+    f->q = om_quat_normalize(frame_turn(q, f->cfg->frame));
     cov_init(f->cfg, f->P);
     f->state |= ST_INIT | ST_HEAD;
     return OM_OK;
@@ -331,17 +374,11 @@ om_status om_mekf_set_quat(om_mekf *f, om_quat q)
 
 om_status om_mekf_set_cov(om_mekf *f, om_real att_std_rad, om_real bias_std_rad_s)
 {
-    int i;
     if (f == NULL || !om_isfinite(att_std_rad) || !om_isfinite(bias_std_rad_s) || !(att_std_rad > OM_R(0.0)) ||
         !(bias_std_rad_s > OM_R(0.0))) {
         return OM_E_ARG;
     }
-    for (i = 0; i < 21; i++) {
-        f->P[i] = OM_R(0.0);
-    }
-    for (i = 0; i < 6; i++) {
-        PE(f->P, i, i) = i < 3 ? att_std_rad * att_std_rad : bias_std_rad_s * bias_std_rad_s;
-    }
+    cov_diag(f->P, att_std_rad * att_std_rad, bias_std_rad_s * bias_std_rad_s);
     (void)condition(f->P);
     return OM_OK;
 }
@@ -389,6 +426,42 @@ NOINL static void propagate(om_mekf *f, om_vec3 w, om_real dt)
     om_real sv2 = c->sigma_v_rad_s * c->sigma_v_rad_s + c->sigma_rel_sqrt_s * c->sigma_rel_sqrt_s * w2;
     om_real su2 = c->sigma_u_rad_s2 * c->sigma_u_rad_s2, dt2 = dt * dt;
     om_real q11 = sv2 * dt + su2 * dt2 * dt * (OM_R(1.0) / OM_R(3.0)), q12 = OM_R(-0.5) * su2 * dt2, q22 = su2 * dt;
+#if !OM_MEKF_UNROLL
+    /* compact form (size builds): A x = R(dq)^T x is the rotation by dq*, no matrix; P <-
+     * Phi P Phi^T as Phi (Phi P)^T (P symmetric): one column operation [xa; xb] <- [A xa -
+     * dt xb; xb] on the columns of the unpacked P, then on its rows (the same products as
+     * the blockwise form below) */
+    om_quat dc = om_quat_conj(dq);
+    om_real F[36];
+    int i, j, pass;
+    f->q = om_quat_mul(f->q, dq);
+    f->acc_lp = rot(dc, f->acc_lp);
+    for (i = 0; i < 6; i++) {
+        for (j = 0; j < 6; j++) {
+            F[6 * i + j] = PE(P, i, j);
+        }
+    }
+    for (pass = 0; pass < 2; pass++) {
+        for (j = 0; j < 6; j++) {
+            om_real *x = pass ? F + 6 * j : F + j;
+            int st = pass ? 1 : 6;
+            om_vec3 r = rot(dc, om_v3(x[0], x[st], x[2 * st]));
+            x[0] = r.x - dt * x[3 * st];
+            x[st] = r.y - dt * x[4 * st];
+            x[2 * st] = r.z - dt * x[5 * st];
+        }
+    }
+    for (i = 0; i < 6; i++) {
+        for (j = i; j < 6; j++) {
+            PE(P, i, j) = F[6 * i + j];
+        }
+    }
+    for (i = 0; i < 3; i++) {
+        PE(P, i, i) += q11;
+        PE(P, i, 3 + i) += q12;
+        PE(P, 3 + i, 3 + i) += q22;
+    }
+#else
     om_mat3 rd = om_quat_to_mat(dq); /* exp([w x] dt); A = rd^T */
     f->q = om_quat_mul(f->q, dq); /* normalised by the caller once per sample */
     /* the accelerometer low-pass is a vector fixed in inertial space: R(dq)^T l */
@@ -404,27 +477,6 @@ NOINL static void propagate(om_mekf *f, om_vec3 w, om_real dt)
 #define B_(i, j) PE(P, i, 3 + j)
 #define AX(X, i, j) (rd.m[0][i] * X(0, j) + rd.m[1][i] * X(1, j) + rd.m[2][i] * X(2, j))
 #define XAT(i, j) (T[i][0] * rd.m[0][j] + T[i][1] * rd.m[1][j] + T[i][2] * rd.m[2][j])
-#if !OM_MEKF_UNROLL
-        int i, j;
-        for (i = 0; i < 3; i++) {
-            for (j = 0; j < 3; j++) {
-                T[i][j] = AX(S_, i, j);
-                C[i][j] = AX(B_, i, j);
-            }
-        }
-        for (i = 0; i < 3; i++) {
-            for (j = i; j < 3; j++) {
-                PE(P, i, j) = XAT(i, j) - dt * (C[i][j] + C[j][i]) + dt2 * PE(P, 3 + i, 3 + j) + (i == j ? q11 : OM_R(0.0));
-            }
-        }
-        for (i = 0; i < 3; i++) {
-            for (j = 0; j < 3; j++) {
-                PE(P, i, 3 + j) = C[i][j] - dt * PE(P, 3 + i, 3 + j) + (i == j ? q12 : OM_R(0.0));
-            }
-            PE(P, 3 + i, 3 + i) += q22;
-        }
-        (void)dt2b;
-#else
         T[0][0] = AX(S_, 0, 0); T[0][1] = AX(S_, 0, 1); T[0][2] = AX(S_, 0, 2);
         T[1][0] = AX(S_, 1, 0); T[1][1] = AX(S_, 1, 1); T[1][2] = AX(S_, 1, 2);
         T[2][0] = AX(S_, 2, 0); T[2][1] = AX(S_, 2, 1); T[2][2] = AX(S_, 2, 2);
@@ -449,39 +501,40 @@ NOINL static void propagate(om_mekf *f, om_vec3 w, om_real dt)
         P[15] += q22;
         P[18] += q22;
         P[20] += q22;
-#endif
 #undef AX
 #undef XAT
 #undef S_
 #undef B_
     }
+#endif
 }
 
-/* Tilt re-initialisation: rotate so that the predicted up v becomes the measured u. */
+/* The shortest rotation taking the unit vector u to the unit vector v: [1 + u.v; u x v]
+ * normalised (half-angle form of the rotation by atan2(|u x v|, u.v) about u x v); u and v
+ * opposite (1 + u.v <= 1e-6): the half turn about a unit axis orthogonal to v. */
+static om_quat arc(om_vec3 u, om_vec3 v)
+{
+    om_real c = OM_R(1.0) + om_v3_dot(u, v);
+    om_vec3 ax = om_v3_cross(u, v);
+    if (!(c > OM_R(1e-6))) {
+        om_attobs_acc_basis(v, &ax, NULL);
+        c = OM_R(0.0);
+    }
+    return om_quat_normalize(om_q(c, ax.x, ax.y, ax.z));
+}
+
+/* Tilt re-initialisation: the body-frame rotation taking the low-passed measured up u to
+ * the predicted up v (so that the new prediction is u). */
 /* (called from update() after acc_update() returned, so its frame does not stack on that
  * one's; u is the low-passed reading that failed, v the predicted up) */
 COLD static void relevel(om_mekf *f)
 {
     om_attobs_vec a;
-    om_vec3 u, v = om_attobs_up(f->q), ax;
-    (void)om_attobs_acc(&f->cfg->obs, f->acc_lp, &a);
-    u = a.u;
-    ax = om_v3_cross(u, v);
-    om_real sn = om_v3_norm(ax), cs = om_v3_dot(u, v);
-    om_real ang = om_atan2(sn, cs);
-    om_vec3 d;
     om_real va = f->cfg->p0_att_rad * f->cfg->p0_att_rad;
     int i, j;
     om_real *P = f->P;
-    if (sn > OM_R(1e-6)) {
-        d = om_v3_scale(ax, ang / sn);
-    } else {
-        /* exactly opposite: any horizontal axis, here the body axis most orthogonal to v */
-        om_vec3 e1;
-        om_attobs_acc_basis(v, &e1, NULL);
-        d = om_v3_scale(e1, ang);
-    }
-    f->q = om_quat_normalize(om_quat_mul(f->q, om_quat_from_rotvec(d)));
+    (void)om_attobs_acc(&f->cfg->obs, f->acc_lp, &a);
+    f->q = om_quat_normalize(om_quat_mul(f->q, arc(a.u, om_attobs_up(f->q))));
     for (i = 0; i < 3; i++) {
         for (j = 0; j < 6; j++) {
             PE(P, i, j) = OM_R(0.0);
@@ -593,21 +646,17 @@ static om_quat yaw_turn(om_quat q, om_real y)
  * information H^T H / var = (I - bhat bhat^T) / var: none about rotations about the field.
  * One linearisation point per sample: innovation u_j - bhat_j - h_j . dx (dx holds this
  * sample's accelerometer correction). */
-static int mag_vector_update(om_mekf *f, const om_attobs_vec *mv, uint32_t *fl, om_real dx[6])
+NOINL static int mag_vector_update(om_mekf *f, const om_attobs_vec *mv, uint32_t *fl, om_real dx[6])
 {
-    om_vec3 bh = om_quat_rotate_inv(f->q, om_attobs_mag_ref(&f->field));
-    const om_real u[3] = {mv->u.x, mv->u.y, mv->u.z}, b[3] = {bh.x, bh.y, bh.z};
+    om_vec3 bh = rot(om_quat_conj(f->q), om_attobs_mag_ref(&f->field));
+    const om_real u[3] = {mv->u.x - bh.x, mv->u.y - bh.y, mv->u.z - bh.z};
+    om_vec3 h[3];
     int j;
     for (j = 0; j < 3; j++) {
-        om_vec3 h = j == 0 ? om_v3(OM_R(0.0), -bh.z, bh.y)
-                           : (j == 1 ? om_v3(bh.z, OM_R(0.0), -bh.x) : om_v3(-bh.y, bh.x, OM_R(0.0)));
-        om_real y;
-        y = u[j] - b[j] - om_v3_dot(h, om_v3(dx[0], dx[1], dx[2]));
-        if (!scalar_update(f->P, 0, h, mv->var, y, NULL, dx)) {
-            cov_reset(f);
-            clear(dx);
-            return 0;
-        }
+        h[j] = om_v3_cross(AXIS[j], bh); /* row j of [bhat x] */
+    }
+    if (!rows(f, 0, h, u, 3, mv->var, NULL, dx)) {
+        return 0;
     }
     *fl |= OM_MEKF_MAG_USED;
     return 1;
@@ -696,8 +745,9 @@ NOINL static int mag_update(om_mekf *f, om_vec3 mag, uint32_t *fl, om_real dx[6]
 }
 
 /* zero-rate update: mean gyro over a rest window measures the bias directly */
-NOINL static void rest_update(om_mekf *f, om_vec3 w_meas, om_vec3 acc, int acc_ok, om_real dt, uint32_t *fl)
+NOINL static void rest_update(om_mekf *f, const om_imu_sample *s, int acc_ok, om_real dt, uint32_t *fl)
 {
+    om_vec3 w_meas = s->gyro_rad_s, acc = s->acc_m_s2;
     om_vec3 wc = om_v3_sub(w_meas, f->b);
     int still;
     if (f->cfg->rest_gyro_rad_s <= OM_R(0.0)) {
@@ -728,17 +778,8 @@ NOINL static void rest_update(om_mekf *f, om_vec3 w_meas, om_vec3 acc, int acc_o
         om_vec3 z = om_v3_scale(f->rest_sum, OM_R(1.0) / T);
         om_real r = f->cfg->sigma_v_rad_s * f->cfg->sigma_v_rad_s / T;
         om_real dx[6] = {0, 0, 0, 0, 0, 0};
-        om_vec3 e;
-        int j, ok = 1;
-        for (j = 0; j < 3 && ok; j++) {
-            om_real zj = j == 0 ? z.x : (j == 1 ? z.y : z.z);
-            om_real bj = j == 0 ? f->b.x : (j == 1 ? f->b.y : f->b.z);
-            e = om_v3(j == 0 ? OM_R(1.0) : OM_R(0.0), j == 1 ? OM_R(1.0) : OM_R(0.0), j == 2 ? OM_R(1.0) : OM_R(0.0));
-            ok = scalar_update(f->P, 3, e, r, zj - bj - dx[3 + j], NULL, dx);
-        }
-        if (!ok) {
-            cov_reset(f);
-        } else {
+        const om_real y[3] = {z.x - f->b.x, z.y - f->b.y, z.z - f->b.z};
+        if (rows(f, 3, AXIS, y, 3, r, NULL, dx)) {
             fold(f, dx);
             inc(&f->stats.rest_updates);
         }
@@ -758,34 +799,33 @@ COLD static int try_init(om_mekf *f, const om_imu_sample *s, uint32_t *fl)
     om_attobs_vec a, mv;
     om_quat q;
     om_vec3 u, m = {OM_R(0.0), OM_R(0.0), OM_R(0.0)};
-    om_real y;
+    om_real y, dip = OM_R(0.0);
     int mag_ok, head = 0;
     if (!(s->has & OM_HAS_ACC) || om_attobs_acc(&f->cfg->obs, s->acc_m_s2, &a) == OM_ATTOBS_INVALID) {
         return 0;
     }
     u = a.u;
+    /* dip relative to the measured up, which is the up of the attitude set below */
     mag_ok = f->cfg->use_mag && (s->has & OM_HAS_MAG) &&
-             om_attobs_mag(&f->cfg->obs, &f->field, s->mag_ut, u, &mv, NULL) == 0u;
-    /* |q|^2 = 2 (1 - u_z): exactly upside down, any horizontal axis (x) */
-    q = OM_R(1.0) - u.z > OM_R(1e-6) ? om_quat_normalize(om_q(OM_R(1.0) - u.z, -u.y, u.x, OM_R(0.0)))
-                                     : om_q(OM_R(0.0), OM_R(1.0), OM_R(0.0), OM_R(0.0));
+             om_attobs_mag(&f->cfg->obs, &f->field, s->mag_ut, u, &mv, &dip) == 0u;
+    /* tilt: u to the NED up (0,0,-1), q ~ [1 - u_z, -u_y, u_x, 0] */
+    q = arc(u, om_v3(OM_R(0.0), OM_R(0.0), OM_R(-1.0)));
     if (mag_ok) {
-        m = om_quat_rotate(q, s->mag_ut); /* levelled field, NED */
+        m = rot(q, s->mag_ut); /* levelled field, NED */
         /* a field within 1e-3 of the vertical gives no heading (as om_quat_from_acc_mag) */
         head = m.x * m.x + m.y * m.y > OM_R(1e-6) * mv.norm * mv.norm;
     }
     y = head ? -om_atan2(m.y, m.x)
              : -om_atan2(OM_R(2.0) * (q.w * q.z + q.x * q.y), OM_R(1.0) - OM_R(2.0) * (q.y * q.y + q.z * q.z));
     q = yaw_turn(q, y);
-    if (!om_quat_isfinite(q)) {
+    if (!om_isfinite(q.w + q.x + q.y + q.z)) {
         return 0;
     }
     f->q = q;
     f->state |= ST_INIT;
     if (head) {
         f->state |= ST_HEAD;
-        om_attobs_field_learn(&f->field, &f->cfg->obs, 0u, mv.norm, om_attobs_dip(s->mag_ut, om_attobs_up(f->q)),
-                              OM_R(0.0), OM_R(0.0));
+        om_attobs_field_learn(&f->field, &f->cfg->obs, 0u, mv.norm, dip, OM_R(0.0), OM_R(0.0));
     }
     f->acc_lp = s->acc_m_s2;
     f->state |= ST_LP;
@@ -870,7 +910,7 @@ om_status om_mekf_update(om_mekf *f, const om_imu_sample *s)
         f->q = om_quat_normalize(f->q);
     }
     if (has_g && dt > OM_R(0.0)) {
-        rest_update(f, s->gyro_rad_s, s->acc_m_s2, acc_valid, dt, &fl);
+        rest_update(f, s, acc_valid, dt, &fl);
     }
     if (!condition(f->P)) {
         cov_reset(f);
@@ -889,7 +929,7 @@ om_quat om_mekf_get_quat(const om_mekf *f)
     if (f == NULL || f->cfg == NULL) {
         return om_quat_identity();
     }
-    return om_quat_from_ned(f->q, f->cfg->frame);
+    return frame_turn(f->q, f->cfg->frame);
 }
 
 om_vec3 om_mekf_get_bias(const om_mekf *f)
@@ -903,9 +943,7 @@ om_mekf_stats om_mekf_get_stats(const om_mekf *f)
 {
     om_mekf_stats z;
     if (f == NULL) {
-        om_mekf_counters c = {0, 0, 0, 0, 0, 0, 0, 0};
-        z.obs = c;
-        z.input_rejected = z.cov_resets = z.relevels = z.rest_updates = 0u;
+        memset(&z, 0, sizeof z);
         return z;
     }
     return f->stats;

@@ -16,8 +16,9 @@
  *   Phi = [[exp(-W dt), -I dt], [0, I]]  (the coupling block to first order: the exact
  *   -(I dt - W (1 - cos theta)/|w|^2 + W^2 (theta - sin theta)/|w|^3) differs by O(|w| dt^2);
  *   exp(-W dt) = R(dq)^T is kept exact, see om_mekf.c propagate()), written out blockwise
- *   on the packed upper triangle of P (no 6x6 products; OM_MEKF_UNROLL chooses the
- *   written-out or the loop form, default: loops at -Os)
+ *   on the packed upper triangle of P (no 6x6 products); OM_MEKF_UNROLL=0 (default at -Os)
+ *   is the compact form: P <- Phi (Phi P)^T, one column operation on the unpacked P applied
+ *   to its columns, then its rows, with A x as the rotation of x by dq*
  *   Q = [[(sv^2 dt + su^2 dt^3/3) I, -(su^2 dt^2/2) I], [-(su^2 dt^2/2) I, su^2 dt I]]
  *   (the closed form of Farrenkopf 1978 as given in Crassidis & Junkins, "Optimal
  *   Estimation of Dynamic Systems", Sec. 7.2), P <- Phi P Phi^T + Q.
