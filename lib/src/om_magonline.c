@@ -7,16 +7,17 @@
 #define NB OM_MAGONLINE_BUCKETS
 #define NC OM_MAGONLINE_CELLS
 
+/* finite and >= lo / > lo (one out-of-line copy each under -Os: the checks below are many) */
+OM_SIZE_NOINLINE static int ge(om_real x, om_real lo) { return om_isfinite(x) && x >= lo; }
+OM_SIZE_NOINLINE static int gt(om_real x, om_real lo) { return om_isfinite(x) && x > lo; }
+
 static int cfg_ok(const om_magonline_config *c)
 {
-    return om_isfinite(c->bucket_n) && c->bucket_n >= OM_R(1.0) && om_isfinite(c->min_coverage_hard) &&
-           c->min_coverage_hard > OM_R(0.0) && c->min_coverage_hard <= OM_R(1.0) &&
-           om_isfinite(c->min_coverage_soft) && c->min_coverage_soft >= c->min_coverage_hard &&
-           c->min_coverage_soft <= OM_R(1.0) && om_isfinite(c->gate_rel) && c->gate_rel > OM_R(0.0) &&
-           om_isfinite(c->outlier_rel) && c->outlier_rel > OM_R(0.0) && om_isfinite(c->improve) &&
-           c->improve >= OM_R(0.0) && c->improve < OM_R(1.0) && c->fit_every >= 1u &&
-           om_isfinite(c->max_resid_rel) && c->max_resid_rel > OM_R(0.0) && c->relearn_n >= 1u && om_isfinite(c->min_field) &&
-           c->min_field > OM_R(0.0) && om_isfinite(c->max_field) && c->max_field > c->min_field;
+    return ge(c->bucket_n, OM_R(1.0)) && gt(c->min_coverage_hard, OM_R(0.0)) && c->min_coverage_hard <= OM_R(1.0) &&
+           ge(c->min_coverage_soft, c->min_coverage_hard) && c->min_coverage_soft <= OM_R(1.0) &&
+           gt(c->gate_rel, OM_R(0.0)) && gt(c->outlier_rel, OM_R(0.0)) && ge(c->improve, OM_R(0.0)) &&
+           c->improve < OM_R(1.0) && c->fit_every >= 1u && gt(c->max_resid_rel, OM_R(0.0)) && c->relearn_n >= 1u &&
+           gt(c->min_field, OM_R(0.0)) && gt(c->max_field, c->min_field);
 }
 
 void om_magonline_reset(om_magonline *m)
@@ -28,6 +29,8 @@ void om_magonline_reset(om_magonline *m)
         m->cnt[i] = OM_R(0.0);
     }
     om_calib_sensor_identity(&m->cal);
+    m->mcfg = (om_magcal_config)OM_MAGCAL_CONFIG_DEFAULT;
+    m->mcfg.max_iter = 30;
     m->field = OM_R(0.0);
     m->committed = 0;
     m->gating = 0;
@@ -155,14 +158,12 @@ static OM_NOINLINE om_status fit_hard(om_magonline *m, const om_real *K, om_cali
  * workspace and result are in the state */
 static om_status fit_soft(om_magonline *m, om_calib_sensor *out, om_real *F)
 {
-    om_magcal_config mc = OM_MAGCAL_CONFIG_DEFAULT;
     om_status st;
     int k, n = 0;
     for (k = 0; k < NB; k++)
         if (m->cnt[k] > OM_R(0.0)) m->tmp[n++] = m->pts[k];
-    mc.field = m->committed ? m->field : OM_R(0.0);
-    mc.max_iter = 30;
-    st = om_magcal_solve(&m->ws, &mc, m->tmp, (size_t)n, &m->res);
+    m->mcfg.field = m->committed ? m->field : OM_R(0.0); /* the rest is set by reset */
+    st = om_magcal_solve(&m->ws, &m->mcfg, m->tmp, (size_t)n, &m->res);
     if (st != OM_OK) return st;
     *out = m->res.cal;
     *F = m->res.field;

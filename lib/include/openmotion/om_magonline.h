@@ -88,7 +88,7 @@ typedef struct om_magonline_quality {
     uint32_t accepted, gated, rejected, fits, commits, relearns;
 } om_magonline_quality;
 
-/** State (private; caller-owned: 4216 B in float on 32-bit targets, see `make size`). It
+/** State (private; caller-owned: 4232 B in float on 32-bit targets, see `make size`). It
  *  holds every temporary of the fits too (the refit's matrices, the candidate, the solver's
  *  workspace), so that om_magonline_update() runs in a small bounded stack (<= 512 B on
  *  Cortex-M4F through its whole call graph, the refit included; `make size`). */
@@ -104,6 +104,7 @@ typedef struct om_magonline {
     om_real center_n;
     uint32_t since_fit, accepted, gated, rejected, fits, commits, relearns;
     om_calib_sensor cand;      /* the fit's candidate */
+    om_magcal_config mcfg;     /* the soft-iron solve's settings */
     om_vec3 pts[OM_MAGONLINE_BUCKETS];
     om_real cnt[OM_MAGONLINE_BUCKETS];
     om_vec3 tmp[OM_MAGONLINE_BUCKETS];  /* the filled buckets, compacted for om_magcal; rebucketing scratch */
