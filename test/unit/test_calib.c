@@ -119,6 +119,60 @@ static void test_calib_sym_eig_and_sqrt_known_answer(void)
     OM_CHECK(om_calib_sym3_sqrt(D, S, Si) == OM_E_NUMERIC);
 }
 
+/* The in-place solvers (used by om_magcal/om_magonline to keep their matrices off the
+ * stack) perform the same operations in the same order as the copying ones on the caller's
+ * buffer: results must be equal exactly (==, not within a tolerance), on a 9x9 SPD matrix
+ * (the magnetometer fit's size) and a 3x3 one; and x may alias y. */
+static void test_calib_inplace_solvers_equal_copying_ones_exactly(void)
+{
+    om_real M[81], A[81], W[81], y[9], x1[9], x2[9], e1[9], e2[9], V1[81], V2[81], S1[9], S2[9], Si1[9], Si2[9];
+    unsigned s = 12345u;
+    int i, j, k, n, same = 1;
+    for (i = 0; i < 81; i++) {
+        s = s * 1103515245u + 12345u;
+        M[i] = (om_real)((double)(s >> 8) / 16777216.0 - 0.5);
+    }
+    for (n = 3; n <= 9; n += 6) {
+        for (i = 0; i < n; i++)
+            for (j = 0; j < n; j++) {
+                om_real a = i == j ? OM_R(0.1) : OM_R(0.0);
+                for (k = 0; k < n; k++) a += M[i * 9 + k] * M[j * 9 + k];
+                A[i * n + j] = a;
+            }
+        for (i = 0; i < n; i++) y[i] = M[i] + OM_R(0.25);
+        OM_CHECK(om_calib_spd_solve(n, A, y, x1) == OM_OK);
+        for (i = 0; i < n * n; i++) W[i] = A[i];
+        OM_CHECK(om_calib_spd_solve_inplace(n, W, y, x2) == OM_OK);
+        for (i = 0; i < n; i++) same &= x1[i] == x2[i];
+        for (i = 0; i < n * n; i++) W[i] = A[i];
+        for (i = 0; i < n; i++) x2[i] = y[i];
+        OM_CHECK(om_calib_spd_solve_inplace(n, W, x2, x2) == OM_OK); /* x aliases y */
+        for (i = 0; i < n; i++) same &= x1[i] == x2[i];
+        OM_CHECK(om_calib_sym_eig(n, A, e1, V1) == OM_OK);
+        for (i = 0; i < n * n; i++) W[i] = A[i];
+        OM_CHECK(om_calib_sym_eig_inplace(n, W, e2, V2) == OM_OK);
+        for (i = 0; i < n; i++) same &= e1[i] == e2[i];
+        for (i = 0; i < n * n; i++) same &= V1[i] == V2[i];
+        for (i = 0; i < n * n; i++) W[i] = A[i];
+        OM_CHECK(om_calib_sym_eig_inplace(n, W, e2, NULL) == OM_OK); /* eigenvalues only */
+        for (i = 0; i < n; i++) same &= e1[i] == e2[i];
+    }
+    /* the 3x3 square root (A symmetric: a[i][j] and a[j][i] are the same sums) */
+    for (i = 0; i < 3; i++)
+        for (j = 0; j < 3; j++) {
+            om_real a = i == j ? OM_R(0.1) : OM_R(0.0);
+            for (k = 0; k < 3; k++) a += M[i * 9 + k] * M[j * 9 + k];
+            A[i * 3 + j] = a;
+        }
+    OM_CHECK(om_calib_sym3_sqrt(A, S1, Si1) == OM_OK);
+    for (i = 0; i < 9; i++) W[i] = A[i];
+    OM_CHECK(om_calib_sym3_sqrt_inplace(W, V2, S2, Si2) == OM_OK);
+    for (i = 0; i < 9; i++) same &= S1[i] == S2[i] && Si1[i] == Si2[i];
+    OM_CHECK(same);
+    OM_CHECK(om_calib_sym3_sqrt_inplace(W, NULL, S2, NULL) == OM_E_ARG);
+    OM_CHECK(om_calib_spd_solve_inplace(11, W, y, x2) == OM_E_ARG);
+}
+
 int main(void)
 {
     OM_RUN(test_calib_identity_default_changes_nothing);
@@ -129,5 +183,6 @@ int main(void)
     OM_RUN(test_calib_nan_reading_stays_nan_for_the_filter_to_reject);
     OM_RUN(test_calib_spd_solve_known_answer);
     OM_RUN(test_calib_sym_eig_and_sqrt_known_answer);
+    OM_RUN(test_calib_inplace_solvers_equal_copying_ones_exactly);
     OM_TEST_END("test_calib");
 }
