@@ -1,22 +1,27 @@
 /* om_attobs.c - shared vector-measurement model; see om_attobs.h for the equations. */
 #include "openmotion/om_attobs.h"
 
+#include <stddef.h>
+
 #define HUGE_NIS OM_R(1e30)
 
-static int pos_finite(om_real x) { return om_isfinite(x) && x > OM_R(0.0); }
+/* every member: finite and > 0, except acc_adapt (>= 0) */
+#define OBS_OFF(m) (uint8_t) offsetof(om_attobs_config, m)
+static const uint8_t obs_off[] = {OBS_OFF(gravity_m_s2),  OBS_OFF(sigma_acc_m_s2), OBS_OFF(acc_gate_m_s2),
+                                  OBS_OFF(sigma_mag_ut),  OBS_OFF(mag_norm_gate),  OBS_OFF(mag_dip_gate_rad),
+                                  OBS_OFF(field_tau_s),   OBS_OFF(heading_min_ut), OBS_OFF(acc_adapt)};
 
 om_status om_attobs_config_check(const om_attobs_config *c)
 {
+    unsigned k;
     if (c == NULL) {
         return OM_E_ARG;
     }
-    if (!pos_finite(c->gravity_m_s2) || !pos_finite(c->sigma_acc_m_s2) || !pos_finite(c->acc_gate_m_s2) ||
-        !pos_finite(c->sigma_mag_ut) || !pos_finite(c->mag_norm_gate) || !pos_finite(c->mag_dip_gate_rad) ||
-        !pos_finite(c->field_tau_s) || !pos_finite(c->heading_min_ut)) {
-        return OM_E_ARG;
-    }
-    if (!om_isfinite(c->acc_adapt) || c->acc_adapt < OM_R(0.0)) {
-        return OM_E_ARG;
+    for (k = 0; k < sizeof obs_off; k++) {
+        om_real v = *(const om_real *)(const void *)((const char *)c + obs_off[k]);
+        if (!om_isfinite(v) || !(v > OM_R(0.0) || (k + 1u == sizeof obs_off && v == OM_R(0.0)))) {
+            return OM_E_ARG;
+        }
     }
     return OM_OK;
 }
@@ -217,17 +222,17 @@ om_vec3 om_attobs_project_vertical(om_quat q, om_vec3 dtheta)
 
 void om_attobs_acc_basis(om_vec3 v, om_vec3 *e1, om_vec3 *e2)
 {
-    om_vec3 a, t;
-    om_real n;
-    /* cross with the axis least aligned with v: |t| >= sqrt(2/3) for unit v */
-    if (om_fabs(v.x) <= om_fabs(v.y) && om_fabs(v.x) <= om_fabs(v.z)) {
-        a = om_v3(OM_R(1.0), OM_R(0.0), OM_R(0.0));
-    } else if (om_fabs(v.y) <= om_fabs(v.z)) {
-        a = om_v3(OM_R(0.0), OM_R(1.0), OM_R(0.0));
+    om_vec3 t;
+    om_real n, ax = om_fabs(v.x), ay = om_fabs(v.y), az = om_fabs(v.z);
+    /* cross with the axis least aligned with v (v x e_x, v x e_y or v x e_z, written out):
+     * |t| >= sqrt(2/3) for unit v */
+    if (ax <= ay && ax <= az) {
+        t = om_v3(OM_R(0.0), v.z, -v.y);
+    } else if (ay <= az) {
+        t = om_v3(-v.z, OM_R(0.0), v.x);
     } else {
-        a = om_v3(OM_R(0.0), OM_R(0.0), OM_R(1.0));
+        t = om_v3(v.y, -v.x, OM_R(0.0));
     }
-    t = om_v3_cross(v, a);
     n = om_v3_norm(t);
     if (!(n > OM_R(0.0)) || !om_isfinite(n)) {
         t = om_v3(OM_R(0.0), OM_R(0.0), OM_R(1.0));

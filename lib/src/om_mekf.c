@@ -293,7 +293,7 @@ OM_SIZE_NOINLINE static om_vec3 rot(om_quat q, om_vec3 v) { return om_quat_rotat
 /* NED <-> ENU, the frame turn of om_quat_to_ned/om_quat_from_ned (its own inverse) written
  * out: (0, h, h, 0) (x) q, h = 1/sqrt2 (180 deg about (1,1,0)/sqrt2), sign w >= 0; here so
  * that the filter does not link the general conversion */
-static om_quat frame_turn(om_quat q, om_frame frame)
+OM_SIZE_NOINLINE static om_quat frame_turn(om_quat q, om_frame frame)
 {
     const om_real h = OM_R(0.70710678118654752);
     om_real s;
@@ -635,7 +635,9 @@ NOINL static int acc_update(om_mekf *f, om_vec3 acc, om_real dt, uint32_t *fl, o
 /* yaw rotation about the earth vertical applied on the earth side: q <- qz(y) (x) q */
 static om_quat yaw_turn(om_quat q, om_real y)
 {
-    return om_quat_normalize(om_quat_mul(om_q(om_cos(OM_R(0.5) * y), OM_R(0.0), OM_R(0.0), om_sin(OM_R(0.5) * y)), q));
+    /* (c, 0, 0, s) (x) q written out */
+    om_real c = om_cos(OM_R(0.5) * y), s = om_sin(OM_R(0.5) * y);
+    return om_quat_normalize(om_q(c * q.w - s * q.z, c * q.x - s * q.y, c * q.y + s * q.x, c * q.z + s * q.w));
 }
 
 /* cfg->mag_vector: the field direction as a vector observation (Markley 2003 with vector
@@ -815,8 +817,12 @@ COLD static int try_init(om_mekf *f, const om_imu_sample *s, uint32_t *fl)
         /* a field within 1e-3 of the vertical gives no heading (as om_quat_from_acc_mag) */
         head = m.x * m.x + m.y * m.y > OM_R(1e-6) * mv.norm * mv.norm;
     }
-    y = head ? -om_atan2(m.y, m.x)
-             : -om_atan2(OM_R(2.0) * (q.w * q.z + q.x * q.y), OM_R(1.0) - OM_R(2.0) * (q.y * q.y + q.z * q.z));
+    /* no heading: the ZYX yaw of the tilt quaternion (its z is 0), atan2(2 (w z + x y),
+     * 1 - 2 (y^2 + z^2)), turned back to 0 */
+    if (!head) {
+        m = om_v3(OM_R(1.0) - OM_R(2.0) * q.y * q.y, OM_R(2.0) * q.x * q.y, OM_R(0.0));
+    }
+    y = -om_atan2(m.y, m.x);
     q = yaw_turn(q, y);
     if (!om_isfinite(q.w + q.x + q.y + q.z)) {
         return 0;
@@ -957,7 +963,7 @@ void om_mekf_get_cov(const om_mekf *f, om_real p[36])
     }
     for (i = 0; i < 6; i++) {
         for (j = 0; j < 6; j++) {
-            p[i * 6 + j] = f->P[i <= j ? PIDX(i, j) : PIDX(j, i)];
+            p[i * 6 + j] = PE(f->P, i, j); /* IX is symmetric */
         }
     }
 }
