@@ -81,17 +81,15 @@ static OM_NOINLINE om_real eval_cost(om_magcal *ws, const om_vec3 *raw, size_t n
         fc += OM_R(0.5) * r * r;
         if (g) {
             for (c = 0; c < 3; c++) u[c] = y[c] / rho;
+            /* J = [-K | dy/dk]: y_c = sum K_cj d_j with K_01 = K_10 = k01 etc. */
             for (c = 0; c < 3; c++) {
-                J[c][0] = -K[c][0];
-                J[c][1] = -K[c][1];
-                J[c][2] = -K[c][2];
-                J[c][3] = c == 0 ? d[0] : OM_R(0.0);
-                J[c][4] = c == 1 ? d[1] : OM_R(0.0);
-                J[c][5] = c == 2 ? d[2] : OM_R(0.0);
-                J[c][6] = c == 0 ? d[1] : (c == 1 ? d[0] : OM_R(0.0));
-                J[c][7] = c == 0 ? d[2] : (c == 2 ? d[0] : OM_R(0.0));
-                J[c][8] = c == 1 ? d[2] : (c == 2 ? d[1] : OM_R(0.0));
+                for (a = 0; a < 3; a++) J[c][a] = -K[c][a];
+                for (a = 3; a < NP; a++) J[c][a] = OM_R(0.0);
             }
+            J[0][3] = d[0]; J[1][4] = d[1]; J[2][5] = d[2];
+            J[0][6] = d[1]; J[1][6] = d[0];
+            J[0][7] = d[2]; J[2][7] = d[0];
+            J[1][8] = d[2]; J[2][8] = d[1];
             for (a = 0; a < NP; a++) {
                 gr[a] = u[0] * J[0][a] + u[1] * J[1][a] + u[2] * J[2][a];
                 gc[a] += r * gr[a];
