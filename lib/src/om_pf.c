@@ -689,7 +689,8 @@ static NOINLINE void recover(om_pf *f, const om_imu_sample *s)
 static NOINLINE void commit(om_pf *f)
 {
     om_pf_scratch *w = &f->scr;
-    om_real inv = OM_R(1.0) / w->sum[SUM_S0], pbar[3];
+    om_real inv = OM_R(1.0) / w->sum[SUM_S0], mean[6];
+    const om_real *pbar = mean + 3;
     const om_real *sum = w->sum;
     om_quat qbar = om_quat_normalize(om_q(sum[0], sum[1], sum[2], sum[3]));
     uint32_t i;
@@ -700,10 +701,10 @@ static NOINLINE void commit(om_pf *f)
     if (!(f->neff <= (om_real)f->n)) {
         f->neff = (om_real)f->n;
     }
-    f->bias = om_v3(sum[4] * inv, sum[5] * inv, sum[6] * inv);
-    for (i = 0; i < 3u; i++) {
-        pbar[i] = sum[7u + i] * inv;
+    for (i = 0; i < 6u; i++) {
+        mean[i] = sum[4u + i] * inv; /* bias, then p */
     }
+    f->bias = om_v3(mean[0], mean[1], mean[2]);
     for (i = 0; i < 6u; i++) {
         om_real v = sum[10u + i] * inv - pbar[SYM_I[i]] * pbar[SYM_J[i]];
         /* a non-finite entry, or a negative variance (rounding of a collapsed cloud), is 0 */

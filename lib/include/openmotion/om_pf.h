@@ -54,9 +54,12 @@
  * around the last estimate (spread sigma_reinit_rad, sigma_bias0_rad_s), the update is dropped,
  * and stats.reinits counts it. The output is never NaN.
  *
- * Memory: the caller passes the particle buffer: sizeof(om_pf_particle) = 7 om_real =
- * 28 bytes per particle (float build; 56 with OM_REAL=double), plus sizeof(om_pf) for the state.
- * No heap, no VLA, no globals. Cost: O(N) per update (one pass, plus two on resampling steps).
+ * Memory: the caller passes the particle buffer: sizeof(om_pf_particle) = OM_PF_PARTICLE_BYTES =
+ * 7 om_real = 28 bytes per particle (float build; 56 with OM_REAL=double), plus sizeof(om_pf) for
+ * the state (772 bytes on Cortex-M4F): RAM = 772 + 28 N bytes, 7940 bytes at the default N = 256.
+ * Flash does not grow with N (`make size`: the pf row counts the om_math, om_attobs and om_rng
+ * code it pulls in). No heap, no VLA, no globals. Cost: O(N) per update (one pass, plus two on
+ * resampling steps).
  */
 #ifndef OM_PF_H
 #define OM_PF_H
