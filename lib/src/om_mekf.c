@@ -582,8 +582,10 @@ NOINL static int acc_update(om_mekf *f, om_vec3 acc, om_real dt, uint32_t *fl, o
     }
     v = om_attobs_up(f->q);
     om_attobs_acc_basis(v, &e1, &e2);
-    h1 = om_v3_cross(e1, v);
-    h2 = om_v3_cross(e2, v);
+    /* H_i = (e_i x v)^T; with e2 = v x e1 (om_attobs_acc_basis) and v unit, e1 x v = -e2
+     * and e2 x v = e1 */
+    h1 = om_v3_scale(e2, OM_R(-1.0));
+    h2 = e1;
     z1 = om_v3_dot(e1, u.u);
     z2 = om_v3_dot(e2, u.u);
     /* 2-dof NIS with S = H Paa H^T + r I */
@@ -669,7 +671,7 @@ NOINL static int mag_update(om_mekf *f, om_vec3 mag, uint32_t *fl, om_real dx[6]
     om_attobs_vec mv;
     om_attobs_heading hd;
     om_real *P = f->P;
-    om_vec3 up = om_attobs_up(f->q), d;
+    om_vec3 up = om_attobs_up(f->q);
     om_real dip, dtm = f->mag_dt_s, tilt, ph, y;
     uint32_t g = om_attobs_mag(&f->cfg->obs, &f->field, mag, up, &mv, &dip);
     if (g & OM_ATTOBS_INVALID) {
@@ -694,8 +696,7 @@ NOINL static int mag_update(om_mekf *f, om_vec3 mag, uint32_t *fl, om_real dx[6]
     f->mag_clean_s = f->cfg->mag_holdoff_s; /* saturate */
     /* H = d^T = (R^T (0,0,1))^T = -up^T (om_attobs_mag_heading); tilt uncertainty (the
      * horizontal part of Paa) leaks into the levelled heading */
-    d = om_v3_scale(up, OM_R(-1.0));
-    ph = om_v3_dot(d, paa_mul(P, d));
+    ph = om_v3_dot(up, paa_mul(P, up)); /* d^T Paa d, d = -up */
     tilt = pos(OM_R(0.5) * (P[0] + P[6] + P[11]) - OM_R(0.5) * ph);
     if (om_attobs_mag_heading(&f->cfg->obs, f->q, mag, tilt, &hd) != OM_OK) {
         count(&f->stats.obs, 1, OM_ATTOBS_DEGEN);
