@@ -20,6 +20,7 @@
 #include "openmotion/om_math.h"
 
 #include <stddef.h>
+#include <string.h>
 
 #define N OM_USQUE_N
 #define NS OM_USQUE_NSIG
@@ -34,26 +35,25 @@
 static int pos_finite(om_real v) { return om_isfinite(v) && v > OM_R(0.0); }
 
 /* Ranges of the real-valued configuration members (a table: one loop instead of nineteen
- * tests). open = 1: lo excluded. BIG stands for "no upper bound" and rejects infinities;
- * every comparison is false for NaN, so NaN is rejected too. */
+ * tests). Every lower bound is 0; OPEN: 0 excluded. The upper bounds are a short table of
+ * their own; BIG stands for "no upper bound" and rejects infinities. Every comparison is
+ * false for NaN, so NaN is rejected too. */
 #define BIG OM_R(1e30)
-#define RNG(m, lo, hi, open) {offsetof(om_usque_config, m), open, lo, hi}
-static const struct cfg_range {
-    unsigned short off;
-    unsigned char open;
-    om_real lo, hi;
-} CFG_RANGES[] = {
-    RNG(sigma_v_rad_s, OM_R(0.0), BIG, 1), RNG(sigma_u_rad_s2, OM_R(0.0), BIG, 1),
-    RNG(sigma_rel_sqrt_s, OM_R(0.0), BIG, 0), RNG(acc_tau_s, OM_R(0.0), OM_R(1000.0), 0),
-    RNG(nis_acc, OM_R(0.0), BIG, 1), RNG(nis_mag, OM_R(0.0), BIG, 1),
-    RNG(grp_a, OM_R(0.0), OM_R(1.0), 0), RNG(grp_f, OM_R(0.0), BIG, 0),
+static const om_real CFG_HI[] = {BIG, OM_R(1000.0), OM_R(1.0), OM_R(100.0), OM_R(2.0), OM_R(10.0)};
+enum { H_BIG, H_1000, H_1, H_100, H_2, H_10, OPEN = 8 };
+#define RNG(m, code) {(unsigned char)offsetof(om_usque_config, m), code}
+static const unsigned char CFG_RANGES[][2] = {
+    RNG(sigma_v_rad_s, H_BIG | OPEN), RNG(sigma_u_rad_s2, H_BIG | OPEN),
+    RNG(sigma_rel_sqrt_s, H_BIG), RNG(acc_tau_s, H_1000),
+    RNG(nis_acc, H_BIG | OPEN), RNG(nis_mag, H_BIG | OPEN),
+    RNG(grp_a, H_1), RNG(grp_f, H_BIG),
     /* lambda < 0 gives a negative centre weight and can make P^- indefinite */
-    RNG(lambda, OM_R(0.0), OM_R(100.0), 0),
-    RNG(p0_att_rad, OM_R(0.0), OM_R(2.0), 1), RNG(p0_bias_rad_s, OM_R(0.0), OM_R(1.0), 1),
-    RNG(max_dt_s, OM_R(0.0), OM_R(10.0), 1), RNG(mag_holdoff_s, OM_R(0.0), BIG, 0),
-    RNG(field_relearn_s, OM_R(0.0), BIG, 0), RNG(rest_gyro_rad_s, OM_R(0.0), BIG, 0),
-    RNG(rest_acc_m_s2, OM_R(0.0), BIG, 1), RNG(rest_time_s, OM_R(0.0), BIG, 1),
-    RNG(recover_s, OM_R(0.0), BIG, 1), RNG(recover_att_rad, OM_R(0.0), OM_R(2.0), 1),
+    RNG(lambda, H_100),
+    RNG(p0_att_rad, H_2 | OPEN), RNG(p0_bias_rad_s, H_1 | OPEN),
+    RNG(max_dt_s, H_10 | OPEN), RNG(mag_holdoff_s, H_BIG),
+    RNG(field_relearn_s, H_BIG), RNG(rest_gyro_rad_s, H_BIG),
+    RNG(rest_acc_m_s2, H_BIG | OPEN), RNG(rest_time_s, H_BIG | OPEN),
+    RNG(recover_s, H_BIG | OPEN), RNG(recover_att_rad, H_2 | OPEN),
 };
 
 static int config_ok(const om_usque_config *c)
@@ -63,46 +63,44 @@ static int config_ok(const om_usque_config *c)
     if (c->use_mag != 0 && c->use_mag != 1) return 0;
     if (om_attobs_config_check(&c->obs) != OM_OK) return 0;
     for (i = 0; i < sizeof CFG_RANGES / sizeof CFG_RANGES[0]; i++) {
-        const struct cfg_range *r = &CFG_RANGES[i];
-        om_real v = *(const om_real *)(const void *)((const char *)c + r->off);
-        if (!(r->open ? v > r->lo : v >= r->lo) || !(v <= r->hi)) return 0;
+        unsigned code = CFG_RANGES[i][1];
+        om_real v = *(const om_real *)(const void *)((const char *)c + CFG_RANGES[i][0]);
+        if (!((code & OPEN) ? v > OM_R(0.0) : v >= OM_R(0.0)) || !(v <= CFG_HI[code & 7u])) return 0;
     }
     return 1;
 }
 
-static void set_p0(om_usque *f)
+/* rows and columns 0..n-1 of P zeroed, then its diagonal there set to d */
+static void isolate(om_usque *f, int n, const om_real d[N])
 {
     int i, j;
-    om_real pa = f->cfg.p0_att_rad * f->cfg.p0_att_rad;
-    om_real pb = f->cfg.p0_bias_rad_s * f->cfg.p0_bias_rad_s;
-    for (i = 0; i < N; i++)
-        for (j = 0; j < N; j++) f->P[i][j] = OM_R(0.0);
-    for (i = 0; i < 3; i++) {
-        f->P[i][i] = pa;
-        f->P[i + 3][i + 3] = pb;
+    for (i = 0; i < n; i++) {
+        for (j = 0; j < N; j++) f->P[i][j] = f->P[j][i] = OM_R(0.0);
+        f->P[i][i] = d[i];
     }
+}
+
+/* the first n rows/columns of P back to their initial (diagonal) value */
+static void set_p0(om_usque *f, int n)
+{
+    om_real d[N];
+    int i;
+    for (i = 0; i < N; i++) {
+        om_real s = i < 3 ? f->cfg.p0_att_rad : f->cfg.p0_bias_rad_s;
+        d[i] = s * s;
+    }
+    isolate(f, n, d);
 }
 
 void om_usque_reset(om_usque *f)
 {
-    om_usque_stats z;
     if (!f) return;
-    z.obs.acc_invalid = z.obs.acc_gated = z.obs.acc_nis = 0;
-    z.obs.mag_invalid = z.obs.mag_norm = z.obs.mag_dip = z.obs.mag_nis = z.obs.mag_degenerate = 0;
-    z.updates = z.input_rejected = z.numeric_fail = z.cov_resets = z.recoveries = z.rest_updates = 0;
+    /* everything after the configuration is state or scratch whose reset value is zero
+     * (0.0 is all-zero bits in IEEE 754; the learned field too, om_attobs_field_reset), except
+     * the quaternion and P */
+    memset(&f->q, 0, sizeof *f - offsetof(om_usque, q));
     f->q = om_quat_identity();
-    f->bias[0] = f->bias[1] = f->bias[2] = OM_R(0.0);
-    set_p0(f);
-    om_attobs_field_reset(&f->field);
-    f->last_gyro = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
-    f->t_prev = 0;
-    f->acc_nis_s = f->mag_nis_s = f->mag_clean_s = f->mag_dt_s = f->rest_s = f->rest_win_s = OM_R(0.0);
-    f->relearn_s = OM_R(0.0);
-    f->rest_sum = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
-    f->flags = 0;
-    f->acc_lp = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
-    f->have_t = f->inited = f->fail_prev = f->have_lp = 0;
-    f->stats = z;
+    set_p0(f, N);
 }
 
 om_status om_usque_init(om_usque *f, const om_usque_config *cfg)
@@ -117,16 +115,10 @@ om_status om_usque_init(om_usque *f, const om_usque_config *cfg)
 
 om_status om_usque_set_quat(om_usque *f, om_quat q)
 {
-    int i, j;
-    om_real n;
-    if (!f || !om_quat_isfinite(q)) return OM_E_ARG;
-    n = om_quat_norm(q);
-    if (!(n > OM_R(1e-6)) || !om_isfinite(n)) return OM_E_ARG;
+    om_real n2 = om_quat_dot(q, q); /* NaN, infinite (or overflowing) components make it non-finite */
+    if (!f || !(n2 > OM_R(1e-12)) || !om_isfinite(n2)) return OM_E_ARG;
     f->q = om_quat_normalize(om_quat_to_ned(q, f->cfg.frame));
-    /* attitude block back to its initial value, its correlations dropped; bias kept */
-    for (i = 0; i < 3; i++)
-        for (j = 0; j < N; j++) f->P[i][j] = f->P[j][i] = OM_R(0.0);
-    for (i = 0; i < 3; i++) f->P[i][i] = f->cfg.p0_att_rad * f->cfg.p0_att_rad;
+    set_p0(f, 3); /* attitude block back to its initial value, its correlations dropped; bias kept */
     f->inited = 1;
     om_attobs_field_reset(&f->field); /* the dip is re-learned in the new attitude */
     return OM_OK;
@@ -177,16 +169,20 @@ void om_usque_get_stats(const om_usque *f, om_usque_stats *st)
 /* ---- numerics ------------------------------------------------------------- */
 
 /* GRP -> error quaternion (C&M Sec. III, inverse GRP map) */
-static om_quat grp_to_quat(const om_real p[3], om_real a, om_real fg)
+static om_quat grp_to_quat(const om_real *p, int stride, om_real a, om_real fg)
 {
-    om_real s = p[0] * p[0] + p[1] * p[1] + p[2] * p[2];
+    om_real p0 = p[0], p1 = p[stride], p2 = p[2 * stride];
+    om_real s = p0 * p0 + p1 * p1 + p2 * p2;
     om_real c = OM_R(1.0) - a * a;
     om_real ff = fg * fg;
     om_real root = c > OM_R(0.0) ? om_sqrt(ff + c * s) : fg;
     om_real q4 = (-a * s + fg * root) / (ff + s);
     om_real k = (a + q4) / fg;
-    return om_q(q4, k * p[0], k * p[1], k * p[2]);
+    return om_q(q4, k * p0, k * p1, k * p2);
 }
+
+/* the propagated attitude corrected by the current error-state mean, q_0+ (x) dq(dp+) */
+static om_quat fold(const om_usque *f) { return om_quat_mul(f->qp, grp_to_quat(f->xp, 1, f->cfg.grp_a, f->f_grp)); }
 
 /* error quaternion -> GRP, dp = f rho / (a + q4) (C&M Sec. III). The denominator vanishes only
  * for a full-turn error with a = 1, far outside any sigma-point spread; it is bounded so the
@@ -244,29 +240,31 @@ static int chol(om_real a[][N], int n)
     return 1;
 }
 
-/* One linear scalar update on the error state (x+ = f->xp, P+ = f->Pm): z = h . x[off..off+2]
- * + v, var r, innovation y relative to x+. vert != 0: the attitude and the bias parts of the
- * gain are projected on h (the heading-only magnetometer, h = earth down in the sensor frame,
- * om_attobs_project_vertical). For any gain the general (Joseph) form
+/* One linear scalar update on the error state (x+ = f->xp, P+ = f->Pm): z = h . x + v, var r,
+ * innovation y relative to x+. vert != 0: the attitude and the bias parts of the gain are
+ * projected on the attitude part of h (the heading-only magnetometer, h = earth down in the
+ * sensor frame, om_attobs_project_vertical). For any gain the general (Joseph) form
  *   P+ = P - K b^T - b K^T + s K K^T,  b = P H^T, s = H P H^T + r
  * keeps P consistent; it is P - K b^T for the optimal gain. 0 if s < r or not finite (P is
  * no longer PSD along H): nothing changed. */
-static int scalar_update(om_usque *f, int off, om_vec3 h, om_real r, om_real y, int vert)
+static int scalar_update(om_usque *f, const om_real h[N], om_real r, om_real y, int vert)
 {
     om_real(*restrict pm)[N] = f->Pm;
     om_real *restrict xp = f->xp;
-    om_real b[N], kg[N], sv;
+    om_real b[N], kg[N], sv = OM_R(0.0);
     int i, j;
-    for (i = 0; i < N; i++) b[i] = pm[i][off] * h.x + pm[i][off + 1] * h.y + pm[i][off + 2] * h.z;
-    sv = b[off] * h.x + b[off + 1] * h.y + b[off + 2] * h.z + r;
+    for (i = 0; i < N; i++) {
+        b[i] = OM_R(0.0);
+        for (j = 0; j < N; j++) b[i] += pm[i][j] * h[j];
+    }
+    for (i = 0; i < N; i++) sv += b[i] * h[i];
+    sv += r;
     if (!(sv >= r) || !om_isfinite(sv)) return 0;
     for (i = 0; i < N; i++) kg[i] = b[i] / sv;
     if (vert) {
         for (i = 0; i < N; i += 3) {
-            om_real p = kg[i] * h.x + kg[i + 1] * h.y + kg[i + 2] * h.z;
-            kg[i] = p * h.x;
-            kg[i + 1] = p * h.y;
-            kg[i + 2] = p * h.z;
+            om_real p = kg[i] * h[0] + kg[i + 1] * h[1] + kg[i + 2] * h[2];
+            for (j = 0; j < 3; j++) kg[i + j] = p * h[j];
         }
     }
     for (i = 0; i < N; i++) {
@@ -281,18 +279,18 @@ static int scalar_update(om_usque *f, int off, om_vec3 h, om_real r, om_real y, 
  * before the call. A second failure in a row means P itself is bad: keep its diagonal. */
 static om_status numeric_abort(om_usque *f)
 {
-    int i, j;
+    int i;
     f->stats.numeric_fail++;
     f->flags |= OM_USQUE_NUMERIC;
     if (f->fail_prev) {
+        om_real d[N];
         for (i = 0; i < N; i++) {
             om_real lo = i < 3 ? P_ATT_MIN : P_BIAS_MIN, hi = i < 3 ? P_ATT_MAX : P_BIAS_MAX;
-            om_real d = f->P[i][i];
-            if (!om_isfinite(d) || d < lo) d = lo;
-            if (d > hi) d = hi;
-            for (j = 0; j < N; j++) f->P[i][j] = f->P[j][i] = OM_R(0.0);
-            f->P[i][i] = d;
+            d[i] = f->P[i][i];
+            if (!om_isfinite(d[i]) || d[i] < lo) d[i] = lo;
+            if (d[i] > hi) d[i] = hi;
         }
+        isolate(f, N, d);
         f->stats.cov_resets++;
         f->fail_prev = 0;
     } else {
@@ -337,7 +335,7 @@ static NOINLINE om_status start(om_usque *f, const om_imu_sample *s, int have_ac
         if (!have_acc || (um && !have_mag)) return OM_E_NODATA;
         if (om_quat_from_acc_mag(s->acc_m_s2, um ? &s->mag_ut : (const om_vec3 *)0, &q0) < 0) return OM_E_NODATA;
         f->q = om_quat_normalize(q0);
-        set_p0(f);
+        set_p0(f, N);
         f->bias[0] = f->bias[1] = f->bias[2] = OM_R(0.0);
         f->acc_lp = s->acc_m_s2;
         f->have_lp = 1;
@@ -351,6 +349,9 @@ static NOINLINE om_status start(om_usque *f, const om_imu_sample *s, int have_ac
     return ret;
 }
 
+/* R(q)^T v: one out-of-line copy in size builds */
+static OM_SIZE_NOINLINE om_vec3 rot_inv(om_quat q, om_vec3 v) { return om_quat_rotate_inv(q, v); }
+
 /* ---- sigma points and propagation (C&M Sec. II-III) -----------------------------------
  * Q for this dt: the attitude error obeys d(dth)/dt = -[w x] dth - dbeta - eta_v,
  * d(dbeta)/dt = eta_u, whose covariance over dt (the [w x] coupling neglected, |w dt| << 1;
@@ -363,15 +364,16 @@ static NOINLINE om_status start(om_usque *f, const om_imu_sample *s, int have_ac
  * q_i = q_hat (x) dq_i, q_i+ = q_i (x) e(omega - beta_i), dq_i+ = (q_0+)^-1 (x) q_i+
  * = e_0^-1 (x) dq_i (x) e_i (q_hat cancels exactly). Structure used: the +-column pair shares
  * |dp|, so one GRP inverse serves both (the vector part changes sign); the Cholesky factor is
- * lower triangular, so the three bias columns have dp = 0, dq_i = 1 exactly. Fills xm, Pm,
- * chi (deviations from xm), dq, qp = q_0+, e0. 0 if the factorisation fails. */
+ * lower triangular, so the three bias columns have dp = 0, dq_i = 1 exactly. Fills xp (the
+ * predicted mean x-), Pm, chi (deviations from x-), dq, qp = q_0+, e0. 0 if the factorisation
+ * fails. */
 static NOINLINE int predict(om_usque *f, om_vec3 gyro, om_real dt)
 {
     const om_usque_config *c = &f->cfg;
     om_real(*restrict L)[N] = f->L;
-    om_real(*restrict chi)[N] = f->chi;
+    om_real(*restrict chi)[3] = f->chi;
     om_real(*restrict Pm)[N] = f->Pm;
-    om_real *restrict xm = f->xm;
+    om_real *restrict xm = f->xp;
     om_real qa, qab, qb, sc, w0, wi, a = c->grp_a, fg = f->f_grp;
     om_quat e0c;
     int i, j, k, col;
@@ -397,26 +399,18 @@ static NOINLINE int predict(om_usque *f, om_vec3 gyro, om_real dt)
     f->e0 = exp_rot(om_v3(gyro.x - f->bias[0], gyro.y - f->bias[1], gyro.z - f->bias[2]), dt);
     e0c = om_quat_conj(f->e0);
     f->qp = om_quat_normalize(om_quat_mul(f->q, f->e0));
-    for (k = 0; k < 3; k++) {
-        chi[0][k] = OM_R(0.0);
-        chi[0][k + 3] = f->bias[k];
-    }
+    chi[0][0] = chi[0][1] = chi[0][2] = OM_R(0.0);
     f->dq[0] = om_quat_identity();
+    /* L's strict upper triangle is zero (reset clears it, nothing writes it) */
     for (col = 0; col < N; col++) {
-        om_real p[3];
-        om_quat dqc = om_quat_identity();
+        om_quat dqc = grp_to_quat(L[0] + col, N, a, fg); /* dp = L[0..2][col]; bias columns: dq = 1 */
         int sg;
-        for (i = 0; i < 3; i++) p[i] = i >= col ? L[i][col] : OM_R(0.0);
-        if (col < 3) dqc = grp_to_quat(p, a, fg);
         for (sg = 0; sg < 2; sg++) {
-            om_real *x = chi[1 + col + sg * N];
-            om_quat ej, d;
-            for (i = 3; i < N; i++) {
-                om_real v = i >= col ? L[i][col] : OM_R(0.0);
-                x[i] = chi[0][i] + (sg ? -v : v);
-            }
-            ej = exp_rot(om_v3(gyro.x - x[3], gyro.y - x[4], gyro.z - x[5]), dt);
-            d = col < 3 ? om_quat_mul(e0c, om_quat_mul(dqc, ej)) : om_quat_mul(e0c, ej);
+            om_real *x = chi[1 + col + sg * N], b[3];
+            om_quat d;
+            for (i = 0; i < 3; i++) b[i] = f->bias[i] + (sg ? -L[i + 3][col] : L[i + 3][col]);
+            /* q_hat cancels: dq_i+ = e_0^-1 (x) dq_i (x) e_i (a bias column's dq is 1 exactly) */
+            d = om_quat_mul(e0c, om_quat_mul(dqc, exp_rot(om_v3(gyro.x - b[0], gyro.y - b[1], gyro.z - b[2]), dt)));
             f->dq[1 + col + sg * N] = d;
             quat_to_grp(d, a, fg, x);
             dqc.x = -dqc.x; /* the - sigma point: dp -> -dp, same |dp| */
@@ -430,7 +424,7 @@ static NOINLINE int predict(om_usque *f, om_vec3 gyro, om_real dt)
      * b +- (column of L): its mean is b and its deviations are +-L exactly, which gives
      *   P_bb- = sum 2 wi L_b L_b^T = (P + Q-bar)_bb  (2 wi (n + lambda) = 1),
      *   P_ab- = sum_col wi (d_a(+col) - d_a(-col)) L_b,col^T,
-     * and only the attitude part needs all 13 points. */
+     * and only the attitude part needs all 13 points (chi keeps only that part). */
     w0 = c->lambda / sc;
     wi = OM_R(0.5) / sc;
     for (i = 0; i < 3; i++) {
@@ -441,37 +435,23 @@ static NOINLINE int predict(om_usque *f, om_vec3 gyro, om_real dt)
     }
     for (j = 0; j < NS; j++)
         for (i = 0; i < 3; i++) chi[j][i] -= xm[i]; /* deviations from here on */
-    for (i = 3; i < N; i++) {
-        chi[0][i] = OM_R(0.0);
-        for (col = 0; col < N; col++) {
-            om_real v = i >= col ? L[i][col] : OM_R(0.0);
-            chi[1 + col][i] = v;
-            chi[1 + col + N][i] = -v;
-        }
-    }
-    for (i = 0; i < 3; i++) {
+    /* each entry + its Q-bar term (qa, qab, qb on the block diagonals), both triangles */
+    for (i = 0; i < N; i++) {
         for (k = 0; k <= i; k++) {
-            om_real acc_s = OM_R(0.0);
-            for (j = 1; j < NS; j++) acc_s += chi[j][i] * chi[j][k];
-            Pm[i][k] = w0 * chi[0][i] * chi[0][k] + wi * acc_s;
+            om_real acc_s = OM_R(0.0), v;
+            if (i < 3) {
+                for (j = 1; j < NS; j++) acc_s += chi[j][i] * chi[j][k];
+                v = w0 * chi[0][i] * chi[0][k] + wi * acc_s + (i == k ? qa : OM_R(0.0));
+            } else if (k < 3) {
+                for (col = 0; col <= i; col++) acc_s += L[i][col] * (chi[1 + col][k] - chi[1 + col + N][k]);
+                v = wi * acc_s + (i == k + 3 ? qab : OM_R(0.0));
+            } else {
+                om_real qd = i == k ? qb : OM_R(0.0);
+                v = f->P[i][k] + qd + qd;
+            }
+            Pm[i][k] = Pm[k][i] = v;
         }
     }
-    for (i = 3; i < N; i++) {
-        for (k = 0; k < 3; k++) {
-            om_real acc_s = OM_R(0.0);
-            for (col = 0; col <= i; col++) acc_s += L[i][col] * (chi[1 + col][k] - chi[1 + col + N][k]);
-            Pm[i][k] = wi * acc_s;
-        }
-        for (k = 3; k <= i; k++) Pm[i][k] = f->P[i][k] + (i == k ? qb : OM_R(0.0));
-    }
-    for (i = 0; i < 3; i++) {
-        Pm[i][i] += qa;
-        Pm[i + 3][i + 3] += qb;
-        Pm[i + 3][i] += qab;
-    }
-    for (i = 0; i < N; i++)
-        for (k = i + 1; k < N; k++) Pm[i][k] = Pm[k][i];
-    for (i = 0; i < N; i++) f->xp[i] = xm[i];
     return 1;
 }
 
@@ -486,20 +466,19 @@ static NOINLINE int predict(om_usque *f, om_vec3 gyro, om_real dt)
 static NOINLINE long acc_stage(om_usque *f, const om_imu_sample *s, int have_acc, om_real dt)
 {
     const om_usque_config *c = &f->cfg;
-    const om_real(*restrict chi)[N] = (const om_real(*)[N])f->chi;
+    const om_real(*restrict chi)[3] = (const om_real(*)[3])f->chi;
     om_real(*restrict Pm)[N] = f->Pm;
     om_real(*restrict K)[OM_USQUE_MMAX] = f->K;
     om_real(*restrict gam)[OM_USQUE_MMAX] = f->gam;
     om_real *restrict xp = f->xp;
-    om_real px[N][2];
+    om_real px[N][2], y[2] = {OM_R(0.0), OM_R(0.0)}, sv[2][2] = {{OM_R(0.0)}}, si[2][2], nu[2], det;
     om_real sc = c->lambda + (om_real)N, w0 = c->lambda / sc, wi = OM_R(0.5) / sc;
-    om_real y0 = OM_R(0.0), y1 = OM_R(0.0), s00 = OM_R(0.0), s01 = OM_R(0.0), s11 = OM_R(0.0), det, nu0, nu1;
-    om_vec3 lp, ub, e1, e2;
+    om_vec3 lp, ub, e[2];
     om_attobs_vec av;
     uint32_t afl;
-    int i, j;
+    int i, j, m, n;
 
-    f->acc_lp = om_quat_rotate_inv(f->e0, f->acc_lp);
+    f->acc_lp = rot_inv(f->e0, f->acc_lp);
     if (!have_acc) return 0;
     {
         om_real al = c->acc_tau_s > OM_R(0.0) ? dt / (c->acc_tau_s + dt) : OM_R(1.0);
@@ -522,44 +501,39 @@ static NOINLINE long acc_stage(om_usque *f, const om_imu_sample *s, int have_acc
         return (long)afl;
     }
 
+    /* the two components of the predicted up along e1, e2 (m = 0, 1) */
     ub = om_attobs_up(f->qp); /* predicted up of sigma point 0 (sensor frame) */
-    om_attobs_acc_basis(ub, &e1, &e2);
+    om_attobs_acc_basis(ub, &e[0], &e[1]);
+    for (j = 0; j < NS; j++) {
+        om_vec3 gv = rot_inv(f->dq[j], ub);
+        om_real w = j == 0 ? w0 : wi;
+        for (m = 0; m < 2; m++) {
+            gam[j][m] = om_v3_dot(e[m], gv);
+            y[m] += w * gam[j][m];
+        }
+    }
     for (i = 0; i < N; i++) px[i][0] = px[i][1] = OM_R(0.0);
     for (j = 0; j < NS; j++) {
-        om_vec3 gv = om_quat_rotate_inv(f->dq[j], ub);
-        om_real w = j == 0 ? w0 : wi;
-        om_real g0 = om_v3_dot(e1, gv), g1 = om_v3_dot(e2, gv);
-        gam[j][0] = g0;
-        gam[j][1] = g1;
-        y0 += w * g0;
-        y1 += w * g1;
-    }
-    for (j = 0; j < NS; j++) {
-        om_real w = j == 0 ? w0 : wi;
-        om_real g0 = gam[j][0] - y0, g1 = gam[j][1] - y1;
-        s00 += w * g0 * g0;
-        s01 += w * g0 * g1;
-        s11 += w * g1 * g1;
-        g0 *= w;
-        g1 *= w;
-        for (i = 0; i < 3; i++) {
-            px[i][0] += chi[j][i] * g0;
-            px[i][1] += chi[j][i] * g1;
-        }
+        om_real w = j == 0 ? w0 : wi, g[2];
+        for (m = 0; m < 2; m++) g[m] = gam[j][m] - y[m];
+        for (m = 0; m < 2; m++)
+            for (n = 0; n <= m; n++) sv[m][n] += w * g[n] * g[m];
+        for (m = 0; m < 2; m++) g[m] *= w;
+        for (i = 0; i < 3; i++)
+            for (m = 0; m < 2; m++) px[i][m] += chi[j][i] * g[m];
     }
     /* bias rows: deviations +-L (see predict), so P_by = wi sum_col L_b,col (g(+col) - g(-col)) */
     for (i = 3; i < N; i++) {
         for (j = 0; j <= i; j++) {
             om_real l = wi * f->L[i][j];
-            px[i][0] += l * (gam[1 + j][0] - gam[1 + j + N][0]);
-            px[i][1] += l * (gam[1 + j][1] - gam[1 + j + N][1]);
+            for (m = 0; m < 2; m++) px[i][m] += l * (gam[1 + j][m] - gam[1 + j + N][m]);
         }
     }
-    s00 += av.var;
-    s11 += av.var;
-    nu0 = om_v3_dot(e1, av.u) - y0;
-    nu1 = om_v3_dot(e2, av.u) - y1;
-    afl = om_attobs_nis_gate(om_attobs_nis2(nu0, nu1, s00, s01, s11), c->nis_acc);
+    for (m = 0; m < 2; m++) {
+        sv[m][m] += av.var;
+        nu[m] = om_v3_dot(e[m], av.u) - y[m];
+    }
+    afl = om_attobs_nis_gate(om_attobs_nis2(nu[0], nu[1], sv[0][0], sv[1][0], sv[1][1]), c->nis_acc);
     if (afl) {
         f->flags |= OM_USQUE_GATE_ACC_NIS;
         f->acc_nis_s += dt;
@@ -567,21 +541,22 @@ static NOINLINE long acc_stage(om_usque *f, const om_imu_sample *s, int have_acc
     }
     /* K = Pxy Pvv^-1 (closed-form 2x2 inverse), x+ = x- + K nu,
      * P+ = P- - K Pvv K^T = P- - K Pxy^T (C&M's update, optimal gain) */
-    det = s00 * s11 - s01 * s01;
+    det = sv[0][0] * sv[1][1] - sv[1][0] * sv[1][0];
     if (!(det > OM_R(0.0)) || !om_isfinite(det)) return -1;
-    {
-        om_real i00 = s11 / det, i01 = -s01 / det, i11 = s00 / det;
-        for (i = 0; i < N; i++) {
-            om_real k0 = px[i][0] * i00 + px[i][1] * i01;
-            om_real k1 = px[i][0] * i01 + px[i][1] * i11;
-            K[i][0] = k0;
-            K[i][1] = k1;
-            xp[i] += k0 * nu0 + k1 * nu1;
+    si[0][0] = sv[1][1] / det;
+    si[0][1] = si[1][0] = -sv[1][0] / det;
+    si[1][1] = sv[0][0] / det;
+    for (i = 0; i < N; i++) {
+        for (m = 0; m < 2; m++) K[i][m] = px[i][0] * si[0][m] + px[i][1] * si[1][m];
+        xp[i] += K[i][0] * nu[0] + K[i][1] * nu[1];
+    }
+    for (i = 0; i < N; i++) {
+        for (j = 0; j <= i; j++) {
+            om_real t = Pm[i][j];
+            for (m = 0; m < 2; m++) t -= K[i][m] * px[j][m];
+            Pm[i][j] = Pm[j][i] = t;
         }
     }
-    for (i = 0; i < N; i++)
-        for (j = 0; j <= i; j++)
-            Pm[i][j] = Pm[j][i] = Pm[i][j] - K[i][0] * px[j][0] - K[i][1] * px[j][1];
     f->acc_nis_s = OM_R(0.0);
     f->flags |= OM_USQUE_ACC_USED;
     return 0;
@@ -594,18 +569,21 @@ static NOINLINE long acc_stage(om_usque *f, const om_imu_sample *s, int have_acc
 static NOINLINE long mag_stage(om_usque *f, om_vec3 mag, int *used)
 {
     const om_usque_config *c = &f->cfg;
-    om_quat q1 = om_quat_normalize(om_quat_mul(f->qp, grp_to_quat(f->xp, c->grp_a, f->f_grp)));
-    om_vec3 d = om_attobs_up(q1);
-    om_real tv, ph;
+    om_quat q1 = om_quat_normalize(fold(f));
+    om_vec3 u = om_attobs_up(q1);
+    om_real h[N], tv, ph = OM_R(0.0);
     om_attobs_vec mv;
     om_attobs_heading hd;
     uint32_t mfl;
-    int i;
-    d = om_v3(-d.x, -d.y, -d.z); /* earth down in the sensor frame */
-    ph = OM_R(0.0);
+    int i, j;
+    h[0] = -u.x; /* H = [earth down in the sensor frame, 0] */
+    h[1] = -u.y;
+    h[2] = -u.z;
+    h[3] = h[4] = h[5] = OM_R(0.0);
     for (i = 0; i < 3; i++) {
-        om_real di = i == 0 ? d.x : (i == 1 ? d.y : d.z);
-        ph += di * (f->Pm[i][0] * d.x + f->Pm[i][1] * d.y + f->Pm[i][2] * d.z);
+        om_real t = OM_R(0.0);
+        for (j = 0; j < 3; j++) t += f->Pm[i][j] * h[j];
+        ph += h[i] * t;
     }
     /* tilt variance: attitude variance off the vertical axis, averaged per axis */
     tv = OM_R(0.5) * (f->Pm[0][0] + f->Pm[1][1] + f->Pm[2][2] - ph);
@@ -633,7 +611,7 @@ static NOINLINE long mag_stage(om_usque *f, om_vec3 mag, int *used)
         f->flags |= OM_USQUE_GATE_MAG_NIS;
         return (long)mfl;
     }
-    if (!scalar_update(f, 0, d, hd.var_rad2, hd.y_rad, 1)) return -1;
+    if (!scalar_update(f, h, hd.var_rad2, hd.y_rad, 1)) return -1;
     f->flags |= OM_USQUE_MAG_USED;
     *used = 1;
     return 0;
@@ -651,24 +629,25 @@ static NOINLINE int rest_stage(om_usque *f, const om_imu_sample *s, om_vec3 gyro
     if (have_acc) still = still && om_v3_norm(om_v3_sub(s->acc_m_s2, f->acc_lp)) < c->rest_acc_m_s2;
     if (!still) {
         f->rest_s = f->rest_win_s = OM_R(0.0);
-        f->rest_sum = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
+        f->rest_sum[0] = f->rest_sum[1] = f->rest_sum[2] = OM_R(0.0);
         return 1;
     }
     if ((f->rest_s += dt) < c->rest_time_s) return 1;
     f->rest_s = c->rest_time_s;
     f->flags |= OM_USQUE_REST;
-    f->rest_sum = om_v3_add(f->rest_sum, om_v3_scale(gyro, dt));
+    f->rest_sum[0] += gyro.x * dt;
+    f->rest_sum[1] += gyro.y * dt;
+    f->rest_sum[2] += gyro.z * dt;
     f->rest_win_s += dt;
     if (f->rest_win_s >= OM_R(0.1)) {
         om_real r = c->sigma_v_rad_s * c->sigma_v_rad_s / f->rest_win_s, iw = OM_R(1.0) / f->rest_win_s;
         for (k = 0; k < 3; k++) {
-            om_vec3 e = om_v3(k == 0 ? OM_R(1.0) : OM_R(0.0), k == 1 ? OM_R(1.0) : OM_R(0.0),
-                              k == 2 ? OM_R(1.0) : OM_R(0.0));
-            om_real z = (k == 0 ? f->rest_sum.x : (k == 1 ? f->rest_sum.y : f->rest_sum.z)) * iw;
-            if (!scalar_update(f, 3, e, r, z - f->xp[3 + k], 0)) return 0;
+            om_real e[N] = {OM_R(0.0)};
+            e[3 + k] = OM_R(1.0);
+            if (!scalar_update(f, e, r, f->rest_sum[k] * iw - f->xp[3 + k], 0)) return 0;
         }
         f->rest_win_s = OM_R(0.0);
-        f->rest_sum = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
+        f->rest_sum[0] = f->rest_sum[1] = f->rest_sum[2] = OM_R(0.0);
         if (f->stats.rest_updates != 0xFFFFFFFFu) f->stats.rest_updates++;
     }
     return 1;
@@ -678,10 +657,9 @@ static NOINLINE int rest_stage(om_usque *f, const om_imu_sample *s, om_vec3 gyro
  * floors/ceilings; commit. 0 if anything is not finite (nothing committed). */
 static NOINLINE int commit(om_usque *f)
 {
-    om_quat qn = om_quat_mul(f->qp, grp_to_quat(f->xp, f->cfg.grp_a, f->f_grp));
-    om_real sum = OM_R(0.0);
+    om_quat qn = fold(f);
+    om_real sum = qn.w + qn.x + qn.y + qn.z;
     int i, j;
-    if (!om_quat_isfinite(qn)) return 0;
     /* one test for all: a NaN or an infinity anywhere (or an overflowing sum) makes the sum
      * non-finite; Pm is exactly symmetric, so its lower triangle is all of it */
     for (i = 0; i < N; i++) {

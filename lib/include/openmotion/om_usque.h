@@ -34,7 +34,7 @@
  * the MEKF (om_mekf.h). Persistent innovation-only rejection re-opens the covariance (tilt:
  * attitude block, with the field re-learned; heading: about the vertical), counted.
  * Large temporaries live in the struct; the update runs in out-of-line stages, so its worst
- * stack (Cortex-M4F, -Os, make size) is one stage deep: 512 B; sizeof(om_usque) 1484 B there.
+ * stack (Cortex-M4F, -Os, make size) is one stage deep: <= 512 B; sizeof(om_usque) 1304 B there.
  */
 #ifndef OM_USQUE_H
 #define OM_USQUE_H
@@ -130,25 +130,26 @@ typedef struct om_usque {
     om_real f_grp;                               /* resolved f */
     om_quat q;                                   /* sensor-to-NED */
     om_real bias[3];
-    om_real P[OM_USQUE_N][OM_USQUE_N];
-    /* scratch (kept here, not on the stack) */
-    om_real L[OM_USQUE_N][OM_USQUE_N];
-    om_real chi[OM_USQUE_NSIG][OM_USQUE_N];      /* sigma points: [dp; beta] */
-    om_real gam[OM_USQUE_NSIG][OM_USQUE_MMAX];   /* predicted observations */
-    om_quat dq[OM_USQUE_NSIG];                   /* propagated error quaternions */
-    om_real Pm[OM_USQUE_N][OM_USQUE_N];          /* predicted covariance */
-    om_real K[OM_USQUE_N][OM_USQUE_MMAX];
-    om_real xm[OM_USQUE_N], xp[OM_USQUE_N];      /* predicted / updated error-state mean */
+    /* the small members first: within the short load/store offsets of Cortex-M (VLDR: 1020 B) */
     om_quat qp, e0;                              /* propagated sigma point 0, its gyro increment */
     om_attobs_field field;                       /* learned earth field */
     om_vec3 acc_lp;                              /* gyro-rotated accelerometer low-pass */
     om_vec3 last_gyro;
     uint32_t t_prev;
-    om_vec3 rest_sum;                            /* rest: sum of gyro x dt in the window */
+    om_real rest_sum[3];                         /* rest: sum of gyro x dt in the window */
     om_real acc_nis_s, mag_nis_s, mag_clean_s, mag_dt_s, rest_s, rest_win_s, relearn_s;
     uint32_t flags;
     uint8_t have_t, inited, fail_prev, have_lp;
     om_usque_stats stats;
+    om_real xp[OM_USQUE_N];                      /* error-state mean: predicted, then updated */
+    om_real P[OM_USQUE_N][OM_USQUE_N];
+    /* scratch (kept here, not on the stack) */
+    om_real Pm[OM_USQUE_N][OM_USQUE_N];          /* predicted covariance */
+    om_real L[OM_USQUE_N][OM_USQUE_N];
+    om_real K[OM_USQUE_N][OM_USQUE_MMAX];
+    om_real chi[OM_USQUE_NSIG][3];               /* sigma points, attitude part (GRPs) */
+    om_real gam[OM_USQUE_NSIG][OM_USQUE_MMAX];   /* predicted observations */
+    om_quat dq[OM_USQUE_NSIG];                   /* propagated error quaternions */
 } om_usque;
 
 /**
