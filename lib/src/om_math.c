@@ -253,17 +253,24 @@ om_quat om_quat_from_mrp(om_vec3 p)
 }
 
 /* NED <-> ENU: a 180 deg turn about (1,1,0)/sqrt2 swaps x,y and flips z; it is its own inverse. */
-static om_quat frame_turn(om_quat q, om_frame frame)
+/* NED <-> ENU: (0, h, h, 0) (x) q with h = 1/sqrt(2) (the 180-deg turn about the bisector of
+   north and east, its own inverse), written out: h (-(x + y), w + z, w - z, y - x); then the
+   canonical sign */
+om_quat om_quat_to_ned(om_quat q, om_frame frame)
 {
     const om_real h = OM_R(0.70710678118654752);
+    om_quat t;
     if (frame != OM_FRAME_ENU) {
         return q;
     }
-    return om_quat_canonical(om_quat_mul(om_q(OM_R(0.0), h, h, OM_R(0.0)), q));
+    t.w = -h * (q.x + q.y);
+    t.x = h * (q.w + q.z);
+    t.y = h * (q.w - q.z);
+    t.z = h * (q.y - q.x);
+    return om_quat_canonical(t);
 }
 
-om_quat om_quat_from_ned(om_quat q_ned, om_frame frame) { return frame_turn(q_ned, frame); }
-om_quat om_quat_to_ned(om_quat q_frame, om_frame frame) { return frame_turn(q_frame, frame); }
+om_quat om_quat_from_ned(om_quat q_ned, om_frame frame) { return om_quat_to_ned(q_ned, frame); }
 
 /* (cos(t/2), sin(t/2)) of the angle t = atan2(y, x), without trigonometry: the half angle
    bisects (1, 0) and (x, y)/r, r = |(x, y)|, so it points along (r + x, y); for x < 0 that

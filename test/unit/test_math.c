@@ -157,6 +157,19 @@ static void test_frame_ned_enu_round_trip(void)
     OM_CHECK_NEAR(n_enu.x, n_ned.y, 1e-6);
     OM_CHECK_NEAR(n_enu.y, n_ned.x, 1e-6);
     OM_CHECK_NEAR(n_enu.z, -n_ned.z, 1e-6);
+    {
+        /* the sensor's y and z axes map the same way (the whole rotation, not one axis) */
+        int k;
+        for (k = 0; k < 2; k++) {
+            om_vec3 ax = k == 0 ? om_v3(OM_R(0.0), OM_R(1.0), OM_R(0.0)) : om_v3(OM_R(0.0), OM_R(0.0), OM_R(1.0));
+            om_vec3 a_ned = om_quat_rotate(q, ax), a_enu = om_quat_rotate(e, ax);
+            OM_CHECK_NEAR(a_enu.x, a_ned.y, 1e-6);
+            OM_CHECK_NEAR(a_enu.y, a_ned.x, 1e-6);
+            OM_CHECK_NEAR(a_enu.z, -a_ned.z, 1e-6);
+        }
+        OM_CHECK(e.w >= OM_R(0.0));
+        OM_CHECK_LE(ang(om_quat_to_ned(q, OM_FRAME_NED), q), ANG_TOL); /* NED: unchanged */
+    }
     OM_CHECK_LE(ang(q, om_quat_to_ned(e, OM_FRAME_ENU)), ANG_TOL);
 }
 
