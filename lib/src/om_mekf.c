@@ -262,7 +262,15 @@ static int rows(om_mekf *f, int off, const om_vec3 *h, const om_real *y, int n, 
     return 1;
 }
 
-/* q <- q (x) [a/2; 1]/sqrt(1+|a|^2/4) (2 x Gibbs reset, Markley 2003), b <- b + db */
+/* q <- q (x) [a/2; 1]/sqrt(1+|a|^2/4) (2 x Gibbs reset, Markley 2003), b <- b + db.
+ * The accelerometer low-pass l (sensor frame) holds readings levelled with earlier
+ * estimates; an earth-frame low-pass L = R l would keep them fixed while q is corrected,
+ * i.e. l <- exp(-[a x]) l, and then no longer lag the gyro drift (a gyro-rotated l, as in
+ * VQF, settles at the drift accumulated over ~acc_tau_s: the 1.2-1.8 deg of BROAD's fast
+ * trials). Carrying the full correction closes a loop through the low-pass' lag (under-
+ * damped); half of it is carried, l <- l - (a/2) x l (in acc_update(), for the
+ * accelerometer's own correction): BROAD 6D incl 0.87 -> 0.80, simulator (consumer preset, fast/mixed/smooth/translation,
+ * 286 Hz) 0.83 -> 0.76 deg; 0 and 1 are both worse on both. */
 static void fold(om_mekf *f, om_real dx[6])
 {
     om_quat d = om_q(OM_R(1.0), OM_R(0.5) * dx[0], OM_R(0.5) * dx[1], OM_R(0.5) * dx[2]);
@@ -629,6 +637,12 @@ NOINL static int acc_update(om_mekf *f, om_vec3 acc, om_real dt, uint32_t *fl, o
         cov_reset(f);
         clear(dx);
         return 0;
+    }
+    /* half of this correction carried into the low-pass (see fold()); not a gross one
+     * (convergence from a large error, RELIN_RAD2): the readings were right, q was not */
+    if (dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2] <= RELIN_RAD2) {
+        f->acc_lp = om_v3_sub(f->acc_lp, om_v3_cross(om_v3(OM_R(0.5) * dx[0], OM_R(0.5) * dx[1], OM_R(0.5) * dx[2]),
+                                                     f->acc_lp));
     }
     *fl |= OM_MEKF_ACC_USED;
     return 1;

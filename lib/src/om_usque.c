@@ -31,8 +31,7 @@
 #define P_ATT_MAX OM_R(4.0)
 #define P_BIAS_MIN OM_R(1e-14)
 #define P_BIAS_MAX OM_R(1.0)
-
-static int pos_finite(om_real v) { return om_isfinite(v) && v > OM_R(0.0); }
+static const om_real P_LIM[2][2] = {{P_ATT_MIN, P_ATT_MAX}, {P_BIAS_MIN, P_BIAS_MAX}};
 
 /* Ranges of the real-valued configuration members (a table: one loop instead of nineteen
  * tests). Every lower bound is 0; OPEN: 0 excluded. The upper bounds are a short table of
@@ -129,22 +128,18 @@ om_status om_usque_set_covariance(om_usque *f, const om_real p[N * N])
     int i, j;
     if (!f || !p) return OM_E_ARG;
     for (i = 0; i < N; i++) {
-        if (!pos_finite(p[i * N + i])) return OM_E_ARG;
         for (j = 0; j < N; j++) {
-            if (!om_isfinite(p[i * N + j]) || p[i * N + j] != p[j * N + i]) return OM_E_ARG;
+            om_real v = p[i * N + j];
+            if (!om_isfinite(v) || v != p[j * N + i] || (i == j && !(v > OM_R(0.0)))) return OM_E_ARG;
         }
     }
-    for (i = 0; i < N; i++)
-        for (j = 0; j < N; j++) f->P[i][j] = p[i * N + j];
+    memcpy(f->P, p, sizeof f->P);
     return OM_OK;
 }
 
 void om_usque_get_covariance(const om_usque *f, om_real p[N * N])
 {
-    int i, j;
-    if (!f || !p) return;
-    for (i = 0; i < N; i++)
-        for (j = 0; j < N; j++) p[i * N + j] = f->P[i][j];
+    if (f && p) memcpy(p, f->P, sizeof f->P);
 }
 
 om_quat om_usque_get_quat(const om_usque *f)
@@ -285,7 +280,7 @@ static om_status numeric_abort(om_usque *f)
     if (f->fail_prev) {
         om_real d[N];
         for (i = 0; i < N; i++) {
-            om_real lo = i < 3 ? P_ATT_MIN : P_BIAS_MIN, hi = i < 3 ? P_ATT_MAX : P_BIAS_MAX;
+            om_real lo = P_LIM[i >= 3][0], hi = P_LIM[i >= 3][1];
             d[i] = f->P[i][i];
             if (!om_isfinite(d[i]) || d[i] < lo) d[i] = lo;
             if (d[i] > hi) d[i] = hi;
@@ -403,14 +398,17 @@ static NOINLINE int predict(om_usque *f, om_vec3 gyro, om_real dt)
     f->dq[0] = om_quat_identity();
     /* L's strict upper triangle is zero (reset clears it, nothing writes it) */
     for (col = 0; col < N; col++) {
-        om_quat dqc = grp_to_quat(L[0] + col, N, a, fg); /* dp = L[0..2][col]; bias columns: dq = 1 */
+        om_quat dqc = om_quat_identity(); /* bias columns: dp = 0, dq = 1 */
         int sg;
+        if (col < 3) dqc = grp_to_quat(L[0] + col, N, a, fg); /* dp = L[0..2][col] */
         for (sg = 0; sg < 2; sg++) {
             om_real *x = chi[1 + col + sg * N], b[3];
             om_quat d;
             for (i = 0; i < 3; i++) b[i] = f->bias[i] + (sg ? -L[i + 3][col] : L[i + 3][col]);
-            /* q_hat cancels: dq_i+ = e_0^-1 (x) dq_i (x) e_i (a bias column's dq is 1 exactly) */
-            d = om_quat_mul(e0c, om_quat_mul(dqc, exp_rot(om_v3(gyro.x - b[0], gyro.y - b[1], gyro.z - b[2]), dt)));
+            /* q_hat cancels: dq_i+ = e_0^-1 (x) dq_i (x) e_i */
+            d = exp_rot(om_v3(gyro.x - b[0], gyro.y - b[1], gyro.z - b[2]), dt);
+            if (col < 3) d = om_quat_mul(dqc, d);
+            d = om_quat_mul(e0c, d);
             f->dq[1 + col + sg * N] = d;
             quat_to_grp(d, a, fg, x);
             dqc.x = -dqc.x; /* the - sigma point: dp -> -dp, same |dp| */
@@ -562,6 +560,16 @@ static NOINLINE long acc_stage(om_usque *f, const om_imu_sample *s, int have_acc
     return 0;
 }
 
+/* h = [earth down in the sensor frame; 0]: the heading observation's H (and the vertical) */
+static OM_SIZE_NOINLINE void earth_down(om_quat q, om_real h[N])
+{
+    om_vec3 u = om_attobs_up(q);
+    h[0] = -u.x;
+    h[1] = -u.y;
+    h[2] = -u.z;
+    h[3] = h[4] = h[5] = OM_R(0.0);
+}
+
 /* ---- magnetometer, after the gravity update (sequential, as the MEKF): the field gates and
  * the levelled heading use the tilt the accelerometer has just corrected, q1 = q0+ (x) dq(dp+),
  * and the tilt variance left after that update. Returns the om_attobs flags (0 with *used set
@@ -570,16 +578,12 @@ static NOINLINE long mag_stage(om_usque *f, om_vec3 mag, int *used)
 {
     const om_usque_config *c = &f->cfg;
     om_quat q1 = om_quat_normalize(fold(f));
-    om_vec3 u = om_attobs_up(q1);
     om_real h[N], tv, ph = OM_R(0.0);
     om_attobs_vec mv;
     om_attobs_heading hd;
     uint32_t mfl;
     int i, j;
-    h[0] = -u.x; /* H = [earth down in the sensor frame, 0] */
-    h[1] = -u.y;
-    h[2] = -u.z;
-    h[3] = h[4] = h[5] = OM_R(0.0);
+    earth_down(q1, h);
     for (i = 0; i < 3; i++) {
         om_real t = OM_R(0.0);
         for (j = 0; j < 3; j++) t += f->Pm[i][j] * h[j];
@@ -625,31 +629,33 @@ static NOINLINE int rest_stage(om_usque *f, const om_imu_sample *s, om_vec3 gyro
 {
     const om_usque_config *c = &f->cfg;
     om_vec3 wc = om_v3(gyro.x - f->bias[0], gyro.y - f->bias[1], gyro.z - f->bias[2]);
+    om_real g[3];
     int k, still = om_v3_norm(wc) < c->rest_gyro_rad_s;
     if (have_acc) still = still && om_v3_norm(om_v3_sub(s->acc_m_s2, f->acc_lp)) < c->rest_acc_m_s2;
     if (!still) {
-        f->rest_s = f->rest_win_s = OM_R(0.0);
-        f->rest_sum[0] = f->rest_sum[1] = f->rest_sum[2] = OM_R(0.0);
-        return 1;
-    }
-    if ((f->rest_s += dt) < c->rest_time_s) return 1;
-    f->rest_s = c->rest_time_s;
-    f->flags |= OM_USQUE_REST;
-    f->rest_sum[0] += gyro.x * dt;
-    f->rest_sum[1] += gyro.y * dt;
-    f->rest_sum[2] += gyro.z * dt;
-    f->rest_win_s += dt;
-    if (f->rest_win_s >= OM_R(0.1)) {
-        om_real r = c->sigma_v_rad_s * c->sigma_v_rad_s / f->rest_win_s, iw = OM_R(1.0) / f->rest_win_s;
-        for (k = 0; k < 3; k++) {
-            om_real e[N] = {OM_R(0.0)};
-            e[3 + k] = OM_R(1.0);
-            if (!scalar_update(f, e, r, f->rest_sum[k] * iw - f->xp[3 + k], 0)) return 0;
+        f->rest_s = OM_R(0.0);
+    } else {
+        if ((f->rest_s += dt) < c->rest_time_s) return 1;
+        f->rest_s = c->rest_time_s;
+        f->flags |= OM_USQUE_REST;
+        g[0] = gyro.x;
+        g[1] = gyro.y;
+        g[2] = gyro.z;
+        for (k = 0; k < 3; k++) f->rest_sum[k] += g[k] * dt;
+        if ((f->rest_win_s += dt) < OM_R(0.1)) return 1;
+        {
+            om_real r = c->sigma_v_rad_s * c->sigma_v_rad_s / f->rest_win_s, iw = OM_R(1.0) / f->rest_win_s;
+            for (k = 0; k < 3; k++) {
+                om_real e[N] = {OM_R(0.0)};
+                e[3 + k] = OM_R(1.0);
+                if (!scalar_update(f, e, r, f->rest_sum[k] * iw - f->xp[3 + k], 0)) return 0;
+            }
         }
-        f->rest_win_s = OM_R(0.0);
-        f->rest_sum[0] = f->rest_sum[1] = f->rest_sum[2] = OM_R(0.0);
         if (f->stats.rest_updates != 0xFFFFFFFFu) f->stats.rest_updates++;
     }
+    /* a new window */
+    f->rest_win_s = OM_R(0.0);
+    for (k = 0; k < 3; k++) f->rest_sum[k] = OM_R(0.0);
     return 1;
 }
 
@@ -668,7 +674,7 @@ static NOINLINE int commit(om_usque *f)
     }
     if (!om_isfinite(sum)) return 0;
     for (i = 0; i < N; i++) {
-        om_real lo = i < 3 ? P_ATT_MIN : P_BIAS_MIN, hi = i < 3 ? P_ATT_MAX : P_BIAS_MAX;
+        om_real lo = P_LIM[i >= 3][0], hi = P_LIM[i >= 3][1];
         om_real d = f->Pm[i][i];
         if (!(d > OM_R(0.0))) return 0;
         if (d > hi) { /* D P D congruence keeps P positive definite */
@@ -683,8 +689,7 @@ static NOINLINE int commit(om_usque *f)
     }
     f->q = om_quat_normalize(qn);
     for (i = 0; i < 3; i++) f->bias[i] = f->xp[i + 3];
-    for (i = 0; i < N; i++)
-        for (j = 0; j < N; j++) f->P[i][j] = f->Pm[i][j];
+    memcpy(f->P, f->Pm, sizeof f->P);
     return 1;
 }
 
@@ -692,8 +697,8 @@ static NOINLINE int commit(om_usque *f)
  * sensor, is wrong (e.g. started upside down). Re-open the covariance it concerns. */
 static NOINLINE void recover(om_usque *f)
 {
-    om_real r2 = f->cfg.recover_att_rad * f->cfg.recover_att_rad;
-    int i, j;
+    om_real r2 = f->cfg.recover_att_rad * f->cfg.recover_att_rad, v[N];
+    int i, j, n = 0;
     if (f->acc_nis_s > f->cfg.recover_s) {
         for (i = 0; i < 3; i++)
             if (f->P[i][i] < r2) f->P[i][i] = r2;
@@ -701,19 +706,17 @@ static NOINLINE void recover(om_usque *f)
         /* the field's dip was learned with the wrong tilt: learn it again once the tilt has
          * had time to converge (the field is forgotten for the next 2 recover_s) */
         f->relearn_s = OM_R(2.0) * f->cfg.recover_s;
-        f->stats.recoveries++;
-        f->flags |= OM_USQUE_RECOVER;
+        n++;
     }
     if (f->mag_nis_s > f->cfg.recover_s) { /* heading only: P += r^2 nb nb^T, nb = earth down */
-        om_vec3 u = om_attobs_up(f->qp);
-        om_real v[3];
-        v[0] = -u.x;
-        v[1] = -u.y;
-        v[2] = -u.z;
+        earth_down(f->qp, v);
         for (i = 0; i < 3; i++)
             for (j = 0; j < 3; j++) f->P[i][j] += r2 * v[i] * v[j];
         f->mag_nis_s = OM_R(0.0);
-        f->stats.recoveries++;
+        n++;
+    }
+    if (n) {
+        f->stats.recoveries += (uint32_t)n;
         f->flags |= OM_USQUE_RECOVER;
     }
 }
@@ -732,11 +735,7 @@ om_status om_usque_update(om_usque *f, const om_imu_sample *s)
     f->flags = 0;
 
     /* ---- input screening (contract in om_types.h / README) ---- */
-    if ((s->has & OM_HAS_GYRO) && !om_v3_isfinite(s->gyro_rad_s)) {
-        f->flags |= OM_USQUE_BAD_INPUT;
-        f->stats.input_rejected++;
-        return OM_E_INPUT;
-    }
+    if ((s->has & OM_HAS_GYRO) && !om_v3_isfinite(s->gyro_rad_s)) goto bad_input;
     if (s->has & OM_HAS_ACC) {
         if (om_attobs_acc(&c->obs, s->acc_m_s2, (om_attobs_vec *)0) & OM_ATTOBS_INVALID) {
             f->flags |= OM_USQUE_REJECT_ACC;
@@ -759,15 +758,11 @@ om_status om_usque_update(om_usque *f, const om_imu_sample *s)
     dt = (om_real)(uint32_t)(s->t_us - f->t_prev) * OM_R(1e-6);
     if (!(dt > OM_R(0.0)) || dt > c->max_dt_s) {
         f->t_prev = s->t_us; /* timing restarts */
-        f->flags |= OM_USQUE_BAD_INPUT;
-        f->stats.input_rejected++;
-        return OM_E_INPUT;
+        goto bad_input;
     }
     gyro = (s->has & OM_HAS_GYRO) ? s->gyro_rad_s : f->last_gyro; /* zero-order hold */
 
-    if (!predict(f, gyro, dt)) return numeric_abort(f);
-    afl = acc_stage(f, s, have_acc, dt);
-    if (afl < 0) return numeric_abort(f);
+    if (!predict(f, gyro, dt) || (afl = acc_stage(f, s, have_acc, dt)) < 0) goto numeric;
     if (afl) ret = OM_PARTIAL;
 
     f->mag_dt_s += dt;
@@ -783,7 +778,7 @@ om_status om_usque_update(om_usque *f, const om_imu_sample *s)
     } else if (have_mag) {
         int used = 0;
         mfl = mag_stage(f, s->mag_ut, &used);
-        if (mfl < 0) return numeric_abort(f);
+        if (mfl < 0) goto numeric;
         if ((uint32_t)mfl & OM_ATTOBS_NIS) {
             f->mag_nis_s += dt;
         } else if (used) {
@@ -791,9 +786,9 @@ om_status om_usque_update(om_usque *f, const om_imu_sample *s)
         }
         if (!used) ret = OM_PARTIAL;
     }
-    if (c->rest_gyro_rad_s > OM_R(0.0) && (s->has & OM_HAS_GYRO) && !rest_stage(f, s, gyro, have_acc, dt))
-        return numeric_abort(f);
-    if (!commit(f)) return numeric_abort(f);
+    if ((c->rest_gyro_rad_s > OM_R(0.0) && (s->has & OM_HAS_GYRO) && !rest_stage(f, s, gyro, have_acc, dt)) ||
+        !commit(f))
+        goto numeric;
 
     f->t_prev = s->t_us;
     f->last_gyro = gyro;
@@ -803,4 +798,10 @@ om_status om_usque_update(om_usque *f, const om_imu_sample *s)
     if (have_mag) om_attobs_count(&f->stats.obs, 1, (uint32_t)mfl);
     recover(f);
     return ret;
+numeric:
+    return numeric_abort(f);
+bad_input:
+    f->flags |= OM_USQUE_BAD_INPUT;
+    f->stats.input_rejected++;
+    return OM_E_INPUT;
 }

@@ -34,7 +34,11 @@
  *    + alpha (a - exp(-W dt) l): gravity, fixed in an inertial frame, passes unchanged, the
  *    linear acceleration (zero mean over any back-and-forth motion) is averaged out (the
  *    idea of VQF, Laidig & Seel 2023, in the sensor frame); its variance is scaled by the
- *    number of correlated samples, 2 tau / dt. Then the two components of u = l/|l|
+ *    number of correlated samples, 2 tau / dt. Half of each attitude correction a is
+ *    carried into the low-pass, l <- l - (a/2) x l (om_mekf.c fold(): an earth-frame
+ *    low-pass would carry all of it and not lag the gyro drift, but closes an under-damped
+ *    loop through the low-pass; half is better than both on BROAD and the simulator).
+ *    Then the two components of u = l/|l|
  *    orthogonal to the predicted up v,
  *    H = [(e_i x v)^T, 0], variance from om_attobs_acc (adaptive R); gated on ||a| - g| and a
  *    2-dof chi-square NIS test;
