@@ -15,6 +15,7 @@
 #include <sys/stat.h>
 
 #include "cli/cli.hpp"
+#include "ref/pcrb.hpp"
 #include "sim/sim.hpp"
 
 namespace {
@@ -282,6 +283,10 @@ int cmd_mc(int argc, char **argv)
     std::fprintf(stderr, "\n");
 
     std::map<std::pair<int, std::string>, Acc> acc;
+    // PCRB check (scenario paper, first strength = Table 1 as specified): the simulations are
+    // kept and compared with the bound after the loop (host/ref/pcrb.hpp)
+    const bool do_pcrb = std::string(sc->name) == "paper" && use_mag;
+    std::vector<om::sim::Output> pcrb_runs;
     auto t_start = std::chrono::steady_clock::now();
     std::vector<om_quat> est;
     for (int si = 0; si < 3; si++) {
@@ -302,6 +307,7 @@ int cmd_mc(int argc, char **argv)
                 std::fclose(fr);
                 return 1;
             }
+            if (do_pcrb && si == 0) pcrb_runs.push_back(o);
             double init_deg = 0;
             om_quat dq = draw_init_error(cfg.seed, sc->init, init_deg);
             om_quat q0 = om_quat_normalize(om_quat_mul(dq, o.truth_ned[0]));
@@ -401,6 +407,35 @@ int cmd_mc(int argc, char **argv)
         }
     }
     std::fclose(fs);
+    if (do_pcrb && !pcrb_runs.empty()) {
+        // The bound of the full Table 1 model (attitude, gyro bias, accelerometer and
+        // magnetometer bias random walks; raw vectors), against the MEKF in the paper
+        // configuration with the vector magnetometer and the known field, over the second
+        // half of each run (see host/ref/pcrb.cpp for the method).
+        const om::sim::Spec &sp = pcrb_runs[0].spec;
+        om::ref::PcrbModel pm;
+        pm.sigma_v = sp.gyro.noise_density;
+        pm.sigma_u = sp.gyro.bias_rw;
+        pm.sigma_acc = om::sim::noise_std_per_sample(sp.acc, rate);
+        pm.sigma_mag = om::sim::noise_std_per_sample(sp.mag, rate);
+        pm.p0_att_rad = 0.01;
+        pm.p0_bias_rad_s = sp.gyro.bias0_std > 0 ? sp.gyro.bias0_std : 1e-9;
+        pm.acc_bias_rw = sp.acc.bias_rw;
+        pm.mag_bias_rw = sp.mag.bias_rw;
+        pm.acc_bias0 = sp.acc.bias0_std;
+        pm.mag_bias0 = sp.mag.bias0_std;
+        pm.full_mag = true;
+        om::ref::PcrbCheck pc;
+        std::string perr;
+        if (om::ref::mekf_vs_pcrb_runs(pcrb_runs, pm, pc, perr))
+            std::printf("PCRB (%s x%g, %d runs, second half): MEKF (paper config, vector magnetometer, known field) "
+                        "RMS %.4g rad, bound %.4g rad (attitude, gyro/acc/mag bias states), ratio %.3f +- %.3f "
+                        "(MC std error); MEKF's own sqrt(tr P) %.4g rad\n",
+                        sc->strengths[0].label, sc->strengths[0].factor, pc.runs, pc.mekf_rms_rad,
+                        pc.pcrb_full_rms_rad, pc.ratio, pc.ratio_se, pc.mekf_cov_rms_rad);
+        else
+            std::fprintf(stderr, "mc: PCRB check failed: %s\n", perr.c_str());
+    }
     double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
     std::printf("wrote %s, %s (%.1f s)\n", runs_path.c_str(), sum_path.c_str(), el);
     if (plot) {

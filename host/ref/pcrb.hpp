@@ -1,9 +1,10 @@
 // pcrb.hpp - posterior Cramer-Rao bound (Tichavsky, Muravchik & Nehorai 1998) of the
 // attitude + gyro-bias model along a known true trajectory, in Eigen double.
 //
-// Model (the MEKF's, om_mekf.h): error state x = [dtheta; db], x_{k+1} = Phi_k x_k + w_k with
-// Phi_k, Q_k of Farrenkopf's gyro model at the TRUE rate; measurements linear in x with
-// additive Gaussian noise. For such a model the PCRB information recursion
+// Model (the MEKF's, om_mekf.h, plus optional accelerometer/magnetometer bias random walks as
+// the simulator's Table 1 preset has them): error state x = [dtheta; db; (db_a; db_m)],
+// x_{k+1} = Phi_k x_k + w_k with Phi_k, Q_k of Farrenkopf's gyro model at the TRUE rate;
+// measurements linear in x with additive Gaussian noise (method: top of pcrb.cpp). For such a model the PCRB information recursion
 //     J_{k+1} = D22 - D21 (J_k + D11)^-1 D12 = (Q + Phi J_k^-1 Phi^T)^-1 + H^T R^-1 H
 // is the Riccati recursion evaluated along the truth, so the bound is computed in
 // covariance (Joseph) form: Pb_{k+1} = J_{k+1}^-1. Two measurement sets:
@@ -26,6 +27,10 @@ struct PcrbModel {
     double sigma_mag = 0;             // magnetometer per-sample std, uT
     double gravity = 9.80665;
     double p0_att_rad = 0.1, p0_bias_rad_s = 0.01;  // prior std per axis
+    // accelerometer / magnetometer bias: random walk (unit/sqrt(s), the simulator's bias_rw)
+    // and prior std (bias0_std); 0 = no such bias. Raw-vector measurement models; the
+    // heading-only magnetometer model ignores a magnetometer bias.
+    double acc_bias_rw = 0, mag_bias_rw = 0, acc_bias0 = 0, mag_bias0 = 0;
     bool use_mag = true;
     bool full_mag = false;            // false: heading-only magnetometer (see above)
 };
@@ -46,8 +51,15 @@ bool pcrb(const om::sim::Output &truth, const PcrbModel &m, std::vector<double> 
 // independent of tilt, i.e. it claims information about rotations about the field that a
 // magnetometer does not have (its information d d^T |B_h|^2/s^2 exceeds the field's
 // (I - b b^T) |B|^2/s^2 along b).
+// ratio_se: Monte-Carlo standard error of ratio, from the spread of the per-run mean-square
+// errors (delta method on the ratio of sums: SE(rho) = sqrt(sum (x_r - rho y_r)^2 / (N (N-1))) / y-bar
+// with x_r, y_r the run's mean-square error and mean bound, rho = sum x / sum y, and
+// SE(ratio) = SE(rho) / (2 sqrt(rho))); 0 with fewer than 2 runs. mekf_cov_rms_rad: sqrt of the
+// mean trace of the MEKF's own attitude covariance over the same samples (the MEKF's Riccati
+// recursion, linearised at its estimate; the bound's is linearised at the truth).
 struct PcrbCheck {
     double mekf_rms_rad = 0, pcrb_rms_rad = 0, pcrb_full_rms_rad = 0, ratio = 0;
+    double ratio_se = 0, mekf_cov_rms_rad = 0;
     int runs = 0;
 };
 bool mekf_vs_pcrb(const om::sim::Config &cfg, const PcrbModel &m, int runs, PcrbCheck &out, std::string &err);

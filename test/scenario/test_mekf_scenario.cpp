@@ -141,13 +141,14 @@ static void test_mekf_converges_from_paper_initial_errors()
     OM_CHECK(ok == runs);
 }
 
-// Table 1 scenario: the MEKF (paper configuration) steady-state RMS attitude error within 20%
-// of the PCRB of the information it uses (gravity direction + magnetic heading), over the
-// second half of each run, 10 runs (3 quick). The data are generated here with the filter's
-// own kinematics (q_{k} = q_{k-1} exp(w_k dt / 2), gyro = w + b + n_v, b random walk n_u),
-// Table 1 noise (sigma_v 3.16e-7, sigma_u 3.16e-11, acc 0.02 m/s^2, mag 0.005 uT per sample)
-// at 100 Hz: with a gyro this good any mismatch between the simulator's and the filter's
-// integration convention would dominate the error, and the bound is about the estimator.
+// Table 1 scenario: the MEKF (paper configuration, vector magnetometer, known field)
+// steady-state RMS attitude error against the PCRB of the same information (gravity and field
+// directions), over the second half of each run. The data are generated here with the
+// filter's own kinematics (q_{k} = q_{k-1} exp(w_k dt / 2), gyro = w + b + n_v, b random walk
+// n_u), Table 1 noise (sigma_v 3.16e-7, sigma_u 3.16e-11, acc 0.02 m/s^2, mag 0.005 uT per
+// sample) at 100 Hz: with a gyro this good any mismatch between the simulator's and the
+// filter's integration convention would dominate the error, and the bound is about the
+// estimator.
 static om::sim::Output table1_run(uint64_t seed, double seconds)
 {
     om::sim::Output o;
@@ -189,7 +190,12 @@ static om::sim::Output table1_run(uint64_t seed, double seconds)
 
 static void test_mekf_steady_state_within_20pct_of_pcrb()
 {
-    int runs = quick() ? 3 : 10;
+    // 300 runs (60 quick): the error in the window is driven by the early measurement noise
+    // through the bias estimate (correlation time ~ the run), so one run carries only ~3
+    // independent squared errors (measured: per-run MS / bound has std 0.8) and the ratio's
+    // Monte-Carlo standard error is ~0.47/sqrt(runs): 0.027 at 300 runs, 0.07 at 60 (it was
+    // 10 runs, +-0.15: the 0.87 measured there was scatter, 300 runs give 1.02).
+    int runs = quick() ? 60 : 300;
     double seconds = quick() ? 60 : 120;
     std::vector<om::sim::Output> v;
     for (int r = 0; r < runs; r++) v.push_back(table1_run(uint64_t(1 + r), seconds));
@@ -210,19 +216,27 @@ static void test_mekf_steady_state_within_20pct_of_pcrb()
         return;
     }
     std::printf("  Table 1, %d runs x %.0f s at 100 Hz: MEKF (vector magnetometer, known field) steady-state RMS "
-                "%.3g rad, full-vector PCRB %.3g rad, ratio %.3f\n",
-                r.runs, seconds, r.mekf_rms_rad, r.pcrb_full_rms_rad, r.ratio);
-    // The goal: within 20% of the bound. The bound is that of the raw sensors (the
-    // field as a 3-vector), so the MEKF runs in its vector-magnetometer mode with the
-    // simulation's known field (om_mekf_set_field), as the paper's filter has its reference
-    // vectors. The default heading-only MEKF discards the field's tilt information by design
-    // (a disturbed field must not tilt it) and cannot reach this bound.
-    // Measured 0.95 (float, 3 runs x 60 s) and 0.87 (10 runs x 120 s): BELOW 1, which a
-    // correct bound allows only within Monte-Carlo scatter (~8% here: long correlation
-    // times, few independent samples); the computed bound is probably ~10% pessimistic
-    // somewhere (open). The check is the window, not a claim of efficiency.
+                "%.4g rad, full-vector PCRB %.4g rad, ratio %.3f +- %.3f (MC standard error); MEKF's own "
+                "sqrt(tr P) %.4g rad\n",
+                r.runs, seconds, r.mekf_rms_rad, r.pcrb_full_rms_rad, r.ratio, r.ratio_se, r.mekf_cov_rms_rad);
+    // The goal: within 20% of the bound, i.e. ratio <= 1.2. The bound is that of the
+    // raw sensors (the field as a 3-vector), so the MEKF runs in its vector-magnetometer mode
+    // with the simulation's known field (om_mekf_set_field), as the paper's filter has its
+    // reference vectors. The default heading-only MEKF discards the field's tilt information
+    // by design (a disturbed field must not tilt it) and cannot reach this bound.
     OM_CHECK_LE(r.ratio, 1.2);
-    OM_CHECK(r.ratio >= 0.8);
+    // No unbiased estimator beats a correct bound: below 1 only by Monte-Carlo scatter. 3
+    // standard errors (one-sided, 0.13% for a correct bound; the seeds are fixed, so this is
+    // deterministic): ratio >= 1 - 3 SE (0.92 full, ~0.8 quick).
+    OM_CHECK(r.ratio_se > 0 && r.ratio_se < 0.12); /* enough runs for the check below to bite */
+    OM_CHECK(r.ratio >= 1.0 - 3.0 * r.ratio_se);
+    // The MEKF's own covariance runs the same Riccati recursion as the bound, linearised at its
+    // estimate instead of the truth (attitude errors ~5e-5 rad: relative effect ~1e-4) and with
+    // the first-order -I dt attitude/bias coupling instead of the exact one (relative
+    // O(|w| dt) = 4e-3 of that term), in om_real: measured 4.435e-5 rad against 4.435e-5
+    // (float). 1% catches any noise-bookkeeping difference (a factor dt or 3 in Q or R moves
+    // it by tens of %).
+    OM_CHECK_NEAR(r.mekf_cov_rms_rad / r.pcrb_full_rms_rad, 1.0, 0.01);
 }
 
 int main()
