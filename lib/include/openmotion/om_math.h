@@ -49,8 +49,10 @@ extern "C" {
 #define om_floor floorf
 #endif
 
-/** Finite test that survives any optimisation level (no -ffast-math here). */
-static inline int om_isfinite(om_real a) { return (a == a) && (a - a == OM_R(0.0)); }
+/** Finite test that survives any optimisation level (no -ffast-math here): a - a is 0 for
+ *  every finite a and NaN for NaN and +-inf, so one subtraction and one comparison (small
+ *  enough that -Os inlines it instead of keeping an out-of-line copy per file). */
+static inline int om_isfinite(om_real a) { return a - a == OM_R(0.0); }
 
 static inline om_real om_clamp(om_real a, om_real lo, om_real hi)
 {
