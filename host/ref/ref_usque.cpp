@@ -111,6 +111,9 @@ bool Usque::step(double dt, const Vector3d &w, const Vector3d *acc, const Vector
         if (lv.info() != Eigen::Success) return false;
         const Eigen::Matrix<double, 6, 2> K = lv.solve(Pxy.transpose()).transpose();  // Pxy Pvv^-1
         xp = xm + K * (z - ym);
+        // half of a non-gross attitude correction carried into the low-pass (om_usque.c)
+        const Vector3d dp = (K * (z - ym)).head<3>();
+        if (dp.squaredNorm() <= 1e-4) lp -= 0.5 * dp.cross(lp);
         Pm = Pm - K * Pvv * K.transpose();
         Pm = 0.5 * (Pm + Pm.transpose());
     }

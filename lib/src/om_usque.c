@@ -548,6 +548,13 @@ static NOINLINE long acc_stage(om_usque *f, const om_imu_sample *s, int have_acc
         for (m = 0; m < 2; m++) K[i][m] = px[i][0] * si[0][m] + px[i][1] * si[1][m];
         xp[i] += K[i][0] * nu[0] + K[i][1] * nu[1];
     }
+    /* half of this (non-gross) attitude correction carried into the accelerometer low-pass,
+     * l <- l - (dp/2) x l (dp the GRP correction, = the rotation vector to first order): as
+     * the MEKF (om_mekf.c fold()), a low-pass turned with the gyro only lags its drift */
+    ub = om_v3(K[0][0] * nu[0] + K[0][1] * nu[1], K[1][0] * nu[0] + K[1][1] * nu[1], K[2][0] * nu[0] + K[2][1] * nu[1]);
+    if (om_v3_dot(ub, ub) <= OM_R(1e-4)) {
+        f->acc_lp = om_v3_sub(f->acc_lp, om_v3_cross(om_v3_scale(ub, OM_R(0.5)), f->acc_lp));
+    }
     for (i = 0; i < N; i++) {
         for (j = 0; j <= i; j++) {
             om_real t = Pm[i][j];
