@@ -124,8 +124,8 @@ om_status om_cgo_init(om_cgo *f, const om_cgo_config *cfg)
     for (i = 0; i < sizeof k_checks / sizeof k_checks[0]; i++) {
         om_real v = *(const om_real *)(const void *)((const char *)cfg + k_checks[i].offset);
         om_real lo = k_checks[i].kind == GE1 ? OM_R(1.0) : OM_R(0.0);
-        /* NaN fails every comparison; v - v is NaN for an infinity */
-        if (!(v >= lo) || !(v - v == OM_R(0.0)) || (k_checks[i].kind == GT0 && !(v > lo))) {
+        /* NaN fails every comparison */
+        if (!(v >= lo) || !om_isfinite(v) || (k_checks[i].kind == GT0 && !(v > lo))) {
             return OM_E_ARG;
         }
     }
@@ -162,7 +162,7 @@ om_status om_cgo_set_quat(om_cgo *f, om_quat q)
     }
     /* a NaN or infinite component makes |q|^2 NaN or +inf: both fail */
     n2 = om_quat_dot(q, q);
-    if (!(n2 > OM_R(1e-12)) || !(n2 - n2 == OM_R(0.0))) {
+    if (!(n2 > OM_R(1e-12)) || !om_isfinite(n2)) {
         return OM_E_ARG;
     }
     k = OM_R(1.0) / om_sqrt(n2);
@@ -184,7 +184,7 @@ static inline int in_band(om_real n2, om_real g, om_real w)
 
 /* a reading is usable when its squared norm is finite and non-zero: a NaN or infinite
    component makes the squared norm NaN or +inf (no isfinite() per component needed) */
-static inline int reading_ok(om_real n2) { return n2 > OM_R(1e-20) && n2 - n2 == OM_R(0.0); }
+static inline int reading_ok(om_real n2) { return n2 > OM_R(1e-20) && om_isfinite(n2); }
 
 /* converging: raw readings are used; converged once one agrees within CONV_DONE_CHORD */
 static uint8_t converging_acc(om_cgo *f, uint8_t mode, om_real an, om_real ae, om_real ad, om_real n2)
