@@ -4,7 +4,9 @@
 
 OM_REAL ?= float
 SAN ?=
-V := $(OM_REAL)$(if $(SAN),-san,)
+# SIZE=1: the library at -Os, as `make size` measures it (size-build code paths, __OPTIMIZE_SIZE__)
+SIZE ?=
+V := $(OM_REAL)$(if $(SAN),-san,)$(if $(SIZE),-os,)
 B := build/$(V)
 
 CC := gcc
@@ -14,7 +16,7 @@ WARN_C := -std=c99 -Wall -Wextra -Wpedantic -Wconversion -Wdouble-promotion -Wsh
 WARN_CXX := -std=c++17 -Wall -Wextra -Wpedantic -Wconversion -Wdouble-promotion -Wshadow \
             -Wundef -Wvla -Werror
 DEFS := $(if $(filter double,$(OM_REAL)),-DOM_REAL_DOUBLE=1,)
-OPT := -O2 -g
+OPT := $(if $(SIZE),-Os,-O2) -g
 SAN_ON := -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all
 SANFLAGS := $(if $(SAN),$(SAN_ON))
 INC := -Ilib/include -Iport -Ihost -Itest
@@ -44,7 +46,7 @@ CXXTEST_BIN := $(patsubst test/%.cpp,$(B)/test/%,$(CXXTEST_SRC))
 LIBOM := $(B)/libopenmotion.a
 LIBPORT := $(B)/libomport.a
 
-.PHONY: all test check check-build demo bench mc clean help
+.PHONY: all test check check-unit check-build demo bench mc clean help
 all: build/openmotion
 
 help:
@@ -101,6 +103,11 @@ check: check-build
 	 tools/run_tests.sh $(V) $(UNIT_BIN) $(CXXTEST_BIN) $(SCRIPT_TESTS) | tee $(B)/check.log; \
 	 exit $${PIPESTATUS[0]}
 
+# the C unit tests alone (the size variant runs these: the library's own code at -Os)
+check-unit: $(UNIT_BIN)
+	@OM_REAL=$(OM_REAL) OM_VARIANT=$(V) OM_SHARED=$${OM_SHARED:-$(CURDIR)/../shared} OM_TEST_QUICK=1 \
+	 tools/run_tests.sh $(V) $(UNIT_BIN) | tee $(B)/check.log; exit $${PIPESTATUS[0]}
+
 TEST_EXTRA ?=
 test:
 	@rm -f build/test-summary.txt
@@ -110,8 +117,10 @@ test:
 	$(MAKE) check OM_REAL=double
 	$(MAKE) -j2 check-build SAN=1
 	$(MAKE) check SAN=1
+	$(MAKE) -j2 check-unit SIZE=1
 	$(MAKE) $(TEST_EXTRA)
-	@tools/sum_tests.sh build/float/check.log build/double/check.log build/float-san/check.log $(TEST_LOGS)
+	@tools/sum_tests.sh build/float/check.log build/double/check.log build/float-san/check.log \
+	 build/float-os/check.log $(TEST_LOGS)
 
 demo: build/openmotion
 	@tools/demo.sh
