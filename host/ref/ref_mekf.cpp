@@ -2,6 +2,7 @@
 // Farrenkopf Q, heading-only magnetometer with the gain kept on the vertical).
 #include "ref/ref_mekf.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 namespace om {
@@ -52,6 +53,8 @@ void Mekf::update(double dt, const V3 &gyro, const V3 &acc, const V3 &mag)
         Eigen::Quaterniond dq = wn > 0 ? Eigen::Quaterniond(Eigen::AngleAxisd(th, w / wn))
                                        : Eigen::Quaterniond::Identity();
         q_ = (q_ * dq).normalized();
+        // the low-pass holds a vector fixed in inertial space: turn it with the sensor
+        lp_ = dq.conjugate() * lp_;
         // Phi = [[exp(-W dt), -I dt], [0, I]] (as the C filter, om_mekf.c propagate(): the
         // attitude block exact, the coupling block to first order), one dense 6x6 product here
         M6 Phi = M6::Identity();
@@ -72,19 +75,28 @@ void Mekf::update(double dt, const V3 &gyro, const V3 &acc, const V3 &mag)
     // filter): the heading innovation is corrected by the accelerometer's pending dx.
     Eigen::Matrix<double, 6, 1> dx = Eigen::Matrix<double, 6, 1>::Zero();
     {
-        double an = acc.norm();
-        V3 u = acc / an;
+        // low-pass l += dt/(tau + dt) (a - l), the first reading taken whole; successive
+        // outputs share their noise over ~2 tau/dt samples, so the variance is inflated by it
+        double al = (have_lp_ && p_.acc_tau > 0) ? dt / (p_.acc_tau + dt) : 1.0;
+        lp_ += al * (acc - lp_);
+        have_lp_ = true;
+        double an = lp_.norm();
+        V3 u = lp_ / an;
         M3 Rm = q_.toRotationMatrix();
         V3 v = Rm.transpose() * V3(0, 0, -1);
         Eigen::Matrix<double, 3, 6> H = Eigen::Matrix<double, 3, 6>::Zero();
         H.leftCols<3>() = skew(v);
         double e = an - p_.gravity;
         double r = (p_.sigma_acc * p_.sigma_acc + p_.acc_adapt * e * e) / (an * an);
+        if (p_.acc_tau > 0 && dt > 0) r *= std::max(1.0, 2.0 * p_.acc_tau / dt);
         Eigen::MatrixXd R = r * Eigen::Matrix3d::Identity();
         Eigen::Matrix3d S = H * P_ * H.transpose() + R;
         Eigen::Matrix<double, 6, 3> K = P_ * H.transpose() * S.inverse();
         dx = K * (u - v);
         joseph(K, H, R);
+        // half of a small (not gross: 1e-4 rad^2) correction carried into the low-pass
+        // (the earth-frame view of it rotates with the attitude): l <- l - (a/2) x l
+        if (dx.head<3>().squaredNorm() <= 1e-4) lp_ -= 0.5 * dx.head<3>().cross(lp_);
     }
     if (p_.use_mag) {
         if (dx.head<3>().squaredNorm() > 1e-4) {

@@ -1,5 +1,7 @@
 // ref_mekf.hpp - independent double-precision Eigen reference of the MEKF (om_mekf.h) in its
-// "paper" configuration: raw accelerometer, no gates, no rest updates. Written separately
+// "paper" configuration (raw accelerometer, no gates, no rest updates) or with the library's
+// gyro-rotated accelerometer low-pass (acc_tau > 0), which carries half of each small
+// correction (om_mekf.c fold()). Written separately
 // from lib/src/om_mekf.c and in a different form (dense 6x6 algebra, one 3-vector
 // accelerometer update instead of two scalar ones, Joseph form as a matrix product), so
 // an agreement test checks the C code's sparse/sequential derivations, not a copy of them.
@@ -15,6 +17,7 @@ struct MekfParams {
     double sigma_rel = 0.0;     // rate-proportional gyro noise, 1/sqrt(Hz)
     double sigma_acc = 0.1;     // accelerometer noise std, m/s^2 (direction var = sigma^2/|a|^2)
     double acc_adapt = 0.0;     // adaptive R factor on (|a| - g)^2
+    double acc_tau = 0.0;       // accelerometer low-pass time constant, s (0: raw readings)
     double gravity = 9.80665;
     double sigma_mag = 1.0;     // magnetometer noise std, uT
     bool use_mag = true;
@@ -39,6 +42,8 @@ private:
     Eigen::Quaterniond q_ = Eigen::Quaterniond::Identity();
     Eigen::Vector3d b_ = Eigen::Vector3d::Zero();
     Eigen::Matrix<double, 6, 6> P_ = Eigen::Matrix<double, 6, 6>::Identity();
+    Eigen::Vector3d lp_ = Eigen::Vector3d::Zero();  // low-passed accelerometer, sensor frame
+    bool have_lp_ = false;
 };
 
 }  // namespace ref

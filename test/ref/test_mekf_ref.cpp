@@ -14,7 +14,10 @@
 //     float:  1000 * 10 * 6e-8  = 6e-4 rad  -> tolerance 1e-3 rad (0.057 deg)
 //     double: 1000 * 10 * 1.1e-16 ~ 1e-12  -> tolerance 1e-9 rad (margin for the atan2/acos
 //                                              conditioning near the poles of the heading)
-// A wrong sign, gain, Phi block or Q term instead shows up at 1e-2..1 rad.
+// A wrong sign, gain, Phi block or Q term instead shows up at 1e-2..1 rad. The same bounds
+// hold for the low-passed accelerometer (default acc_tau_s): its memory (~2 tau/dt samples)
+// is shorter than the filter's own. Without the half-correction carry in the reference the
+// difference is 1e-2 rad, without the variance inflation 5e-2 rad (checked once by hand).
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -29,7 +32,7 @@ extern "C" {
 
 static Eigen::Vector3d ev(const om_vec3 &v) { return Eigen::Vector3d(double(v.x), double(v.y), double(v.z)); }
 
-static double run_case(const char *traj, bool use_mag, long steps, double *max_bias_diff)
+static double run_case(const char *traj, bool use_mag, bool lowpass, long steps, double *max_bias_diff)
 {
     om::sim::Config sc;
     sc.preset = "consumer";
@@ -45,9 +48,10 @@ static double run_case(const char *traj, bool use_mag, long steps, double *max_b
         return 1e9;
     }
     om_mekf_config c = OM_MEKF_CONFIG_DEFAULT;
-    // the paper's model: raw accelerometer, no gates, no rest updates, no heading hold-off
+    // the paper's model: raw accelerometer, no gates, no rest updates, no heading hold-off;
+    // with lowpass, the library's default accelerometer low-pass (acc_tau_s) is kept
     c.use_mag = use_mag ? 1 : 0;
-    c.acc_tau_s = OM_R(0.0);
+    if (!lowpass) c.acc_tau_s = OM_R(0.0);
     c.nis_acc = OM_R(0.0);
     c.nis_mag = OM_R(0.0);
     c.rest_gyro_rad_s = OM_R(0.0);
@@ -65,6 +69,7 @@ static double run_case(const char *traj, bool use_mag, long steps, double *max_b
     p.sigma_rel = double(c.sigma_rel_sqrt_s);
     p.sigma_acc = double(c.obs.sigma_acc_m_s2);
     p.acc_adapt = double(c.obs.acc_adapt);
+    p.acc_tau = double(c.acc_tau_s);
     p.gravity = double(c.obs.gravity_m_s2);
     p.sigma_mag = double(c.obs.sigma_mag_ut);
     p.use_mag = use_mag;
@@ -105,7 +110,7 @@ static void test_mekf_matches_eigen_reference_9d()
 {
     long steps = 100000;
     double bd, tol = OM_REAL_IS_DOUBLE ? 1e-9 : 1e-3;
-    double w = run_case("smooth", true, steps, &bd);
+    double w = run_case("smooth", true, false, steps, &bd);
     std::printf("  9D smooth, %ld steps: max attitude difference %.3g rad (tol %.1g), max bias difference %.3g rad/s\n",
                 steps, w, tol, bd);
     OM_CHECK_LE(w, tol);
@@ -116,8 +121,32 @@ static void test_mekf_matches_eigen_reference_6d_fast()
 {
     long steps = 100000;
     double bd, tol = OM_REAL_IS_DOUBLE ? 1e-9 : 1e-3;
-    double w = run_case("fast", false, steps, &bd);
+    double w = run_case("fast", false, false, steps, &bd);
     std::printf("  6D fast, %ld steps: max attitude difference %.3g rad (tol %.1g), max bias difference %.3g rad/s\n",
+                steps, w, tol, bd);
+    OM_CHECK_LE(w, tol);
+    OM_CHECK_LE(bd, tol);
+}
+
+// the default configuration's accelerometer path: gyro-rotated low-pass, inflated variance,
+// half of each small correction carried into the low-pass (the path BROAD runs)
+static void test_mekf_lowpass_matches_eigen_reference_9d()
+{
+    long steps = 100000;
+    double bd, tol = OM_REAL_IS_DOUBLE ? 1e-9 : 1e-3;
+    double w = run_case("smooth", true, true, steps, &bd);
+    std::printf("  9D smooth, low-pass, %ld steps: max attitude difference %.3g rad (tol %.1g), max bias difference %.3g rad/s\n",
+                steps, w, tol, bd);
+    OM_CHECK_LE(w, tol);
+    OM_CHECK_LE(bd, tol);
+}
+
+static void test_mekf_lowpass_matches_eigen_reference_6d_fast()
+{
+    long steps = 100000;
+    double bd, tol = OM_REAL_IS_DOUBLE ? 1e-9 : 1e-3;
+    double w = run_case("fast", false, true, steps, &bd);
+    std::printf("  6D fast, low-pass, %ld steps: max attitude difference %.3g rad (tol %.1g), max bias difference %.3g rad/s\n",
                 steps, w, tol, bd);
     OM_CHECK_LE(w, tol);
     OM_CHECK_LE(bd, tol);
@@ -127,5 +156,7 @@ int main()
 {
     OM_RUN(test_mekf_matches_eigen_reference_9d);
     OM_RUN(test_mekf_matches_eigen_reference_6d_fast);
+    OM_RUN(test_mekf_lowpass_matches_eigen_reference_9d);
+    OM_RUN(test_mekf_lowpass_matches_eigen_reference_6d_fast);
     OM_TEST_END("test_mekf_ref");
 }
