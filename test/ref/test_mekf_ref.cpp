@@ -95,62 +95,35 @@ static double run_case(const char *traj, bool use_mag, bool lowpass, long steps,
         r.update(dt, ev(s.gyro_rad_s), ev(s.acc_m_s2), ev(s.mag_ut));
         om_quat qc = om_mekf_get_quat(&f);
         Eigen::Quaterniond qr = r.q();
-        om_quat qrr = {om_real(qr.w()), om_real(qr.x()), om_real(qr.y()), om_real(qr.z())};
         // angle in double from the double components of both
         Eigen::Quaterniond qce(double(qc.w), double(qc.x), double(qc.y), double(qc.z));
         double ang = 2.0 * std::atan2((qce * qr.conjugate()).vec().norm(), std::fabs((qce * qr.conjugate()).w()));
-        (void)qrr;
         worst = std::max(worst, ang);
         *max_bias_diff = std::max(*max_bias_diff, (ev(om_mekf_get_bias(&f)) - r.bias()).norm());
     }
     return worst;
 }
 
-static void test_mekf_matches_eigen_reference_9d()
+// one agreement check over 1e5 steps; bias differences are smaller still (the bias is an
+// integral of gains)
+static void check_case(const char *label, const char *traj, bool use_mag, bool lowpass)
 {
     long steps = 100000;
     double bd, tol = OM_REAL_IS_DOUBLE ? 1e-9 : 1e-3;
-    double w = run_case("smooth", true, false, steps, &bd);
-    std::printf("  9D smooth, %ld steps: max attitude difference %.3g rad (tol %.1g), max bias difference %.3g rad/s\n",
-                steps, w, tol, bd);
-    OM_CHECK_LE(w, tol);
-    OM_CHECK_LE(bd, tol);  // bias differences are smaller still (the bias is an integral of gains)
-}
-
-static void test_mekf_matches_eigen_reference_6d_fast()
-{
-    long steps = 100000;
-    double bd, tol = OM_REAL_IS_DOUBLE ? 1e-9 : 1e-3;
-    double w = run_case("fast", false, false, steps, &bd);
-    std::printf("  6D fast, %ld steps: max attitude difference %.3g rad (tol %.1g), max bias difference %.3g rad/s\n",
-                steps, w, tol, bd);
+    double w = run_case(traj, use_mag, lowpass, steps, &bd);
+    std::printf("  %s, %ld steps: max attitude difference %.3g rad (tol %.1g), max bias difference %.3g rad/s\n",
+                label, steps, w, tol, bd);
     OM_CHECK_LE(w, tol);
     OM_CHECK_LE(bd, tol);
 }
+
+static void test_mekf_matches_eigen_reference_9d() { check_case("9D smooth", "smooth", true, false); }
+static void test_mekf_matches_eigen_reference_6d_fast() { check_case("6D fast", "fast", false, false); }
 
 // the default configuration's accelerometer path: gyro-rotated low-pass, inflated variance,
 // half of each small correction carried into the low-pass (the path BROAD runs)
-static void test_mekf_lowpass_matches_eigen_reference_9d()
-{
-    long steps = 100000;
-    double bd, tol = OM_REAL_IS_DOUBLE ? 1e-9 : 1e-3;
-    double w = run_case("smooth", true, true, steps, &bd);
-    std::printf("  9D smooth, low-pass, %ld steps: max attitude difference %.3g rad (tol %.1g), max bias difference %.3g rad/s\n",
-                steps, w, tol, bd);
-    OM_CHECK_LE(w, tol);
-    OM_CHECK_LE(bd, tol);
-}
-
-static void test_mekf_lowpass_matches_eigen_reference_6d_fast()
-{
-    long steps = 100000;
-    double bd, tol = OM_REAL_IS_DOUBLE ? 1e-9 : 1e-3;
-    double w = run_case("fast", false, true, steps, &bd);
-    std::printf("  6D fast, low-pass, %ld steps: max attitude difference %.3g rad (tol %.1g), max bias difference %.3g rad/s\n",
-                steps, w, tol, bd);
-    OM_CHECK_LE(w, tol);
-    OM_CHECK_LE(bd, tol);
-}
+static void test_mekf_lowpass_matches_eigen_reference_9d() { check_case("9D smooth, low-pass", "smooth", true, true); }
+static void test_mekf_lowpass_matches_eigen_reference_6d_fast() { check_case("6D fast, low-pass", "fast", false, true); }
 
 int main()
 {
