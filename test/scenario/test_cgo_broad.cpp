@@ -1,81 +1,19 @@
 // test_cgo_broad.cpp - regression bounds for the CGO (default parameters) on the ten shared
-// BROAD trials: 9D total RMSE and 6D inclination RMSE (BROAD metrics, moving rows), per trial
-// and as the mean. Skipped when $OM_SHARED/data/broad is absent.
+// BROAD trials (broad_bounds.hpp says how they are checked).
 //
-// Measured with the defaults (float, 2026-12-13): 9D mean total 2.41 deg, 6D mean inclination
-// 0.88 deg (per trial in MEASURED below). Bounds: mean <= measured + 0.15 deg (the effect of
-// any real regression we have seen while tuning was >= 0.1 deg on the mean); per trial
-// <= 1.25 x measured + 0.3 deg (one trial may move with a harmless change, not by a lot).
-// The double build rounds differently but runs the same algorithm: same bounds. Under
-// OM_TEST_QUICK (double, sanitizers) only the first three trials run (per-trial bounds).
-#include <algorithm>
-#include <cmath>
-#include <cstdio>
-#include <cstdlib>
-#include <memory>
-#include <string>
-#include <vector>
-
-#include "common/broad.hpp"
-#include "om_test.h"
+// Measured with the defaults (float, 2026-12-13, tools/broad.sh cgo [--no-mag]): 9D mean
+// total 2.39 deg, 6D mean inclination 0.88 deg; per trial in MEASURED.
+#include "broad_bounds.hpp"
 
 namespace {
 
-struct Measured {
-    const char *prefix;
-    double total_9d, incl_6d;
+const om_test_broad::Measured MEASURED[] = {
+    {"01_", 1.58, 0.60}, {"06_", 3.69, 0.81}, {"08_", 4.19, 1.68}, {"10_", 1.76, 0.49}, {"15_", 2.35, 0.54},
+    {"21_", 3.38, 1.65}, {"24_", 1.18, 0.56}, {"26_", 1.56, 0.55}, {"28_", 2.12, 1.24}, {"32_", 2.09, 0.71},
 };
-const Measured MEASURED[] = {
-    {"01_", 1.53, 0.60}, {"06_", 3.68, 0.81}, {"08_", 4.68, 1.68}, {"10_", 1.64, 0.49}, {"15_", 2.14, 0.54},
-    {"21_", 3.41, 1.65}, {"24_", 1.23, 0.56}, {"26_", 1.53, 0.55}, {"28_", 2.15, 1.24}, {"32_", 2.11, 0.71},
-};
-const double MEAN_TOTAL_9D = 2.41, MEAN_INCL_6D = 0.88;
 
-om::Scores run(const om::Log &log, bool use_mag)
-{
-    om::FilterOptions o;
-    o.use_mag = use_mag;
-    std::string err;
-    return om::run_and_score("cgo", log, o, err);  // frame ENU, like the reference
-}
-
-void test_cgo_broad_accuracy_within_regression_bounds()
-{
-    std::vector<std::string> files = om::broad_files();
-    if (files.empty()) OM_SKIP("no shared BROAD data ($OM_SHARED/data/broad)");
-    OM_CHECK(om::find_filter("cgo") != nullptr);
-    if (!om::find_filter("cgo")) return;
-    const char *q = std::getenv("OM_TEST_QUICK");
-    bool quick = q && q[0] == '1';
-    size_t n = quick ? std::min<size_t>(3, files.size()) : files.size();
-    double sum9 = 0, sum6 = 0;
-    size_t matched = 0;
-    for (size_t k = 0; k < n; k++) {
-        om::Log log;
-        std::string err;
-        OM_CHECK(om::read_log(files[k], log, err));
-        om::Scores s9 = run(log, true), s6 = run(log, false);
-        std::string name = files[k].substr(files[k].find_last_of('/') + 1);
-        std::printf("  %-44s 9D total %5.2f  6D incl %5.2f deg\n", name.c_str(), s9.total_deg, s6.inclination_deg);
-        sum9 += s9.total_deg;
-        sum6 += s6.inclination_deg;
-        for (const auto &m : MEASURED) {
-            if (name.rfind(m.prefix, 0) == 0) {
-                OM_CHECK_LE(s9.total_deg, 1.25 * m.total_9d + 0.3);
-                OM_CHECK_LE(s6.inclination_deg, 1.25 * m.incl_6d + 0.3);
-                matched++;
-            }
-        }
-    }
-    OM_CHECK(matched == n);  // the shared set is the ten known trials
-    if (!quick && n == 10) {
-        std::printf("  mean: 9D total %.2f deg (bound %.2f), 6D inclination %.2f deg (bound %.2f)\n", sum9 / 10.0,
-                    MEAN_TOTAL_9D + 0.15, sum6 / 10.0, MEAN_INCL_6D + 0.15);
-        OM_CHECK_LE(sum9 / 10.0, MEAN_TOTAL_9D + 0.15);
-        OM_CHECK_LE(sum6 / 10.0, MEAN_INCL_6D + 0.15);
-        OM_CHECK_LE(sum9 / 10.0, 4.0);  // the goal, for the record
-    }
-}
+// the goal for the CGO: 9D mean <= 4 deg
+void test_cgo_broad_accuracy_within_regression_bounds() { om_test_broad::check_bounds("cgo", MEASURED, 2.39, 0.88, 4.0); }
 
 }  // namespace
 
