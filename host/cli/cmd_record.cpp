@@ -1,5 +1,4 @@
 // cmd_record.cpp - `openmotion record`: live (or replayed) IMU input to the project's log format.
-#include <chrono>
 #include <cstring>
 
 #include "cli/cli.hpp"
@@ -38,10 +37,10 @@ int cmd_record(int argc, char **argv)
     om::Args a(argc, argv, "record");
     om::port::SourceOptions so;
     std::string out;
-    long count = -1;
-    double duration = -1;
+    om::port::Limits lim;
     while (a.next()) {
         int r = om::port::parse_source_opt(a, so);
+        if (r == 0) r = om::port::parse_limit_opt(a, lim);
         if (r < 0) return 2;
         if (r > 0) continue;
         if (a.is("--help") || a.is("-h")) {
@@ -49,18 +48,6 @@ int cmd_record(int argc, char **argv)
             return 0;
         } else if (a.is("--out")) {
             if (!a.value(out)) return 2;
-        } else if (a.is("--count")) {
-            if (!a.value_long(count)) return 2;
-            if (count < 1) {
-                std::fprintf(stderr, "openmotion record: --count must be >= 1\n");
-                return 2;
-            }
-        } else if (a.is("--duration")) {
-            if (!a.value_double(duration)) return 2;
-            if (!(duration > 0)) {
-                std::fprintf(stderr, "openmotion record: --duration must be > 0\n");
-                return 2;
-            }
         } else {
             return a.fail_unknown();
         }
@@ -86,42 +73,7 @@ int cmd_record(int argc, char **argv)
         return 1;
     }
     std::fputs("t,gx,gy,gz,ax,ay,az,mx,my,mz\n", o);
-    om::port::Clock clk;
-    long n = 0;
-    int rc = 0;
-    const char *why = "end of input";
-    auto wall0 = std::chrono::steady_clock::now();
-    for (;;) {
-        if (count > 0 && n >= count) {
-            why = "--count reached";
-            break;
-        }
-        if (duration > 0 && src->live() &&
-            std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count() > duration) {
-            why = "--duration reached";
-            break;
-        }
-        om_port_sample ps;
-        std::string msg;
-        om::port::Next r = src->next(ps, msg);
-        if (r == om::port::Next::End) break;
-        if (r == om::port::Next::Stopped) {
-            why = "interrupted";
-            break;
-        }
-        if (r == om::port::Next::Error) {
-            std::fprintf(stderr, "openmotion record: %s\n", msg.c_str());
-            why = "input error";
-            rc = 1;
-            break;
-        }
-        double t = clk.seconds(ps.t_us);
-        if (duration > 0 && t > duration) {
-            why = "--duration reached";
-            break;
-        }
-        om_imu_sample s;
-        if (om_port_to_imu(&ps, &s) != OM_OK) continue;
+    om::port::PumpEnd e = om::port::pump(*src, lim, "record", [&](double t, const om_imu_sample &s) {
         std::fprintf(o, "%.6f", t);
         put3(o, (s.has & OM_HAS_GYRO) != 0, s.gyro_rad_s);
         put3(o, (s.has & OM_HAS_ACC) != 0, s.acc_m_s2);
@@ -129,17 +81,16 @@ int cmd_record(int argc, char **argv)
         std::fputc('\n', o);
         if (std::fflush(o) != 0 || std::ferror(o)) {
             std::fprintf(stderr, "openmotion record: %s: write failed\n", out.c_str());
-            rc = 1;
-            why = "output error";
-            break;
+            return -1;
         }
-        n++;
-    }
+        return 1;
+    });
+    int rc = e.rc;
     if (o != stdout && std::fclose(o) != 0 && rc == 0) {
         std::fprintf(stderr, "openmotion record: %s: write failed\n", out.c_str());
         rc = 1;
     }
-    std::fprintf(stderr, "record: %ld samples (%s); %s\n", n, why, src->stats().c_str());
+    std::fprintf(stderr, "record: %ld samples (%s); %s\n", e.n, e.why, src->stats().c_str());
     return rc;
 }
 

@@ -1,6 +1,5 @@
 // cmd_stream.cpp - `openmotion stream`: live (or replayed) IMU input through a filter, one
 // attitude row per sample in the `fuse` output format, flushed as it goes.
-#include <chrono>
 #include <cstring>
 
 #include "cli/cli.hpp"
@@ -39,13 +38,11 @@ int cmd_stream(int argc, char **argv)
     om::FilterCli fc;
     om::port::SourceOptions so;
     std::string out = "-", cal;
-    long count = -1;
-    double duration = -1;
+    om::port::Limits lim;
     while (a.next()) {
         int r = fc.parse(a);
-        if (r < 0) return 2;
-        if (r > 0) continue;
-        r = om::port::parse_source_opt(a, so);
+        if (r == 0) r = om::port::parse_source_opt(a, so);
+        if (r == 0) r = om::port::parse_limit_opt(a, lim);
         if (r < 0) return 2;
         if (r > 0) continue;
         if (a.is("--help") || a.is("-h")) {
@@ -55,18 +52,6 @@ int cmd_stream(int argc, char **argv)
             if (!a.value(out)) return 2;
         } else if (a.is("--cal")) {
             if (!a.value(cal)) return 2;
-        } else if (a.is("--count")) {
-            if (!a.value_long(count)) return 2;
-            if (count < 1) {
-                std::fprintf(stderr, "openmotion stream: --count must be >= 1\n");
-                return 2;
-            }
-        } else if (a.is("--duration")) {
-            if (!a.value_double(duration)) return 2;
-            if (!(duration > 0)) {
-                std::fprintf(stderr, "openmotion stream: --duration must be > 0\n");
-                return 2;
-            }
         } else {
             return a.fail_unknown();
         }
@@ -112,62 +97,27 @@ int cmd_stream(int argc, char **argv)
     }
     om::write_header(o, fmt);
     std::fflush(o);
-    om::port::Clock clk;
-    long n = 0, rejected = 0;
-    int rc = 0;
-    const char *why = "end of input";
-    auto wall0 = std::chrono::steady_clock::now();
-    for (;;) {
-        if (count > 0 && n >= count) {
-            why = "--count reached";
-            break;
-        }
-        if (duration > 0 && src->live() &&
-            std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count() > duration) {
-            why = "--duration reached";
-            break;
-        }
-        om_port_sample ps;
-        std::string msg;
-        om::port::Next r = src->next(ps, msg);
-        if (r == om::port::Next::End) break;
-        if (r == om::port::Next::Stopped) {
-            why = "interrupted";
-            break;
-        }
-        if (r == om::port::Next::Error) {
-            std::fprintf(stderr, "openmotion stream: %s\n", msg.c_str());
-            why = "input error";
-            rc = 1;
-            break;
-        }
-        double t = clk.seconds(ps.t_us);
-        if (duration > 0 && t > duration) {
-            why = "--duration reached";
-            break;
-        }
-        om_imu_sample s;
-        if (om_port_to_imu(&ps, &s) != OM_OK) continue;
+    long rejected = 0;
+    om::port::PumpEnd e = om::port::pump(*src, lim, "stream", [&](double t, const om_imu_sample &raw) {
+        om_imu_sample s = raw;
 #if OM_STREAM_HAVE_CAL
-        if (use_cal && om_calib_apply(&calib, &s) != OM_OK) continue;
+        if (use_cal && om_calib_apply(&calib, &s) != OM_OK) return 0;
 #endif
         if (f->update(s) != OM_OK) rejected++;
         om::write_row(o, fmt, t, f->quat());
         if (std::fflush(o) != 0 || std::ferror(o)) {
             std::fprintf(stderr, "openmotion stream: %s: write failed\n", out.c_str());
-            rc = 1;
-            why = "output error";
-            break;
+            return -1;
         }
-        n++;
-    }
+        return 1;
+    });
     if (o != stdout) std::fclose(o);
-    std::fprintf(stderr, "stream: %ld samples (%s), %ld with a rejected reading; %s", n, why, rejected,
+    std::fprintf(stderr, "stream: %ld samples (%s), %ld with a rejected reading; %s", e.n, e.why, rejected,
                  src->stats().c_str());
     std::string fs = f->stats();
     if (!fs.empty()) std::fprintf(stderr, "; filter: %s", fs.c_str());
     std::fputc('\n', stderr);
-    return rc;
+    return e.rc;
 }
 
 }  // namespace

@@ -2,6 +2,7 @@
 #include "port/port_source.hpp"
 
 #include <cerrno>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -556,6 +557,75 @@ std::unique_ptr<SampleSource> open_source(const SourceOptions &o, std::string &e
     std::unique_ptr<ByteSource> s(new ByteSource(std::move(dec), o));
     if (!s->open(err)) return nullptr;
     return s;
+}
+
+int parse_limit_opt(Args &a, Limits &l)
+{
+    if (a.is("--count")) {
+        if (!a.value_long(l.count)) return -1;
+        if (l.count < 1) {
+            std::fprintf(stderr, "openmotion %s: --count must be >= 1\n", a.cmd());
+            return -1;
+        }
+        return 1;
+    }
+    if (a.is("--duration")) {
+        if (!a.value_double(l.duration)) return -1;
+        if (!(l.duration > 0)) {
+            std::fprintf(stderr, "openmotion %s: --duration must be > 0\n", a.cmd());
+            return -1;
+        }
+        return 1;
+    }
+    return 0;
+}
+
+PumpEnd pump(SampleSource &src, const Limits &l, const char *cmd,
+             const std::function<int(double, const om_imu_sample &)> &on_sample)
+{
+    PumpEnd e;
+    Clock clk;
+    auto wall0 = std::chrono::steady_clock::now();
+    for (;;) {
+        if (l.count > 0 && e.n >= l.count) {
+            e.why = "--count reached";
+            break;
+        }
+        if (l.duration > 0 && src.live() &&
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count() > l.duration) {
+            e.why = "--duration reached";
+            break;
+        }
+        om_port_sample ps;
+        std::string msg;
+        Next r = src.next(ps, msg);
+        if (r == Next::End) break;
+        if (r == Next::Stopped) {
+            e.why = "interrupted";
+            break;
+        }
+        if (r == Next::Error) {
+            std::fprintf(stderr, "openmotion %s: %s\n", cmd, msg.c_str());
+            e.why = "input error";
+            e.rc = 1;
+            break;
+        }
+        double t = clk.seconds(ps.t_us);
+        if (l.duration > 0 && t > l.duration) {
+            e.why = "--duration reached";
+            break;
+        }
+        om_imu_sample s;
+        if (om_port_to_imu(&ps, &s) != OM_OK) continue;
+        int k = on_sample(t, s);
+        if (k < 0) {
+            e.why = "output error";
+            e.rc = 1;
+            break;
+        }
+        e.n += k;
+    }
+    return e;
 }
 
 }  // namespace port

@@ -3,6 +3,7 @@
 // samples from it with the port layer's decoders.
 #pragma once
 #include <csignal>
+#include <functional>
 #include <memory>
 #include <string>
 
@@ -55,6 +56,27 @@ void install_stop_handler();
 bool stop_requested();
 
 std::string format_stats(const om_port_stats &st);
+
+// --count N / --duration S of `stream` and `record`: when pump() stops (-1 = no limit)
+struct Limits {
+    long count = -1;
+    double duration = -1;
+};
+// Consumes --count / --duration; returns 1 consumed, 0 not ours, -1 error (message printed).
+int parse_limit_opt(Args &a, Limits &l);
+
+// How pump() ended: samples passed on, the reason (for the summary line) and the exit code.
+struct PumpEnd {
+    long n = 0;
+    const char *why = "end of input";
+    int rc = 0;
+};
+// Pulls samples from src until its end, the limits (the duration counts sample time, and wall
+// time for live sources), an interrupt or an input error (printed as "openmotion CMD: ...").
+// Every sample the port layer converts goes to on_sample(t, s), t = seconds since the first
+// sample; it returns 1 (passed on, counted), 0 (dropped) or -1 (output error, printed by it).
+PumpEnd pump(SampleSource &src, const Limits &l, const char *cmd,
+             const std::function<int(double, const om_imu_sample &)> &on_sample);
 
 // Unwraps 32-bit microsecond timestamps into seconds since the first sample.
 class Clock {
