@@ -139,17 +139,8 @@ const om_port_stats *om_omb_stats(const om_omb_dec *d) { return d ? &d->st : NUL
 
 size_t om_omb_push(om_omb_dec *d, const uint8_t *data, size_t n)
 {
-    size_t room;
     if (!d || !data || n == 0) return 0;
-    if (d->start > 0) {
-        memmove(d->buf, d->buf + d->start, (size_t)(d->end - d->start));
-        d->end = (uint16_t)(d->end - d->start);
-        d->start = 0;
-    }
-    room = OM_OMB_BUF - d->end;
-    if (n > room) n = room;
-    memcpy(d->buf + d->end, data, n);
-    d->end = (uint16_t)(d->end + n);
+    n = om_port_window_push(d->buf, &d->start, &d->end, OM_OMB_BUF, data, n);
     return n;
 }
 

@@ -43,6 +43,21 @@ static om_vec3 reading(const om_port_sample *s, int k)
     return v;
 }
 
+size_t om_port_window_push(uint8_t *buf, uint16_t *start, uint16_t *end, size_t cap, const uint8_t *data, size_t n)
+{
+    size_t room;
+    if (*start > 0) {
+        memmove(buf, buf + *start, (size_t)(*end - *start));
+        *end = (uint16_t)(*end - *start);
+        *start = 0;
+    }
+    room = cap - *end;
+    if (n > room) n = room;
+    memcpy(buf + *end, data, n);
+    *end = (uint16_t)(*end + n);
+    return n;
+}
+
 om_status om_port_to_imu(const om_port_sample *in, om_imu_sample *out)
 {
     om_vec3 zero = {OM_R(0.0), OM_R(0.0), OM_R(0.0)};

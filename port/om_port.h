@@ -73,6 +73,13 @@ void om_port_sample_set_raw(om_port_sample *s, int k, int32_t x, int32_t y, int3
 void om_port_sample_set_si(om_port_sample *s, int k, om_real x, om_real y, om_real z);
 
 /**
+ * @brief Appends bytes to a byte decoder's window buf[*start, *end) of capacity cap: the
+ *        unread bytes are first moved to the front, then as many new bytes as fit are copied.
+ * @return the bytes taken (0..n); the caller pushes the rest after pulling samples out
+ */
+size_t om_port_window_push(uint8_t *buf, uint16_t *start, uint16_t *end, size_t cap, const uint8_t *data, size_t n);
+
+/**
  * @brief Converts a port sample into the filters' om_imu_sample (si = (om_real)count * scale).
  * @param in  decoded sample
  * @param out filled completely; sensors without a reading have zero vectors and a clear bit

@@ -35,17 +35,8 @@ void om_wit_encode(uint8_t type, const uint8_t data[8], uint8_t out[OM_WIT_PACKE
 
 size_t om_wit_push(om_wit_dec *d, const uint8_t *data, size_t n, uint32_t now_us)
 {
-    size_t room;
     if (!d || !data || n == 0) return 0;
-    if (d->start > 0) {
-        memmove(d->buf, d->buf + d->start, (size_t)(d->end - d->start));
-        d->end = (uint16_t)(d->end - d->start);
-        d->start = 0;
-    }
-    room = OM_WIT_BUF - d->end;
-    if (n > room) n = room;
-    memcpy(d->buf + d->end, data, n);
-    d->end = (uint16_t)(d->end + n);
+    n = om_port_window_push(d->buf, &d->start, &d->end, OM_WIT_BUF, data, n);
     d->now_us = now_us;
     return n;
 }
