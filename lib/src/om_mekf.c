@@ -219,6 +219,18 @@ static int scalar_update(om_real P[21], int off, om_vec3 h, om_real r, om_real y
     for (i = 0; i < 6; i++) {
         k[i] = b[i] * is;
     }
+#if !OM_MEKF_UNROLL
+    /* size builds: the same projection of both 3-blocks as a loop */
+    if (proj != NULL) {
+        int o;
+        for (o = 0; o < 6; o += 3) {
+            om_real kp = k[o] * proj->x + k[o + 1] * proj->y + k[o + 2] * proj->z;
+            k[o] = kp * proj->x;
+            k[o + 1] = kp * proj->y;
+            k[o + 2] = kp * proj->z;
+        }
+    }
+#else
     if (proj != NULL) {
         om_real ka = k[0] * proj->x + k[1] * proj->y + k[2] * proj->z;
         om_real kb = k[3] * proj->x + k[4] * proj->y + k[5] * proj->z;
@@ -229,6 +241,7 @@ static int scalar_update(om_real P[21], int off, om_vec3 h, om_real r, om_real y
         k[4] = kb * proj->y;
         k[5] = kb * proj->z;
     }
+#endif
     joseph(P, b, k, s);
     for (i = 0; i < 6; i++) {
         dx[i] += k[i] * y;
@@ -425,11 +438,27 @@ om_status om_mekf_set_bias(om_mekf *f, om_vec3 bias)
  * exact: the first-order I - [w x] dt is not orthogonal and inflates Paa by |w dt|^2 per
  * step in fast rotation, measurably (BROAD 9D mean 2.28 -> 2.37 deg).
  */
+#if !OM_MEKF_UNROLL
+/* size builds: exp(rv/2) = [cos(th/2); sin(th/2)/th rv], th = |rv|, by libm's sin/cos (which
+ * the filter links anyway) instead of om_quat_from_rotvec's series branch; the same
+ * quaternion to float rounding (the series there is exact to float below 0.1 rad) */
+static om_quat rv_quat(om_vec3 rv)
+{
+    om_real th = om_sqrt(om_v3_dot(rv, rv));
+    om_real s = th > OM_R(0.0) ? om_sin(OM_R(0.5) * th) / th : OM_R(0.5);
+    return om_q(om_cos(OM_R(0.5) * th), rv.x * s, rv.y * s, rv.z * s);
+}
+#endif
+
 NOINL static void propagate(om_mekf *f, om_vec3 w, om_real dt)
 {
     const om_mekf_config *c = f->cfg;
     om_real *P = f->P;
+#if !OM_MEKF_UNROLL
+    om_quat dq = rv_quat(om_v3_scale(w, dt));
+#else
     om_quat dq = om_quat_from_rotvec(om_v3_scale(w, dt));
+#endif
     om_real w2 = om_v3_dot(w, w);
     om_real sv2 = c->sigma_v_rad_s * c->sigma_v_rad_s + c->sigma_rel_sqrt_s * c->sigma_rel_sqrt_s * w2;
     om_real su2 = c->sigma_u_rad_s2 * c->sigma_u_rad_s2, dt2 = dt * dt;
@@ -628,6 +657,18 @@ NOINL static int acc_update(om_mekf *f, om_vec3 acc, om_real dt, uint32_t *fl, o
         }
     }
     f->big_acc_s = OM_R(0.0);
+#if !OM_MEKF_UNROLL
+    {
+        /* size builds: the two rows through rows() (dx is 0 here, so the first innovation
+         * is z1 exactly, the second the same z2 - h2 . dx as below) */
+        const om_vec3 h[2] = {h1, h2};
+        const om_real z[2] = {z1, z2};
+        (void)bad;
+        if (!rows(f, 0, h, z, 2, u.var, NULL, dx)) {
+            return 0;
+        }
+    }
+#else
     if (!scalar_update(P, 0, h1, u.var, z1, NULL, dx)) {
         bad = 1;
     } else if (!scalar_update(P, 0, h2, u.var, z2 - (h2.x * dx[0] + h2.y * dx[1] + h2.z * dx[2]), NULL, dx)) {
@@ -638,6 +679,7 @@ NOINL static int acc_update(om_mekf *f, om_vec3 acc, om_real dt, uint32_t *fl, o
         clear(dx);
         return 0;
     }
+#endif
     /* half of this correction carried into the low-pass (see fold()); not a gross one
      * (convergence from a large error, RELIN_RAD2): the readings were right, q was not */
     if (dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2] <= RELIN_RAD2) {

@@ -1,5 +1,7 @@
 /* test_mekf.c - the multiplicative EKF (om_mekf): configuration, initialisation, bad input,
  * timing, large-error recovery, covariance health, heading-only magnetometer. */
+#include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 #include "om_test.h"
 #include "openmotion/om_mekf.h"
@@ -531,6 +533,101 @@ static void test_mekf_reset_and_set_quat(void)
     OM_CHECK(om_mekf_update(NULL, NULL) == OM_E_ARG);
 }
 
+/* One fixed run through every measurement path: initialisation from acc + mag, rest (zero-
+ * rate bias updates), rotation with accelerometer and heading updates, one 0.25 s gap
+ * (a 0.25 rad propagation step, beyond any series branch), a re-level after a gross tilt
+ * error; and the same motion with the vector magnetometer. Recorded once from the -O2
+ * float build (OM_MEKF_PRINT=1 prints the values); the size build (-Os: loop kernels,
+ * the sin/cos step quaternion, one row routine for every measurement) and the double build
+ * must reproduce them. Tolerances: the builds differ only in rounding (float eps 6e-8
+ * per operation, accumulated over ~4000 steps of a contracting filter the measured spread
+ * between -O2 float and double is 4e-6 rad / 1e-6 rad/s / 4e-5 relative on P: limits
+ * 2e-5 rad, 1e-5 rad/s, 1e-3);
+ * a wrong term in an equation moves them by more (measured in the size build: the heading
+ * gain's bias part left unprojected moves a P diagonal by 5e-3, 10 % more angle random walk
+ * in Q11 by 5e-3 relative). */
+static void recorded_run(int vector, om_quat *q_out, om_vec3 *b_out, om_real pd[6], om_mekf_stats *st)
+{
+    om_mekf f;
+    om_mekf_config c = cfg_default();
+    om_quat qt = om_quat_from_euler(OM_R(0.3), OM_R(-0.2), OM_R(1.0));
+    const om_vec3 bias = {OM_R(0.01), OM_R(-0.02), OM_R(0.005)};
+    om_real p[36];
+    uint32_t t = 1000u;
+    int k, i;
+    c.mag_vector = vector;
+    rng_state = 777u;
+    OM_CHECK(om_mekf_init(&f, &c) == OM_OK);
+    for (k = 0; k < 4000; k++) {
+        double tt = (double)k * 0.0035;
+        om_vec3 w = k < 1200 ? om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0)) : motion_rate(tt);
+        om_vec3 wm = om_v3_add(om_v3_add(w, bias), om_v3(OM_R(0.002) * (urand() - OM_R(0.5)),
+                                                          OM_R(0.002) * (urand() - OM_R(0.5)),
+                                                          OM_R(0.002) * (urand() - OM_R(0.5))));
+        om_real dt = OM_R(0.0035);
+        om_imu_sample s;
+        if (k == 3000) {
+            dt = OM_R(0.25); /* a gap: one long propagation step */
+        }
+        t += (uint32_t)(dt * OM_R(1e6) + OM_R(0.5));
+        qt = om_quat_normalize(om_quat_mul(qt, om_quat_from_rotvec(om_v3_scale(w, dt))));
+        s = make_sample(t, qt, wm);
+        s.acc_m_s2 = om_v3_add(s.acc_m_s2, om_v3(OM_R(0.05) * (urand() - OM_R(0.5)),
+                                                 OM_R(0.05) * (urand() - OM_R(0.5)), OM_R(0.0)));
+        s.mag_ut = om_v3_add(s.mag_ut, om_v3(OM_R(0.5) * (urand() - OM_R(0.5)), OM_R(0.0), OM_R(0.0)));
+        if (k == 2000) {
+            /* a gross tilt error (90 deg about x): re-level after relevel_time_s */
+            OM_CHECK(om_mekf_set_quat(&f, om_quat_mul(qt, om_quat_from_euler(OM_R(1.57), OM_R(0.0), OM_R(0.0)))) ==
+                     OM_OK);
+        }
+        step(&f, &s);
+    }
+    *q_out = om_mekf_get_quat(&f);
+    *b_out = om_mekf_get_bias(&f);
+    om_mekf_get_cov(&f, p);
+    for (i = 0; i < 6; i++) {
+        pd[i] = p[i * 7];
+    }
+    *st = om_mekf_get_stats(&f);
+}
+
+static void test_mekf_recorded_run_reproduced_by_every_build(void)
+{
+    /* recorded from build/float (-O2): q (w x y z), bias, diag P, per run (heading, vector) */
+    static const double REC[2][13] = {
+        {0.334037989, 0.568437219, 0.678986132, 0.322917461, 0.0100876559, -0.0200909041, 0.00488981372,
+         0.000212950661, 0.00366571895, 0.00189248682, 4.04294005e-05, 5.44776849e-05, 5.56596933e-05},
+        {0.334077418, 0.568484008, 0.678923309, 0.322926193, 0.0101247504, -0.020100683, 0.00488251401,
+         0.000207422228, 0.0040982021, 0.00183776789, 3.77180149e-05, 5.23018243e-05, 5.50491059e-05}};
+    int v, i;
+    for (v = 0; v < 2; v++) {
+        om_quat q;
+        om_vec3 b;
+        om_real pd[6];
+        om_mekf_stats st;
+        om_quat qr = om_q((om_real)REC[v][0], (om_real)REC[v][1], (om_real)REC[v][2], (om_real)REC[v][3]);
+        recorded_run(v, &q, &b, pd, &st);
+        if (getenv("OM_MEKF_PRINT") != NULL) {
+            printf("{%.9g, %.9g, %.9g, %.9g, %.9g, %.9g, %.9g", (double)q.w, (double)q.x, (double)q.y, (double)q.z,
+                   (double)b.x, (double)b.y, (double)b.z);
+            for (i = 0; i < 6; i++) {
+                printf(", %.9g", (double)pd[i]);
+            }
+            printf("}, rest %u relevels %u resets %u\n", st.rest_updates, st.relevels, st.cov_resets);
+        }
+        /* every path ran */
+        OM_CHECK(st.rest_updates > 0u);
+        OM_CHECK(st.relevels > 0u);
+        OM_CHECK_LE(om_quat_angle(q, qr), 2e-5);
+        OM_CHECK_LE(om_fabs(b.x - (om_real)REC[v][4]), 1e-5);
+        OM_CHECK_LE(om_fabs(b.y - (om_real)REC[v][5]), 1e-5);
+        OM_CHECK_LE(om_fabs(b.z - (om_real)REC[v][6]), 1e-5);
+        for (i = 0; i < 6; i++) {
+            OM_CHECK_LE(om_fabs(pd[i] / (om_real)REC[v][7 + i] - OM_R(1.0)), 1e-3);
+        }
+    }
+}
+
 int main(void)
 {
     OM_RUN(test_mekf_config_validation);
@@ -548,5 +645,6 @@ int main(void)
     OM_RUN(test_mekf_linear_acceleration_gated_and_counted);
     OM_RUN(test_mekf_soak_keeps_unit_quaternion_and_pd_covariance);
     OM_RUN(test_mekf_reset_and_set_quat);
+    OM_RUN(test_mekf_recorded_run_reproduced_by_every_build);
     OM_TEST_END("test_mekf");
 }
