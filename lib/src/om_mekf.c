@@ -308,6 +308,11 @@ static om_vec3 paa_mul(const om_real P[21], om_vec3 h)
                  P[2] * h.x + P[7] * h.y + P[11] * h.z);
 }
 
+#if !OM_MEKF_UNROLL
+/* b^T Paa a (size builds) */
+NOINL static om_real hph(const om_real P[21], om_vec3 a, om_vec3 b) { return om_v3_dot(b, paa_mul(P, a)); }
+#endif
+
 /* rotation by q (out of line in size builds: one copy for every caller) */
 OM_SIZE_NOINLINE static om_vec3 rot(om_quat q, om_vec3 v) { return om_quat_rotate(q, v); }
 
@@ -628,11 +633,19 @@ NOINL static int acc_update(om_mekf *f, om_vec3 acc, om_real dt, uint32_t *fl, o
     /* 2-dof NIS with S = H Paa H^T + r I */
     big = om_v3_dot(u.u, v) < f->cos_relevel;
     if (f->cfg->nis_acc > OM_R(0.0) || big) {
-        om_vec3 p1 = paa_mul(P, h1), p2 = paa_mul(P, h2);
         om_real nis;
+#if !OM_MEKF_UNROLL
+        /* size builds: each entry of H Paa H^T by one helper (s12 as h2 . Paa h1, equal by
+         * symmetry to rounding) */
+        s11 = hph(P, h1, h1) + u.var;
+        s12 = hph(P, h1, h2);
+        s22 = hph(P, h2, h2) + u.var;
+#else
+        om_vec3 p1 = paa_mul(P, h1), p2 = paa_mul(P, h2);
         s11 = om_v3_dot(h1, p1) + u.var;
         s12 = om_v3_dot(h1, p2);
         s22 = om_v3_dot(h2, p2) + u.var;
+#endif
         nis = om_attobs_nis2(z1, z2, s11, s12, s22);
         if (big || om_attobs_nis_gate(nis, f->cfg->nis_acc) != 0u) {
             count(&f->stats.obs, 0, big ? 0u : OM_ATTOBS_NIS);
@@ -710,11 +723,8 @@ NOINL static int mag_vector_update(om_mekf *f, const om_attobs_vec *mv, uint32_t
 {
     om_vec3 bh = rot(om_quat_conj(f->q), om_attobs_mag_ref(&f->field));
     const om_real u[3] = {mv->u.x - bh.x, mv->u.y - bh.y, mv->u.z - bh.z};
-    om_vec3 h[3];
-    int j;
-    for (j = 0; j < 3; j++) {
-        h[j] = om_v3_cross(AXIS[j], bh); /* row j of [bhat x] */
-    }
+    /* the rows of [bhat x]: e_j x bhat */
+    const om_vec3 h[3] = {{OM_R(0.0), -bh.z, bh.y}, {bh.z, OM_R(0.0), -bh.x}, {-bh.y, bh.x, OM_R(0.0)}};
     if (!rows(f, 0, h, u, 3, mv->var, NULL, dx)) {
         return 0;
     }
@@ -752,7 +762,11 @@ NOINL static int mag_update(om_mekf *f, om_vec3 mag, uint32_t *fl, om_real dx[6]
     f->mag_clean_s = f->cfg->mag_holdoff_s; /* saturate */
     /* H = d^T = (R^T (0,0,1))^T = -up^T (om_attobs_mag_heading); tilt uncertainty (the
      * horizontal part of Paa) leaks into the levelled heading */
+#if !OM_MEKF_UNROLL
+    ph = hph(P, up, up); /* d^T Paa d, d = -up */
+#else
     ph = om_v3_dot(up, paa_mul(P, up)); /* d^T Paa d, d = -up */
+#endif
     tilt = pos(OM_R(0.5) * (P[0] + P[6] + P[11]) - OM_R(0.5) * ph);
     if (om_attobs_mag_heading(&f->cfg->obs, f->q, mag, tilt, &hd) != OM_OK) {
         count(&f->stats.obs, 1, OM_ATTOBS_DEGEN);
