@@ -147,19 +147,17 @@ void om_attobs_field_learn(om_attobs_field *fld, const om_attobs_config *cfg, ui
     if ((flags & (OM_ATTOBS_MAG_NORM | OM_ATTOBS_MAG_DIP)) != 0u) {
         fld->dist_s += dt_s;
         if (relearn_s > OM_R(0.0) && fld->dist_s > relearn_s) {
-            /* a "disturbance" this long is the new field: start learning again */
-            fld->norm_ut = norm_ut;
-            fld->dip_rad = dip_rad;
-            fld->age_s = OM_R(1e-6);
-            fld->dist_s = OM_R(0.0);
+            goto start; /* a "disturbance" this long is the new field: start learning again */
         }
         return;
     }
     fld->dist_s = OM_R(0.0);
     if (!om_attobs_field_valid(fld)) {
+    start: /* the first field (or a new one) */
         fld->norm_ut = norm_ut;
         fld->dip_rad = dip_rad;
         fld->age_s = OM_R(1e-6);
+        fld->dist_s = OM_R(0.0);
         return;
     }
     /* running mean while young (time constant = age), exponential forgetting afterwards */
