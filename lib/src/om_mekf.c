@@ -299,6 +299,14 @@ static void fold(om_mekf *f, om_real dx[6])
     clear(dx);
 }
 
+/* all three components finite (om_v3_isfinite); size builds: 0 x is 0 for a finite x and
+ * NaN for an infinite or NaN one, so one test on the sum */
+#if !OM_MEKF_UNROLL
+static int finite3(om_vec3 v) { return om_isfinite(OM_R(0.0) * v.x + OM_R(0.0) * v.y + OM_R(0.0) * v.z); }
+#else
+#define finite3 om_v3_isfinite
+#endif
+
 static om_real pos(om_real x) { return x > OM_R(0.0) ? x : OM_R(0.0); }
 
 /* Paa h for the attitude block of the packed P */
@@ -344,7 +352,7 @@ static const uint8_t cfg_off[] = {
 static int cfg_ok(const om_mekf_config *c)
 {
     unsigned k;
-    if ((unsigned)c->frame > 1u || (unsigned)c->use_mag > 1u || (unsigned)c->mag_vector > 1u) {
+    if (((unsigned)c->frame | (unsigned)c->use_mag | (unsigned)c->mag_vector) > 1u) {
         return 0;
     }
     for (k = 0; k < sizeof cfg_off; k++) {
@@ -423,7 +431,7 @@ om_status om_mekf_set_field(om_mekf *f, om_real norm_ut, om_real dip_rad)
 
 om_status om_mekf_set_bias(om_mekf *f, om_vec3 bias)
 {
-    if (f == NULL || !om_v3_isfinite(bias)) {
+    if (f == NULL || !finite3(bias)) {
         return OM_E_ARG;
     }
     f->b = bias;
@@ -970,7 +978,7 @@ om_status om_mekf_update(om_mekf *f, const om_imu_sample *s)
         }
         acc_valid = !(fl & OM_MEKF_ACC_REJECTED);
     }
-    if (has_m && f->big_acc_s > OM_R(0.0) && om_v3_isfinite(s->mag_ut)) {
+    if (has_m && f->big_acc_s > OM_R(0.0) && finite3(s->mag_ut)) {
         /* tilt in doubt (accelerometer inconsistent): a levelled heading would be wrong */
         fl |= OM_MEKF_MAG_DISTURB;
     } else if (has_m) {

@@ -527,6 +527,10 @@ static void test_mekf_reset_and_set_quat(void)
     OM_CHECK(om_mekf_set_cov(&f, OM_R(0.1), OM_R(0.001)) == OM_OK);
     OM_CHECK(cov_symmetric_pd(&f));
     OM_CHECK(om_mekf_set_bias(&f, om_v3((om_real)NAN, OM_R(0.0), OM_R(0.0))) == OM_E_ARG);
+    OM_CHECK(om_mekf_set_bias(&f, om_v3(OM_R(0.0), (om_real)INFINITY, OM_R(0.0))) == OM_E_ARG);
+    OM_CHECK(om_mekf_set_bias(&f, om_v3(OM_R(0.0), OM_R(0.0), -(om_real)INFINITY)) == OM_E_ARG);
+    OM_CHECK(om_mekf_set_bias(&f, om_v3(OM_R(1e30), OM_R(-1e30), OM_R(0.01))) == OM_OK); /* finite: no overflow test */
+    OM_CHECK(om_mekf_get_bias(&f).x == OM_R(1e30));
     om_mekf_reset(&f);
     OM_CHECK(!om_mekf_initialized(&f));
     OM_CHECK(om_quat_angle(om_mekf_get_quat(&f), om_quat_identity()) == OM_R(0.0));
