@@ -219,6 +219,18 @@ static int scalar_update(om_real P[21], int off, om_vec3 h, om_real r, om_real y
     for (i = 0; i < 6; i++) {
         k[i] = b[i] * is;
     }
+#if !OM_MEKF_UNROLL
+    /* size builds: the same projection of both 3-blocks as a loop */
+    if (proj != NULL) {
+        int o;
+        for (o = 0; o < 6; o += 3) {
+            om_real kp = k[o] * proj->x + k[o + 1] * proj->y + k[o + 2] * proj->z;
+            k[o] = kp * proj->x;
+            k[o + 1] = kp * proj->y;
+            k[o + 2] = kp * proj->z;
+        }
+    }
+#else
     if (proj != NULL) {
         om_real ka = k[0] * proj->x + k[1] * proj->y + k[2] * proj->z;
         om_real kb = k[3] * proj->x + k[4] * proj->y + k[5] * proj->z;
@@ -229,6 +241,7 @@ static int scalar_update(om_real P[21], int off, om_vec3 h, om_real r, om_real y
         k[4] = kb * proj->y;
         k[5] = kb * proj->z;
     }
+#endif
     joseph(P, b, k, s);
     for (i = 0; i < 6; i++) {
         dx[i] += k[i] * y;
@@ -286,6 +299,14 @@ static void fold(om_mekf *f, om_real dx[6])
     clear(dx);
 }
 
+/* all three components finite (om_v3_isfinite); size builds: 0 x is 0 for a finite x and
+ * NaN for an infinite or NaN one, so one test on the sum */
+#if !OM_MEKF_UNROLL
+static int finite3(om_vec3 v) { return om_isfinite(OM_R(0.0) * v.x + OM_R(0.0) * v.y + OM_R(0.0) * v.z); }
+#else
+#define finite3 om_v3_isfinite
+#endif
+
 static om_real pos(om_real x) { return x > OM_R(0.0) ? x : OM_R(0.0); }
 
 /* Paa h for the attitude block of the packed P */
@@ -294,6 +315,11 @@ static om_vec3 paa_mul(const om_real P[21], om_vec3 h)
     return om_v3(P[0] * h.x + P[1] * h.y + P[2] * h.z, P[1] * h.x + P[6] * h.y + P[7] * h.z,
                  P[2] * h.x + P[7] * h.y + P[11] * h.z);
 }
+
+#if !OM_MEKF_UNROLL
+/* b^T Paa a (size builds) */
+NOINL static om_real hph(const om_real P[21], om_vec3 a, om_vec3 b) { return om_v3_dot(b, paa_mul(P, a)); }
+#endif
 
 /* rotation by q (out of line in size builds: one copy for every caller) */
 OM_SIZE_NOINLINE static om_vec3 rot(om_quat q, om_vec3 v) { return om_quat_rotate(q, v); }
@@ -326,7 +352,7 @@ static const uint8_t cfg_off[] = {
 static int cfg_ok(const om_mekf_config *c)
 {
     unsigned k;
-    if ((unsigned)c->frame > 1u || (unsigned)c->use_mag > 1u || (unsigned)c->mag_vector > 1u) {
+    if (((unsigned)c->frame | (unsigned)c->use_mag | (unsigned)c->mag_vector) > 1u) {
         return 0;
     }
     for (k = 0; k < sizeof cfg_off; k++) {
@@ -405,7 +431,7 @@ om_status om_mekf_set_field(om_mekf *f, om_real norm_ut, om_real dip_rad)
 
 om_status om_mekf_set_bias(om_mekf *f, om_vec3 bias)
 {
-    if (f == NULL || !om_v3_isfinite(bias)) {
+    if (f == NULL || !finite3(bias)) {
         return OM_E_ARG;
     }
     f->b = bias;
@@ -425,11 +451,27 @@ om_status om_mekf_set_bias(om_mekf *f, om_vec3 bias)
  * exact: the first-order I - [w x] dt is not orthogonal and inflates Paa by |w dt|^2 per
  * step in fast rotation, measurably (BROAD 9D mean 2.28 -> 2.37 deg).
  */
+#if !OM_MEKF_UNROLL
+/* size builds: exp(rv/2) = [cos(th/2); sin(th/2)/th rv], th = |rv|, by libm's sin/cos (which
+ * the filter links anyway) instead of om_quat_from_rotvec's series branch; the same
+ * quaternion to float rounding (the series there is exact to float below 0.1 rad) */
+static om_quat rv_quat(om_vec3 rv)
+{
+    om_real th = om_sqrt(om_v3_dot(rv, rv));
+    om_real s = th > OM_R(0.0) ? om_sin(OM_R(0.5) * th) / th : OM_R(0.5);
+    return om_q(om_cos(OM_R(0.5) * th), rv.x * s, rv.y * s, rv.z * s);
+}
+#endif
+
 NOINL static void propagate(om_mekf *f, om_vec3 w, om_real dt)
 {
     const om_mekf_config *c = f->cfg;
     om_real *P = f->P;
+#if !OM_MEKF_UNROLL
+    om_quat dq = rv_quat(om_v3_scale(w, dt));
+#else
     om_quat dq = om_quat_from_rotvec(om_v3_scale(w, dt));
+#endif
     om_real w2 = om_v3_dot(w, w);
     om_real sv2 = c->sigma_v_rad_s * c->sigma_v_rad_s + c->sigma_rel_sqrt_s * c->sigma_rel_sqrt_s * w2;
     om_real su2 = c->sigma_u_rad_s2 * c->sigma_u_rad_s2, dt2 = dt * dt;
@@ -599,11 +641,19 @@ NOINL static int acc_update(om_mekf *f, om_vec3 acc, om_real dt, uint32_t *fl, o
     /* 2-dof NIS with S = H Paa H^T + r I */
     big = om_v3_dot(u.u, v) < f->cos_relevel;
     if (f->cfg->nis_acc > OM_R(0.0) || big) {
-        om_vec3 p1 = paa_mul(P, h1), p2 = paa_mul(P, h2);
         om_real nis;
+#if !OM_MEKF_UNROLL
+        /* size builds: each entry of H Paa H^T by one helper (s12 as h2 . Paa h1, equal by
+         * symmetry to rounding) */
+        s11 = hph(P, h1, h1) + u.var;
+        s12 = hph(P, h1, h2);
+        s22 = hph(P, h2, h2) + u.var;
+#else
+        om_vec3 p1 = paa_mul(P, h1), p2 = paa_mul(P, h2);
         s11 = om_v3_dot(h1, p1) + u.var;
         s12 = om_v3_dot(h1, p2);
         s22 = om_v3_dot(h2, p2) + u.var;
+#endif
         nis = om_attobs_nis2(z1, z2, s11, s12, s22);
         if (big || om_attobs_nis_gate(nis, f->cfg->nis_acc) != 0u) {
             count(&f->stats.obs, 0, big ? 0u : OM_ATTOBS_NIS);
@@ -628,6 +678,18 @@ NOINL static int acc_update(om_mekf *f, om_vec3 acc, om_real dt, uint32_t *fl, o
         }
     }
     f->big_acc_s = OM_R(0.0);
+#if !OM_MEKF_UNROLL
+    {
+        /* size builds: the two rows through rows() (dx is 0 here, so the first innovation
+         * is z1 exactly, the second the same z2 - h2 . dx as below) */
+        const om_vec3 h[2] = {h1, h2};
+        const om_real z[2] = {z1, z2};
+        (void)bad;
+        if (!rows(f, 0, h, z, 2, u.var, NULL, dx)) {
+            return 0;
+        }
+    }
+#else
     if (!scalar_update(P, 0, h1, u.var, z1, NULL, dx)) {
         bad = 1;
     } else if (!scalar_update(P, 0, h2, u.var, z2 - (h2.x * dx[0] + h2.y * dx[1] + h2.z * dx[2]), NULL, dx)) {
@@ -638,6 +700,7 @@ NOINL static int acc_update(om_mekf *f, om_vec3 acc, om_real dt, uint32_t *fl, o
         clear(dx);
         return 0;
     }
+#endif
     /* half of this correction carried into the low-pass (see fold()); not a gross one
      * (convergence from a large error, RELIN_RAD2): the readings were right, q was not */
     if (dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2] <= RELIN_RAD2) {
@@ -668,11 +731,8 @@ NOINL static int mag_vector_update(om_mekf *f, const om_attobs_vec *mv, uint32_t
 {
     om_vec3 bh = rot(om_quat_conj(f->q), om_attobs_mag_ref(&f->field));
     const om_real u[3] = {mv->u.x - bh.x, mv->u.y - bh.y, mv->u.z - bh.z};
-    om_vec3 h[3];
-    int j;
-    for (j = 0; j < 3; j++) {
-        h[j] = om_v3_cross(AXIS[j], bh); /* row j of [bhat x] */
-    }
+    /* the rows of [bhat x]: e_j x bhat */
+    const om_vec3 h[3] = {{OM_R(0.0), -bh.z, bh.y}, {bh.z, OM_R(0.0), -bh.x}, {-bh.y, bh.x, OM_R(0.0)}};
     if (!rows(f, 0, h, u, 3, mv->var, NULL, dx)) {
         return 0;
     }
@@ -710,7 +770,11 @@ NOINL static int mag_update(om_mekf *f, om_vec3 mag, uint32_t *fl, om_real dx[6]
     f->mag_clean_s = f->cfg->mag_holdoff_s; /* saturate */
     /* H = d^T = (R^T (0,0,1))^T = -up^T (om_attobs_mag_heading); tilt uncertainty (the
      * horizontal part of Paa) leaks into the levelled heading */
+#if !OM_MEKF_UNROLL
+    ph = hph(P, up, up); /* d^T Paa d, d = -up */
+#else
     ph = om_v3_dot(up, paa_mul(P, up)); /* d^T Paa d, d = -up */
+#endif
     tilt = pos(OM_R(0.5) * (P[0] + P[6] + P[11]) - OM_R(0.5) * ph);
     if (om_attobs_mag_heading(&f->cfg->obs, f->q, mag, tilt, &hd) != OM_OK) {
         count(&f->stats.obs, 1, OM_ATTOBS_DEGEN);
@@ -914,7 +978,7 @@ om_status om_mekf_update(om_mekf *f, const om_imu_sample *s)
         }
         acc_valid = !(fl & OM_MEKF_ACC_REJECTED);
     }
-    if (has_m && f->big_acc_s > OM_R(0.0) && om_v3_isfinite(s->mag_ut)) {
+    if (has_m && f->big_acc_s > OM_R(0.0) && finite3(s->mag_ut)) {
         /* tilt in doubt (accelerometer inconsistent): a levelled heading would be wrong */
         fl |= OM_MEKF_MAG_DISTURB;
     } else if (has_m) {
