@@ -49,7 +49,7 @@
  *  7. Propagation (eq. 45 integrated over dt with a constant rate), split in two so that
  *     this sample's readings are compared with the attitude at this sample's time:
  *     (a, done first) prediction qp = q (x) exp(theta/2), theta = (Omega_y - b) dt, exp by
- *     its 4th-order series (|theta| <= 0.5 rad; exact sin/cos beyond, a rare branch);
+ *     its series (|theta| <= 0.5 rad; beyond, a rare branch, of theta/2^k squared k times);
  *     steps 2-6 then use qp; (b) correction q = qp (x) exp(k_P omega_mes dt / 2) to first
  *     order, applied on the left with the earth-frame error, (1, w_e dt/2) (x) qp, which is
  *     the same product (q (x) (0, v) = (0, R v) (x) q) without mapping the error into the
@@ -274,6 +274,40 @@ static inline int gyro_bad(const om_imu_sample *s)
     return (s->has & OM_HAS_GYRO) && !(gx * gx + gy * gy + gz * gz < GYRO_ABSURD_RAD_S * GYRO_ABSURD_RAD_S);
 }
 
+/* exp(theta/2) for a step of t^2 = |theta|^2 > 0.0025 rad^2 (rare): theta is halved until
+   t^2 <= 0.25, where cos(t/2) and sin(t/2)/t by their series are within t^6/46080 <= 3e-7,
+   and the half-step quaternion is squared back, (c, v)^2 = (c^2 - |v|^2, 2 c v) for a rotation
+   about a fixed axis. No sin/cos: the filter links no trigonometry from libm. Out of line: it
+   keeps the common path of step() short. */
+static OM_NOINLINE void big_step(om_real *cs, om_real *tx, om_real *ty, om_real *tz, om_real t2)
+{
+    om_real c, sn, vx = *tx, vy = *ty, vz = *tz, v2;
+    int k = 0;
+    while (t2 > OM_R(0.25) && k < 40) { /* a finite step halves below 0.5 rad in < 40 steps */
+        t2 *= OM_R(0.25);
+        vx *= OM_R(0.5);
+        vy *= OM_R(0.5);
+        vz *= OM_R(0.5);
+        k++;
+    }
+    c = OM_R(1.0) - t2 * (OM_R(0.125) - t2 * (OM_R(1.0) / OM_R(384.0)));
+    sn = OM_R(0.5) - t2 * (OM_R(1.0) / OM_R(48.0) - t2 * (OM_R(1.0) / OM_R(3840.0)));
+    vx *= sn;
+    vy *= sn;
+    vz *= sn;
+    while (k-- > 0) {
+        v2 = vx * vx + vy * vy + vz * vz;
+        vx *= OM_R(2.0) * c;
+        vy *= OM_R(2.0) * c;
+        vz *= OM_R(2.0) * c;
+        c = c * c - v2;
+    }
+    *cs = c;
+    *tx = vx;
+    *ty = vy;
+    *tz = vz;
+}
+
 /* the update of an initialised, running filter. restrict: the sample never aliases the
    state, so the compiler may keep both in registers across the stores to the state (C would
    otherwise reload every sample field after them). Not inlined into om_cgo_update(), whose
@@ -346,19 +380,8 @@ static OM_NOINLINE om_status step(om_cgo *restrict f, const om_imu_sample *restr
             tx *= sn;
             ty *= sn;
             tz *= sn;
-        } else if (t2 <= OM_R(0.25)) {
-            /* cos(t/2) and sin(t/2)/t by their series: error < t^6/46080 <= 3e-7 */
-            cs = OM_R(1.0) - t2 * (OM_R(0.125) - t2 * (OM_R(1.0) / OM_R(384.0)));
-            sn = OM_R(0.5) - t2 * (OM_R(1.0) / OM_R(48.0) - t2 * (OM_R(1.0) / OM_R(3840.0)));
-            tx *= sn;
-            ty *= sn;
-            tz *= sn;
         } else {
-            om_quat d = om_quat_from_rotvec(om_v3(tx, ty, tz));
-            cs = d.w;
-            tx = d.x;
-            ty = d.y;
-            tz = d.z;
+            big_step(&cs, &tx, &ty, &tz, t2);
         }
         /* q (x) (cs, t): unit to ~3e-7, renormalised with the correction below */
         /* sums paired (a tree, not a chain): the update is latency-bound on the q -> q

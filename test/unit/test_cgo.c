@@ -426,6 +426,41 @@ static void test_cgo_reset_forgets_state_keeps_config(void)
     OM_CHECK_LE(deg(om_cgo_get_quat(&f), qt), 0.01);
 }
 
+/* Gyro-only steps beyond the common series (|theta| > 0.05 rad per step): the step rotation
+ * comes from theta/2^k by its series, squared k times. Without readings nothing corrects the
+ * attitude, so after n steps about a fixed axis it must be exp(n theta / 2) up to rounding:
+ * float ~1e-7 rad per operation, the k squarings double it k times (k <= 5 here: 3e-6 rad per
+ * step), over 10 steps < 5e-5 rad. A 4th-order series without the halving is 0.7 rad off at
+ * 13.5 rad per step; one squaring missing, a factor 2 in the angle. */
+static void test_cgo_large_gyro_steps_are_exact_rotations(void)
+{
+    const double w[3] = {0.48, -0.6, 0.64}; /* unit axis */
+    const double rate[3] = {20.0, 20.0, 30.0}, dts[3] = {0.004, 0.1, 0.45}; /* 0.08, 2, 13.5 rad */
+    int c;
+    for (c = 0; c < 3; c++) {
+        om_cgo f;
+        om_imu_sample x;
+        om_quat truth;
+        double th = rate[c] * dts[c] * 10.0;
+        int k;
+        OM_CHECK(om_cgo_init(&f, &g_cfg) == OM_OK);
+        OM_CHECK(om_cgo_set_quat(&f, om_quat_identity()) == OM_OK);
+        x.has = OM_HAS_GYRO;
+        x.gyro_rad_s = om_v3((om_real)(rate[c] * w[0]), (om_real)(rate[c] * w[1]), (om_real)(rate[c] * w[2]));
+        x.acc_m_s2 = x.mag_ut = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
+        for (k = 0; k <= 10; k++) {
+            x.t_us = 1000u + (uint32_t)(k * (int)(dts[c] * 1e6 + 0.5)); /* the first sample starts the clock */
+            OM_CHECK(om_cgo_update(&f, &x) == OM_OK);
+        }
+        truth = om_q((om_real)cos(th / 2.0), (om_real)(sin(th / 2.0) * w[0]), (om_real)(sin(th / 2.0) * w[1]),
+                     (om_real)(sin(th / 2.0) * w[2]));
+        printf("  %.2f rad per step: %.3g rad from the exact rotation\n", rate[c] * dts[c],
+               (double)om_quat_angle(om_cgo_get_quat(&f), truth));
+        OM_CHECK_LE(om_quat_angle(om_cgo_get_quat(&f), truth), OM_R(5e-5));
+        OM_CHECK(quat_ok(om_cgo_get_quat(&f)));
+    }
+}
+
 int main(void)
 {
     OM_RUN(test_cgo_init_validates_config);
@@ -440,5 +475,6 @@ int main(void)
     OM_RUN(test_cgo_multirate_input_tracks);
     OM_RUN(test_cgo_enu_frame_matches_ned);
     OM_RUN(test_cgo_reset_forgets_state_keeps_config);
+    OM_RUN(test_cgo_large_gyro_steps_are_exact_rotations);
     OM_TEST_END("test_cgo");
 }
