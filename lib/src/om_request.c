@@ -24,6 +24,45 @@
 
 /* ---- QUEST core ---------------------------------------------------------------------- */
 
+/* Size: a -Os build (OM_SMALL) takes the rolled-up forms of a few blocks below (same
+ * equations, float-rounding-level differences); -O2 keeps the written-out ones. */
+#if defined(__OPTIMIZE_SIZE__)
+#define OM_SMALL 1
+#else
+#define OM_SMALL 0
+#endif
+/* OM_SIZE_NOINLINE, and at -O2 always inlined (GCC would keep a copy the size of mat_vec
+ * out of line, with call overhead on the hot path) */
+#if !OM_SMALL && (defined(__GNUC__) || defined(__clang__))
+#define HOT_INLINE inline __attribute__((always_inline))
+#else
+#define HOT_INLINE OM_SIZE_NOINLINE
+#endif
+
+/* y = M v for the 3x3 matrix at m with row stride si and column stride sj (si = 3, sj = 1:
+ * M v of a row-major matrix; si = 1, sj = 3: M^T v). One copy at -Os, inlined at -O2. */
+static HOT_INLINE om_vec3 mat_vec(const om_real *m, int si, int sj, om_vec3 v)
+{
+    return om_v3(m[0] * v.x + m[sj] * v.y + m[2 * sj] * v.z,
+                 m[si] * v.x + m[si + sj] * v.y + m[si + 2 * sj] * v.z,
+                 m[2 * si] * v.x + m[2 * si + sj] * v.y + m[2 * si + 2 * sj] * v.z);
+}
+
+/* q / |q| for a q known to be finite and far from zero (callers check or construct it so) */
+static HOT_INLINE om_quat unit_q(om_quat q)
+{
+    om_real n = OM_R(1.0) / om_sqrt(om_quat_dot(q, q));
+    return om_q(q.w * n, q.x * n, q.y * n, q.z * n);
+}
+
+/* |v| when |v|^2 is finite and above min2, else 0 (a NaN/Inf component, or overflow, makes
+ * the square non-finite) */
+static HOT_INLINE om_real norm_above(om_vec3 v, om_real min2)
+{
+    om_real n2 = om_v3_dot(v, v);
+    return om_isfinite(n2) && n2 > min2 ? om_sqrt(n2) : OM_R(0.0);
+}
+
 /* Terms of B in the earth frame turned 180 deg about axis `axis` (-1: not turned): with
  * r' = T r, T = diag(+-1) keeping that axis, B' = B T negates the columns j != axis, and the
  * solution there is q' = t (x) q, t = (0, e_axis) (Shuster's sequential rotations). */
@@ -49,9 +88,7 @@ static void terms_from_b(const om_mat3 *bm, int axis, om_request_terms *t)
                (s[0][0] * s[1][1] - s[0][1] * s[0][1]);
     t->delta = s[0][0] * (s[1][1] * s[2][2] - s[1][2] * s[2][1]) - s[0][1] * (s[1][0] * s[2][2] - s[1][2] * s[2][0]) +
                s[0][2] * (s[1][0] * s[2][1] - s[1][1] * s[2][0]);
-    t->sz = om_v3(s[0][0] * t->z.x + s[0][1] * t->z.y + s[0][2] * t->z.z,
-                  s[1][0] * t->z.x + s[1][1] * t->z.y + s[1][2] * t->z.z,
-                  s[2][0] * t->z.x + s[2][1] * t->z.y + s[2][2] * t->z.z);
+    t->sz = mat_vec(&s[0][0], 3, 1, t->z);
 }
 
 /* Newton-Raphson on lambda^4 - (a+b) lambda^2 - c lambda + (ab + c sigma - d) = 0 from lam0.
@@ -95,10 +132,7 @@ static om_quat quest_vector(const om_request_terms *t, om_real lam)
     om_real alpha = lam * lam - t->sigma * t->sigma + t->kappa;
     om_real beta = lam - t->sigma;
     om_real gamma = (lam + t->sigma) * alpha - t->delta;
-    const om_real(*s)[3] = t->s;
-    om_vec3 ssz = om_v3(s[0][0] * t->sz.x + s[0][1] * t->sz.y + s[0][2] * t->sz.z,
-                        s[1][0] * t->sz.x + s[1][1] * t->sz.y + s[1][2] * t->sz.z,
-                        s[2][0] * t->sz.x + s[2][1] * t->sz.y + s[2][2] * t->sz.z);
+    om_vec3 ssz = mat_vec(&t->s[0][0], 3, 1, t->sz);
     om_vec3 x = om_v3_add(om_v3_add(om_v3_scale(t->z, alpha), om_v3_scale(t->sz, beta)), ssz);
     return om_q(gamma, x.x, x.y, x.z);
 }
@@ -182,6 +216,77 @@ static OM_NOINLINE om_real top_lambda(const om_request_terms *t)
     return tr;
 }
 
+#if OM_SMALL
+/* Size build: the same steps as below with the candidate vector as an array c (w, x, y, z)
+ * of the turned frame: then unturn, normalisation and the sign are one loop, since
+ * t^-1 (x) c is a signed permutation, component k = +-c[k ^ (a + 1)] (see unturn). */
+static om_real frame_vector(const om_mat3 *b, int axis, om_real lam, om_request_terms *t, om_real c[4])
+{
+    om_quat v;
+    if (b != NULL) {
+        terms_from_b(b, axis, t);
+    }
+    v = quest_vector(t, lam);
+    c[0] = v.w;
+    c[1] = v.x;
+    c[2] = v.y;
+    c[3] = v.z;
+    return om_quat_dot(v, v);
+}
+
+static int quest_solve_b(const om_mat3 *b, om_real lam0, int max_iter, om_quat *q_io, om_real *lam_out, int *axis,
+                         om_request_terms *t)
+{
+    /* negative components of t^-1 (x) c per turn a + 1 (bit k: component k) */
+    static const uint8_t unturn_neg[4] = {0x0u, 0xau, 0x6u, 0xcu};
+    om_real lam, n2, c[4], u[4], k;
+    int a = *axis, fallback = 0, i;
+    const om_real degen2 = OM_REAL_IS_DOUBLE ? OM_R(1e-24) : OM_R(1e-8);
+
+    terms_from_b(b, a, t);
+    if (quest_newton(t, lam0, max_iter, &lam) != 0) {
+        lam = top_lambda(t);
+        if (!om_isfinite(lam)) {
+            return -1;
+        }
+        fallback = 1;
+    }
+    n2 = frame_vector(NULL, a, lam, t, c);
+    for (i = -1; i < 3 && !(n2 >= degen2); i++) {
+        if (i != *axis) {
+            a = i;
+            n2 = frame_vector(b, a, lam, t, c);
+        }
+    }
+    if (c[0] * c[0] < OM_R(0.1) * n2) {
+        int best = 0;
+        for (i = 1; i < 4; i++) {
+            if (c[i ^ (a + 1)] * c[i ^ (a + 1)] > c[best ^ (a + 1)] * c[best ^ (a + 1)]) {
+                best = i;
+            }
+        }
+        if (best - 1 != a) {
+            a = best - 1;
+            n2 = frame_vector(b, a, lam, t, c);
+        }
+    }
+    if (!(n2 >= degen2) || !om_isfinite(n2)) {
+        return -1;
+    }
+    fallback |= a != *axis ? 2 : 0;
+    *axis = a;
+    k = OM_R(1.0) / om_sqrt(n2);
+    for (i = 0; i < 4; i++) {
+        u[i] = ((unturn_neg[a + 1] >> i) & 1u) != 0u ? -c[i ^ (a + 1)] : c[i ^ (a + 1)];
+    }
+    if (u[0] * q_io->w + u[1] * q_io->x + u[2] * q_io->y + u[3] * q_io->z < OM_R(0.0)) {
+        k = -k;
+    }
+    *q_io = om_q(u[0] * k, u[1] * k, u[2] * k, u[3] * k);
+    *lam_out = lam;
+    return fallback;
+}
+#else
 /* Shuster's vector for lambda in the frame turned about `axis` (b == NULL: *t holds that
  * frame's terms already), and its squared norm */
 static om_quat frame_vector(const om_mat3 *b, int axis, om_real lam, om_request_terms *t, om_real *n2)
@@ -267,11 +372,13 @@ static int quest_solve_b(const om_mat3 *b, om_real lam0, int max_iter, om_quat *
     }
     fallback |= a != *axis ? 2 : 0;
     *axis = a;
-    v = om_quat_normalize(unturn(v, a));
+    v = unit_q(unturn(v, a)); /* n2 >= degen2, finite */
     *q_io = om_quat_dot(v, *q_io) < OM_R(0.0) ? om_q(-v.w, -v.x, -v.y, -v.z) : v;
     *lam_out = lam;
     return fallback;
 }
+
+#endif
 
 om_status om_quest_solve(const om_vec3 *b, const om_vec3 *r, const om_real *w, int n, om_quat *q, om_real *lambda_out)
 {
@@ -293,7 +400,7 @@ om_status om_quest_solve(const om_vec3 *b, const om_vec3 *r, const om_real *w, i
     for (i = 0; i < n; i++) {
         /* a_i b_i r_i^T of the unit vectors: one scale w_i / (wsum |b_i| |r_i|); a NaN/Inf
          * component, overflow or a zero vector makes the norm product non-finite or 0 */
-        om_real p = om_v3_norm(b[i]) * om_v3_norm(r[i]);
+        om_real p = norm_above(b[i], OM_R(0.0)) * norm_above(r[i], OM_R(0.0));
         om_vec3 bu;
         om_real ra[3];
         if (!(p > OM_R(0.0)) || !om_isfinite(p)) {
@@ -362,12 +469,6 @@ static om_vec3 level(om_vec3 x, om_vec3 d, om_real *xd)
 static om_vec3 row(const om_mat3 *m, int i)
 {
     return om_v3(m->m[i][0], m->m[i][1], m->m[i][2]);
-}
-
-/* m^T v */
-static om_vec3 mat_tvec(const om_mat3 *m, om_vec3 v)
-{
-    return axpy(axpy(om_v3_scale(row(m, 0), v.x), v.y, row(m, 1)), v.z, row(m, 2));
 }
 
 /* Ranges of the om_real members, one byte each: the member's offset and a code: bit 0 the
@@ -452,7 +553,7 @@ om_status om_request_set_quat(om_request *f, om_quat q)
     if (f == NULL || !(n2 > OM_R(0.25)) || !om_isfinite(n2)) {
         return OM_E_ARG;
     }
-    q = om_quat_to_ned(om_quat_normalize(q), f->cfg.frame);
+    q = om_quat_to_ned(unit_q(q), f->cfg.frame);
     r = mat_of_unit(q);
     seed_b(f, &r);
     f->q = q;
@@ -471,12 +572,12 @@ static void count(uint32_t *c)
 static OM_NOINLINE void rotate_scale_b(om_mat3 *b, om_quat dq, om_real k)
 {
     om_mat3 rd = mat_of_unit(dq); /* |dq| = 1 to rounding by construction */
-    int i, j;
+    int j;
     for (j = 0; j < 3; j++) {
-        om_real x = b->m[0][j], y = b->m[1][j], z = b->m[2][j];
-        for (i = 0; i < 3; i++) {
-            b->m[i][j] = k * (rd.m[0][i] * x + rd.m[1][i] * y + rd.m[2][i] * z);
-        }
+        om_vec3 c = mat_vec(&rd.m[0][0], 1, 3, om_v3(b->m[0][j], b->m[1][j], b->m[2][j]));
+        b->m[0][j] = k * c.x;
+        b->m[1][j] = k * c.y;
+        b->m[2][j] = k * c.z;
     }
 }
 
@@ -565,11 +666,10 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
 
     /* ---- readings: norms once (any NaN/Inf component, or overflow, makes the square non-finite) */
     if ((s->has & OM_HAS_ACC) != 0u) {
-        om_real an2 = om_v3_dot(s->acc_m_s2, s->acc_m_s2);
-        if (!om_isfinite(an2) || !(an2 > OM_R(1e-6))) {
+        an = norm_above(s->acc_m_s2, OM_R(1e-6));
+        if (an == OM_R(0.0)) {
             drop(&flags, OM_REQUEST_REJECT_ACC, &f->stats.acc_rejected);
         } else {
-            an = om_sqrt(an2);
             acc_valid = 1;
             /* with the earth-frame low-pass the gate applies to the low-passed vector below */
             if (c->acc_lp_tau_s <= OM_R(0.0) && om_fabs(an - OM_GRAVITY_M_S2) > c->acc_gate_m_s2) {
@@ -580,11 +680,10 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
         }
     }
     if (c->use_mag && (s->has & OM_HAS_MAG) != 0u) {
-        om_real mn2 = om_v3_dot(s->mag_ut, s->mag_ut);
-        if (!om_isfinite(mn2) || !(mn2 > OM_R(1e-12))) {
+        mn = norm_above(s->mag_ut, OM_R(1e-12));
+        if (mn == OM_R(0.0)) {
             drop(&flags, OM_REQUEST_REJECT_MAG, &f->stats.mag_rejected);
         } else {
-            mn = om_sqrt(mn2);
             mag_ok = 1;
         }
     }
@@ -630,7 +729,7 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
         }
     }
     dq = om_quat_from_rotvec(om_v3_scale(w, dt));
-    f->q = om_quat_normalize(om_quat_mul(f->q, dq));
+    f->q = unit_q(om_quat_mul(f->q, dq)); /* both unit: |q dq| = 1 to rounding */
     /* the propagated attitude as a matrix: its rows are the earth axes in the sensor frame */
     rq = mat_of_unit(f->q);
     down_est = row(&rq, 2);
@@ -644,8 +743,8 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
         t = an;
         if (c->acc_lp_tau_s > OM_R(0.0) && !init) {
             f->acc_e = axpy(f->acc_e, f->k_lp,
-                           om_v3_sub(om_v3(om_v3_dot(row(&rq, 0), v), om_v3_dot(row(&rq, 1), v), om_v3_dot(row(&rq, 2), v)), f->acc_e));
-            ne = om_v3_norm(f->acc_e);
+                           om_v3_sub(mat_vec(&rq.m[0][0], 3, 1, v), f->acc_e));
+            ne = norm_above(f->acc_e, OM_R(0.0));
             if (acc_ok && om_fabs(ne - OM_GRAVITY_M_S2) > c->acc_gate_m_s2) {
                 /* sustained acceleration survives the low-pass: do not take it for gravity */
                 acc_ok = 0;
@@ -653,7 +752,7 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
             }
             if (ne > OM_R(1e-3)) {
                 /* down in the sensor frame = R^T (-acc_e) / |acc_e| (R orthonormal) */
-                v = mat_tvec(&rq, f->acc_e);
+                v = mat_vec(&rq.m[0][0], 1, 3, f->acc_e);
                 t = ne;
             }
         }
