@@ -1,6 +1,7 @@
 /**
  * @file om_request.h
- * @brief REQUEST: recursive QUEST (Bar-Itzhack 1996), and one-shot QUEST (Shuster 1981).
+ * @brief REQUEST: recursive QUEST (Bar-Itzhack 1996); the QUEST solver itself (and one-shot
+ *        QUEST, om_quest_solve) is om_quest.h.
  *
  * Wahba's problem for the vector pairs b_i (sensor) ~ R r_i (earth): maximise
  * g(q) = q^T K q with Davenport's K (paper eqs. 13-15). REQUEST keeps K (through its
@@ -19,6 +20,7 @@
 #ifndef OM_REQUEST_H
 #define OM_REQUEST_H
 
+#include "om_quest.h"
 #include "om_types.h"
 
 #ifdef __cplusplus
@@ -87,14 +89,6 @@ typedef struct om_request_stats {
     uint32_t rotations;         /**< Shuster sequential rotation: changes of the turned frame */
 } om_request_stats;
 
-/** QUEST solver scratch (private): Shuster's characteristic-polynomial terms of one profile
- *  matrix. In the state, not on the stack, to bound the stack of an update. */
-typedef struct om_request_terms {
-    om_real s[3][3];      /* S = B + B^T */
-    om_vec3 z, sz;        /* z (paper eq. 15), S z */
-    om_real sigma, kappa, delta; /* tr B, tr adj S, det S */
-} om_request_terms;
-
 /** REQUEST state: caller-owned, members private. */
 typedef struct om_request {
     om_request_config cfg; /* first: om_request_reset clears everything after it */
@@ -118,7 +112,7 @@ typedef struct om_request {
     int axis;             /* earth-frame 180 deg turn QUEST solves in (-1: none) */
     uint32_t flags;
     om_request_stats stats;
-    om_request_terms terms; /* solver scratch */
+    om_quest_terms terms; /* solver scratch */
 } om_request;
 
 /** Validate cfg and initialise. OM_E_ARG for NULL or out-of-range values. */
@@ -138,20 +132,8 @@ om_vec3 om_request_get_bias(const om_request *f);
 uint32_t om_request_get_flags(const om_request *f);
 const om_request_stats *om_request_get_stats(const om_request *f);
 
-/**
- * One-shot QUEST: the attitude R (sensor-to-earth) best mapping b_i onto r_i in Wahba's
- * weighted least-squares sense. Vectors need not be unit (they are normalised); weights > 0.
- * @param n number of pairs (1..16)
- * @return OM_OK; OM_E_DEGENERATE for fewer than two independent directions (a single pair,
- *         parallel vectors), or a zero/non-finite vector; OM_E_ARG.
- * @param lambda_out optional: the largest eigenvalue of K (normalised weights: <= 1)
- */
-om_status om_quest_solve(const om_vec3 *b, const om_vec3 *r, const om_real *w, int n, om_quat *q,
-                         om_real *lambda_out) OM_WARN_UNUSED;
-
-/** Davenport's K (paper eq. 14) of a profile matrix B, in scalar-first order: g(q) = q^T K q
- *  for q = (w, x, y, z) Hamilton sensor-to-earth. Exposed for tests and the reference. */
-void om_request_k_from_b(const om_mat3 *b, om_real k[4][4]);
+/** Davenport's K of a profile matrix: om_quest_k_from_b (kept under this name for callers). */
+static inline void om_request_k_from_b(const om_mat3 *b, om_real k[4][4]) { om_quest_k_from_b(b, k); }
 
 #ifdef __cplusplus
 }
