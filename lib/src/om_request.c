@@ -252,7 +252,12 @@ static void period_coefficients(om_request *f, uint32_t dus, om_real dt)
 /* Solve K(B) (QUEST) and take the result as the estimate. Newton starts at the tracked
  * upper bound of the largest eigenvalue (see lam_ub in om_request_update), from where it
  * descends monotonically onto the largest root, in 1-2 iterations. */
-static OM_NOINLINE int solve(om_request *f, uint32_t *flags)
+#if defined(__OPTIMIZE_SIZE__)
+#define SOLVE_NOINLINE /* -Os: inlined into its one caller, 26 bytes fewer */
+#else
+#define SOLVE_NOINLINE OM_NOINLINE
+#endif
+static SOLVE_NOINLINE int solve(om_request *f, uint32_t *flags)
 {
     int rc = om_quest_solve_b(&f->b, f->lam_ub, f->cfg.newton_max_iter, &f->q, &f->lam_ub, &f->axis, &f->terms);
     if (rc < 0) {
@@ -270,6 +275,21 @@ static OM_NOINLINE int solve(om_request *f, uint32_t *flags)
     f->since = OM_R(0.0);
     return 0;
 }
+
+/* the gyro step dq = exp(rv / 2): om_quat_from_rotvec at -O2 (series below 0.1 rad, no sin/cos
+ * on the hot path). -Os: sin/cos at every angle (libm, outside the library's flash), the
+ * same function to float rounding (the series' omitted terms are < 3e-11), 110 bytes fewer,
+ * slower by a sinf and a cosf per sample. rv is finite (|gyro|^2 finite, dt <= max_dt_s). */
+#if defined(__OPTIMIZE_SIZE__)
+static om_quat rotvec_q(om_vec3 rv)
+{
+    om_real th = om_sqrt(om_v3_dot(rv, rv));
+    om_real sk = th > OM_R(0.0) ? om_sin(OM_R(0.5) * th) / th : OM_R(0.5);
+    return om_q(om_cos(OM_R(0.5) * th), rv.x * sk, rv.y * sk, rv.z * sk);
+}
+#else
+#define rotvec_q om_quat_from_rotvec
+#endif
 
 /* a reading not used: flag it and count it */
 static void drop(uint32_t *flags, uint32_t flag, uint32_t *counter)
@@ -382,7 +402,7 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
             }
         }
     }
-    dq = om_quat_from_rotvec(om_v3_scale(w, dt));
+    dq = rotvec_q(om_v3_scale(w, dt));
     f->q = unit_q(om_quat_mul(f->q, dq)); /* both unit: |q dq| = 1 to rounding */
     /* the propagated attitude as a matrix: its rows are the earth axes in the sensor frame */
     rq = mat_of_unit(f->q);

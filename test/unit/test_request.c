@@ -278,6 +278,45 @@ static void test_request_rejects_nan_and_bad_dt(void)
     OM_CHECK_LE(ang(om_request_get_quat(&f), truth), 0.01);
 }
 
+/* One gyro-only step from the identity, no solve in between (solve_fraction 1; the step adds
+ * kb dm < 0.4 of the memory): the estimate is exactly the gyro step, which must be
+ * om_quat_from_rotvec(w dt) at every angle, through the series range (< 0.1 rad) and beyond
+ * (the -Os build computes the step with sin/cos everywhere). Float: each component is within a
+ * few ulp (sin/cos 1 ulp, the series' omitted terms < 3e-11, one product and normalisation),
+ * i.e. an angle of a few times 6e-8; 1e-6 rad leaves a factor ~4 above that. A huge finite
+ * rate must leave a finite unit quaternion. */
+static void test_request_gyro_step_equals_exact_rotation(void)
+{
+    const om_real rates[] = {OM_R(0.0), OM_R(1e-30), OM_R(0.004), OM_R(0.35), OM_R(2.0), OM_R(10.0), OM_R(1e18)};
+    const om_real tol = OM_REAL_IS_DOUBLE ? OM_R(1e-12) : OM_R(1e-6);
+    unsigned k;
+    for (k = 0; k < OM_COUNTOF(rates); k++) {
+        om_request f;
+        om_request_config c = OM_REQUEST_CONFIG_DEFAULT;
+        om_imu_sample s;
+        om_vec3 w = om_v3(OM_R(0.6) * rates[k], OM_R(-0.48) * rates[k], OM_R(0.64) * rates[k]); /* |w| = rate */
+        om_quat q, want;
+        c.solve_fraction = OM_R(1.0);
+        OM_CHECK(om_request_init(&f, &c) == OM_OK);
+        OM_CHECK(om_request_set_quat(&f, om_quat_identity()) == OM_OK);
+        s.has = OM_HAS_GYRO;
+        s.gyro_rad_s = w;
+        s.acc_m_s2 = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
+        s.mag_ut = s.acc_m_s2;
+        s.t_us = 1000u;
+        OM_CHECK(om_request_update(&f, &s) == OM_OK); /* first sample: timing starts, dt = 0 */
+        s.t_us += 240000u;                            /* dt = 0.24 s (max_dt_s 0.25) */
+        OM_CHECK(om_request_update(&f, &s) == OM_OK);
+        q = om_request_get_quat(&f);
+        OM_CHECK(om_quat_isfinite(q));
+        OM_CHECK_NEAR(om_quat_dot(q, q), 1.0, 1e-5);
+        if (rates[k] < OM_R(100.0)) {
+            want = om_quat_from_rotvec(om_v3_scale(w, OM_R(0.24)));
+            OM_CHECK_LE(ang(q, want), tol);
+        }
+    }
+}
+
 static void test_request_config_validation(void)
 {
     om_request f;
@@ -302,6 +341,7 @@ int main(void)
     OM_RUN(test_request_tracks_rotation_through_180deg);
     OM_RUN(test_request_squaring_fallback_matches_newton);
     OM_RUN(test_request_rejects_nan_and_bad_dt);
+    OM_RUN(test_request_gyro_step_equals_exact_rotation);
     OM_RUN(test_request_config_validation);
     OM_TEST_END("test_request");
 }
