@@ -131,80 +131,81 @@ static om_quat quest_vector(const om_quest_terms *t, om_real lam)
     return om_q(gamma, x.x, x.y, x.z);
 }
 
-/* Packed storage of a symmetric 4x4 matrix: element (i, j) at sym4[i][j] (10 values) */
-static const uint8_t sym4[4][4] = {{0, 1, 2, 3}, {1, 4, 5, 6}, {2, 5, 7, 8}, {3, 6, 8, 9}};
-
-/* Davenport's K (paper eq. 14) of the terms, in the paper's vector-first order, packed:
- * K = [[S - sigma I, z], [z^T, sigma]] */
-static void k_of_terms(const om_quest_terms *t, om_real k[10])
+/* Davenport's K (paper eq. 14) of the terms, in the paper's vector-first order:
+ * K = [[S - sigma I, z], [z^T, sigma]] (exactly symmetric, as S is) */
+static void k_full(const om_quest_terms *t, om_real k[4][4])
 {
     int i, j;
     for (i = 0; i < 3; i++) {
-        for (j = i; j < 3; j++) {
-            k[sym4[i][j]] = t->s[i][j] - (i == j ? t->sigma : OM_R(0.0));
+        for (j = 0; j < 3; j++) {
+            k[i][j] = t->s[i][j] - (i == j ? t->sigma : OM_R(0.0));
         }
     }
-    k[3] = t->z.x;
-    k[6] = t->z.y;
-    k[8] = t->z.z;
-    k[9] = t->sigma;
+    k[0][3] = k[3][0] = t->z.x;
+    k[1][3] = k[3][1] = t->z.y;
+    k[2][3] = k[3][2] = t->z.z;
+    k[3][3] = t->sigma;
 }
 
 void om_quest_k_from_b(const om_mat3 *b, om_real k[4][4])
 {
     om_quest_terms t;
-    om_real kp[10];
+    om_real kv[4][4];
     int i, j;
     terms_from_b(b, -1, &t);
-    k_of_terms(&t, kp);
+    k_full(&t, kv);
     /* scalar-first: index 0 is the paper's 3 */
     for (i = 0; i < 4; i++) {
         for (j = 0; j < 4; j++) {
-            k[i][j] = kp[sym4[(i + 3) & 3][(j + 3) & 3]];
+            k[i][j] = kv[(i + 3) & 3][(j + 3) & 3];
         }
     }
 }
+
 
 /* The robust fallback when Newton does not converge (a near-multiple top root): K's
  * eigenvalues lie in [-1, 1] (normalised weights), so M = K + I is positive semi-definite
  * with K's eigenvectors; repeated squaring M <- M^2 / tr(M^2) is the power method with 2^10
  * steps (eigenvalue ratio r -> r^1024), after which M is the projector onto the top
  * eigenvector(s), trace 1, and tr(K M) is K's largest eigenvalue (NaN or 0 when M vanishes
- * or is not finite). K of any turned frame will do (similar matrices). Symmetric matrices
- * packed (sym4): 80 bytes of stack. */
+ * or is not finite). K of any turned frame will do (similar matrices). Full 4x4 storage
+ * (plain loops, 128 bytes of stack); the products stay exactly symmetric (the same terms in
+ * the same order for (i, j) and (j, i)). */
 static OM_NOINLINE om_real top_lambda(const om_quest_terms *t)
 {
-    om_real m[10], p[10];
+    om_real m[4][4], p[4][4];
     om_real tr = OM_R(0.0);
     int i, j, l, it;
-    k_of_terms(t, m);
+    k_full(t, m);
     for (i = 0; i < 4; i++) {
-        m[sym4[i][i]] += OM_R(1.0);
+        m[i][i] += OM_R(1.0);
     }
     for (it = 0; it < 10; it++) {
         tr = OM_R(0.0);
         for (i = 0; i < 4; i++) {
-            for (j = i; j < 4; j++) {
+            for (j = 0; j < 4; j++) {
                 om_real acc = OM_R(0.0);
                 for (l = 0; l < 4; l++) {
-                    acc += m[sym4[i][l]] * m[sym4[l][j]];
+                    acc += m[i][l] * m[l][j];
                 }
-                p[sym4[i][j]] = acc;
+                p[i][j] = acc;
             }
-            tr += p[sym4[i][i]];
+            tr += p[i][i];
         }
         if (!(tr > OM_R(0.0)) || !om_isfinite(tr)) {
             return tr - tr;
         }
-        for (i = 0; i < 10; i++) {
-            m[i] = p[i] / tr;
+        for (i = 0; i < 4; i++) {
+            for (j = 0; j < 4; j++) {
+                m[i][j] = p[i][j] / tr;
+            }
         }
     }
-    k_of_terms(t, p);
+    k_full(t, p);
     tr = OM_R(0.0);
     for (i = 0; i < 4; i++) {
         for (j = 0; j < 4; j++) {
-            tr += p[sym4[i][j]] * m[sym4[i][j]];
+            tr += p[i][j] * m[i][j];
         }
     }
     return tr;
