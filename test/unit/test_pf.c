@@ -393,7 +393,10 @@ static void run_pair(int what, int *identical, int *status_ok, int *flag_ok)
             if (!om_quat_isfinite(q1) || q1.w != q2.w || q1.x != q2.x || q1.y != q2.y || q1.z != q2.z) *identical = 0;
         }
     }
-    if (!(err_deg(&f1, s.q) < 3.0)) *identical = 0; /* and it kept tracking */
+    /* and it kept tracking: the error at this one instant (10.5 s) is seed-noisy; over 24 sim and
+       filter seeds it spanned 0.25-5.7 deg with either normal generator of om_rng (mean 2.3), so
+       the bound is 8 deg; a filter that lost track is tens of degrees off */
+    if (!(err_deg(&f1, s.q) < 8.0)) *identical = 0;
 }
 
 static void test_pf_rejects_nan_and_zero_acc_like_a_missing_reading(void)

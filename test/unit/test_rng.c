@@ -105,7 +105,7 @@ static void test_rng_normal_moments_and_histogram(void)
     OM_CHECK_NEAR(s2 / (double)n, 1.0, 5.0 * 1.42e-3);
     OM_CHECK_NEAR(s3 / (double)n, 0.0, 5.0 * 3.9e-3);
     OM_CHECK_NEAR(s4 / (double)n, 3.0, 5.0 * 9.8e-3);
-    /* the ziggurat's tail branch: P(|x| > r) = 2 (1 - Phi(3.4426)) = 5.76e-4, i.e. 576 +- 24 */
+    /* the ziggurat's tail branch (speed build): P(|x| > r) = 2 (1 - Phi(3.4426)) = 5.76e-4, i.e. 576 +- 24 */
     OM_CHECK_NEAR((double)tail, 576.0, 5.0 * 24.0);
     for (i = 0; i < 34; i++) {
         double lo = i == 0 ? -1e9 : -4.0 + 0.25 * (double)(i - 1);
@@ -133,6 +133,52 @@ static void test_rng_normal_pairs_uncorrelated(void)
     OM_CHECK_NEAR(sxy / (double)n, 0.0, 5.0 * 2.24e-3);
 }
 
+/* The library built for size draws normals by the polar method, the speed build by the
+   ziggurat (om_rng.c); the test is built with the same optimisation flags, so __OPTIMIZE_SIZE__
+   tells which one to pin. Polar: each deviate is exactly u sqrt(-2 ln s / s) of the first pair
+   (u, v) of 24-bit symmetric uniforms in the unit disc, replayed here on a copy of the state.
+   Ziggurat: a deviate inside its layer's rectangle (97.2 %) consumes one 32-bit draw. */
+static om_real sym24(om_rng *r)
+{
+    return ((om_real)(int32_t)(om_rng_u32(r) >> 8) - OM_R(8388607.5)) * OM_R(1.1920928955078125e-07);
+}
+
+static void test_rng_normal_is_the_documented_method(void)
+{
+    om_rng r, c;
+    int i, n_one = 0, bad = 0;
+    om_rng_seed(&r, 7);
+    for (i = 0; i < 2000; i++) {
+        om_real x;
+        c = r;
+        x = om_rng_normal(&r);
+#if defined(__OPTIMIZE_SIZE__)
+        {
+            om_real u, v, s;
+            do {
+                u = sym24(&c);
+                v = sym24(&c);
+                s = u * u + v * v;
+            } while (!(s < OM_R(1.0)));
+            bad += !(x == u * om_sqrt(OM_R(-2.0) * om_log(s) / s)) || memcmp(&c, &r, sizeof(r)) != 0;
+        }
+#else
+        (void)sym24;
+        (void)x;
+        (void)om_rng_u32(&c);
+        n_one += memcmp(&c, &r, sizeof(r)) == 0;
+#endif
+    }
+    OM_CHECK(bad == 0);
+#if defined(__OPTIMIZE_SIZE__)
+    (void)n_one;
+#else
+    /* one draw with probability (1/128) sum X[i+1]/X[i] = 0.9724 (the table's rectangles):
+       1944.9 +- 7.3 of 2000; a generator consuming two draws per deviate gives 0 */
+    OM_CHECK_NEAR((double)n_one, 1944.9, 5.0 * 7.3);
+#endif
+}
+
 int main(void)
 {
     OM_RUN(test_rng_xoshiro_known_answer);
@@ -141,5 +187,6 @@ int main(void)
     OM_RUN(test_rng_uniform_range_and_moments);
     OM_RUN(test_rng_normal_moments_and_histogram);
     OM_RUN(test_rng_normal_pairs_uncorrelated);
+    OM_RUN(test_rng_normal_is_the_documented_method);
     OM_TEST_END("test_rng");
 }

@@ -13,15 +13,20 @@
  * Normal deviates: the ziggurat method with 128 layers (Marsaglia & Tsang 2000) in Doornik's
  * form (2005, "An improved ziggurat method to generate normal random samples"): the layer index and
  * the uniform come from disjoint bits of one 32-bit draw (no index/value correlation), the tail
- * (|x| > 3.4426) is sampled exactly by Marsaglia's 1964 exponential method. About 98.8 % of calls
+ * (|x| > 3.4426) is sampled exactly by Marsaglia's 1964 exponential method. 97.2 % of calls
  * cost one 32-bit draw and a multiply. The uniform inside uses 24 bits, so in the float build the
  * normal's resolution is 2^-23 of the layer width (about 1e-7 near 0).
+ * Built for size (-Os, __OPTIMIZE_SIZE__): the polar method of Marsaglia & Bray (1964) instead,
+ * exact too, about 700 bytes less flash on a Cortex-M4F (no 516-byte layer table), but a
+ * log, a square root and a division per deviate (2.55 32-bit draws on average) and a different
+ * stream from the speed build's for the same seed.
  *
  * Uniform: 24 random bits times 2^-24 in the float build (every float in [0, 1) with that spacing),
  * 32 bits times 2^-32 in the double build; never returns 1.
  *
  * Same seed => same stream on every platform and in both om_real builds (the 32-bit stream is
- * integer arithmetic; the float and double builds' deviates differ only by rounding).
+ * integer arithmetic; the float and double builds' deviates differ only by rounding); the normal
+ * deviates of a size build and a speed build differ (see above), the 32-bit and uniform ones do not.
  * State: 16 bytes, caller-owned, no globals.
  */
 #ifndef OM_RNG_H
@@ -44,7 +49,7 @@ void om_rng_seed(om_rng *r, uint64_t seed);
 uint32_t om_rng_u32(om_rng *r);
 /** @brief Uniform deviate in [0, 1). */
 om_real om_rng_uniform(om_rng *r);
-/** @brief Standard normal deviate N(0, 1) (ziggurat). */
+/** @brief Standard normal deviate N(0, 1) (ziggurat; polar method in size builds). */
 om_real om_rng_normal(om_rng *r);
 /** @brief n standard normal deviates into out[0..n-1]; the same stream as n om_rng_normal calls. */
 void om_rng_normal_n(om_rng *r, om_real *out, size_t n);
