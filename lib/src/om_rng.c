@@ -5,19 +5,25 @@
 
 static uint32_t rotl(uint32_t x, int k) { return (x << k) | (x >> (32 - k)); }
 
+/* SplitMix64 (Steele et al. 2014): its outputs are a bijection of a Weyl sequence, so two
+   consecutive outputs are never both zero and the xoshiro state is never all-zero. One
+   out-of-line copy in size builds (GCC peels the two-iteration loop even at -Os). */
+static OM_SIZE_NOINLINE uint64_t splitmix64(uint64_t *z)
+{
+    uint64_t x;
+    *z += 0x9E3779B97F4A7C15ull;
+    x = *z;
+    x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
+    x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
+    return x ^ (x >> 31);
+}
+
 void om_rng_seed(om_rng *r, uint64_t seed)
 {
     int i;
     uint64_t z = seed;
     for (i = 0; i < 2; i++) {
-        /* SplitMix64 (Steele et al. 2014): its outputs are a bijection of a Weyl sequence, so two
-           consecutive outputs are never both zero and the xoshiro state is never all-zero */
-        uint64_t x;
-        z += 0x9E3779B97F4A7C15ull;
-        x = z;
-        x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
-        x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
-        x ^= x >> 31;
+        uint64_t x = splitmix64(&z);
         r->s[2 * i] = (uint32_t)x;
         r->s[2 * i + 1] = (uint32_t)(x >> 32);
     }
