@@ -50,7 +50,47 @@ static OM_SIZE_NOINLINE void quat_to_grp(om_quat q, om_real p[3])
     p[2] = q.z * k;
 }
 
-/* exp(c/2) for a rotation vector c; series to 4th order below 0.1 rad (error < 1e-11) */
+/* exp(c/2) for a rotation vector c; series to 4th order below 0.1 rad (error < 1e-11).
+   Larger angles: om_quat_from_rotvec (sin, cos); built for size, instead c is halved k times
+   to below 0.1 rad, the series taken and squared back k times, (w, v)^2 = (w^2 - |v|^2, 2 w v),
+   and normalised: no om_quat_from_rotvec (172 bytes) and no sinf/cosf (~4 KB of libm) in the
+   image; the angle error stays ~1e-7 of the angle (each squaring doubles the angle and its
+   error alike). The halving is capped and a NaN stays NaN (the update's finiteness check
+   catches it), as through om_quat_from_rotvec. */
+#if defined(__OPTIMIZE_SIZE__)
+/* scalars and an array, not om_quat temporaries: GCC -Os reserves dead stack slots for those */
+static OM_NOINLINE void dq_pow(om_real q[4], om_real cx, om_real cy, om_real cz)
+{
+    om_real t2 = cx * cx + cy * cy + cz * cz, s, h = OM_R(1.0), w, n;
+    unsigned k = 0u, j;
+    for (; !(t2 < OM_R(0.01)) && k < 64u; k++) {
+        h *= OM_R(0.5);
+        t2 *= OM_R(0.25);
+    }
+    s = h * (OM_R(0.5) - t2 * (OM_R(1.0) / OM_R(48.0) - t2 * (OM_R(1.0) / OM_R(3840.0))));
+    w = OM_R(1.0) - t2 * (OM_R(0.125) - t2 * (OM_R(1.0) / OM_R(384.0)));
+    /* (w, s c)^2 = (w^2 - s^2 |c|^2, 2 w s c): only w and the scale s of c change */
+    t2 = cx * cx + cy * cy + cz * cz;
+    for (j = 0; j < k; j++) {
+        n = w * w - s * s * t2;
+        s *= OM_R(2.0) * w;
+        w = n;
+    }
+    n = k != 0u ? OM_R(1.0) / om_sqrt(w * w + s * s * t2) : OM_R(1.0);
+    s *= n;
+    q[0] = w * n;
+    q[1] = cx * s;
+    q[2] = cy * s;
+    q[3] = cz * s;
+}
+
+static om_quat dq_small(om_vec3 c)
+{
+    om_real q[4];
+    dq_pow(q, c.x, c.y, c.z);
+    return om_q(q[0], q[1], q[2], q[3]);
+}
+#else
 static om_quat dq_small(om_vec3 c)
 {
     om_real t2 = om_v3_dot(c, c);
@@ -61,6 +101,14 @@ static om_quat dq_small(om_vec3 c)
     s = OM_R(0.5) - t2 * (OM_R(1.0) / OM_R(48.0) - t2 * (OM_R(1.0) / OM_R(3840.0)));
     return om_q(OM_R(1.0) - t2 * (OM_R(0.125) - t2 * (OM_R(1.0) / OM_R(384.0))), c.x * s, c.y * s, c.z * s);
 }
+#endif
+
+/* Nominal step rotation exp(c/2): om_quat_from_rotvec, or dq_small when built for size. */
+#if defined(__OPTIMIZE_SIZE__)
+#define STEP_ROTATION(c) dq_small(c)
+#else
+#define STEP_ROTATION(c) om_quat_from_rotvec(c)
+#endif
 
 /* the weighted sums of om_pf_scratch.sum after the 16 moments */
 #define SUM_S0 16u /* sum w */
@@ -454,7 +502,7 @@ static NOINLINE void predict(om_pf *f, om_vec3 gyro, om_real dt)
 {
     const om_pf_config *cfg = &f->cfg;
     om_pf_scratch *w = &f->scr;
-    om_quat da = om_quat_from_rotvec(om_v3_scale(om_v3_sub(gyro, f->bias), dt));
+    om_quat da = STEP_ROTATION(om_v3_scale(om_v3_sub(gyro, f->bias), dt));
     om_real wn = cfg->gyro_scale_noise_rthz * om_v3_norm(gyro), qn;
     w->qp = om_quat_normalize(om_quat_mul(f->q, da));
     w->lq = om_quat_mul(om_quat_conj(da), om_quat_conj(f->pend));

@@ -586,11 +586,50 @@ static void test_pf_set_modes_selects_the_true_mode(void)
     OM_CHECK(om_pf_get_stats(&f).reinits == 0u);
 }
 
+/* Gyro-only steps of 2.5 rad (10 rad/s for 0.25 s): the nominal and every particle's propagation
+ * take the large-angle path of the step rotation (om_quat_from_rotvec; halving, series and
+ * squaring when built for size). With the noise and the initial spread at 1e-6 the cloud stays a
+ * point, so the estimate is the exact rotation exp(w T / 2) about the fixed axis up to float
+ * rounding: ~1e-7 rad per operation, a few dozen per step, 8 steps: < 1e-5 rad; the bound is
+ * 1e-4 rad. A 4th-order series without the halving is 5e-3 rad off per step at 2.5 rad. */
+static void test_pf_propagates_large_gyro_steps_exactly(void)
+{
+    static om_pf_particle buf[OM_PF_MIN_N * 8u];
+    om_pf f;
+    om_pf_config c = OM_PF_CONFIG_DEFAULT;
+    om_imu_sample x;
+    const double w[3] = {6.0, -4.0, 6.928203230275509}; /* |w| = 10 rad/s */
+    double th, n;
+    om_quat truth;
+    int k;
+    c.gyro_noise_rad_s_rthz = OM_R(1e-6);
+    c.bias_rw_rad_s2_rthz = OM_R(0.0);
+    c.sigma_att0_rad = OM_R(1e-6);
+    c.sigma_bias0_rad_s = OM_R(0.0);
+    c.rest_gyro_rad_s = OM_R(0.0);
+    OM_CHECK(om_pf_init(&f, &c, buf, OM_COUNTOF(buf)) == OM_OK);
+    OM_CHECK(om_pf_set_quat(&f, om_quat_identity()) == OM_OK);
+    memset(&x, 0, sizeof(x));
+    x.has = OM_HAS_GYRO;
+    x.gyro_rad_s = om_v3((om_real)w[0], (om_real)w[1], (om_real)w[2]);
+    for (k = 0; k <= 8; k++) {
+        x.t_us = 1000u + (uint32_t)k * 250000u; /* the first update starts the clock */
+        OM_CHECK(om_pf_update(&f, &x) == OM_OK);
+    }
+    n = sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2]);
+    th = n * 8.0 * 0.25;
+    truth = om_q((om_real)cos(th / 2.0), (om_real)(sin(th / 2.0) * w[0] / n), (om_real)(sin(th / 2.0) * w[1] / n),
+                 (om_real)(sin(th / 2.0) * w[2] / n));
+    OM_CHECK_LE(om_quat_angle(om_pf_get_quat(&f), truth), OM_R(1e-4));
+    OM_CHECK(om_pf_get_stats(&f).reinits == 0u);
+}
+
 int main(void)
 {
     OM_RUN(test_pf_init_validates_config_and_buffer);
     OM_RUN(test_pf_rejects_set_quat_nan_and_zero);
     OM_RUN(test_pf_tracks_rotating_trajectory);
+    OM_RUN(test_pf_propagates_large_gyro_steps_exactly);
     OM_RUN(test_pf_converges_from_large_initial_error);
     OM_RUN(test_pf_set_modes_selects_the_true_mode);
     OM_RUN(test_pf_neff_collapses_on_informative_reading_and_stays_in_range);
