@@ -37,6 +37,9 @@ static om_quat grp_to_quat(const om_real p[3])
     return om_q((OM_R(16.0) - p2) * s, p[0] * k, p[1] * k, p[2] * k);
 }
 
+/* a (x) dq(p): a quaternion times a particle's GRP rotation, one out-of-line copy in -Os builds */
+static OM_SIZE_NOINLINE om_quat mul_grp(om_quat a, const om_real p[3]) { return om_quat_mul(a, grp_to_quat(p)); }
+
 /* unit quaternion -> GRP of its w >= 0 representative: p = 4 v / (1 + w) */
 static OM_SIZE_NOINLINE void quat_to_grp(om_quat q, om_real p[3])
 {
@@ -223,7 +226,7 @@ static void spread_modes(om_pf *f, const om_quat *mode, uint32_t k)
     }
     for (i = 0; i < f->n; i++) {
         om_pf_particle *p = &f->part[i];
-        om_quat d = om_quat_mul(om_quat_mul(om_quat_conj(f->q), mode[i % k]), grp_to_quat(p->x));
+        om_quat d = mul_grp(om_quat_mul(om_quat_conj(f->q), mode[i % k]), p->x);
         quat_to_grp(om_quat_normalize(d), p->x);
         for (j = 0; j < 6u; j++) {
             sp[j] += p->x[SYM_I[j]] * p->x[SYM_J[j]];
@@ -651,7 +654,7 @@ static NOINLINE void weigh(om_pf *f, om_vec3 gyro)
         om_pf_particle *p = &f->part[i];
         om_real *b = p->x + 3;
         om_real c[3], dv[4];
-        om_quat d = om_quat_mul(lq, grp_to_quat(p->x));
+        om_quat d = mul_grp(lq, p->x);
         om_real wi, lw = p->lw - lw_off;
         UNROLL(3)
         for (j = 0; j < 3u; j++) {
@@ -698,7 +701,7 @@ static NOINLINE void weigh(om_pf *f, om_vec3 gyro)
         }
         UNROLL(6)
         for (j = 0; j < 6u; j++) {
-            sum[4u + j] += wi * p->x[(j + 3u) % 6u]; /* bias, then p */
+            sum[4u + j] += wi * p->x[j < 3u ? j + 3u : j - 3u]; /* bias, then p */
             sum[10u + j] += wi * p->x[SYM_I[j]] * p->x[SYM_J[j]];
         }
     }
