@@ -16,6 +16,13 @@
 #else
 #define NOINLINE
 #endif
+/* Phases with one caller whose inlining shrinks the -Os image without deepening its stack
+   (`make size`): separate in speed builds, inlined when built for size. */
+#if defined(__OPTIMIZE_SIZE__)
+#define NOINLINE_O2
+#else
+#define NOINLINE_O2 NOINLINE
+#endif
 
 /* UNROLL(n) before a short fixed loop of the per-particle pass: unrolled in speed builds (GCC
    does not unroll them at -O2 and they cost ~8 % of the update), left a loop under -Os. */
@@ -455,7 +462,7 @@ static NOINLINE void resample(om_pf *f, const om_real pbar[3])
 /* ---- update -------------------------------------------------------------------------- */
 
 /* The field's magnitude and dip from the first reading (separate frame: see first_sample). */
-static NOINLINE void learn_first_field(om_pf *f, om_vec3 mag)
+static NOINLINE_O2 void learn_first_field(om_pf *f, om_vec3 mag)
 {
     om_real dip;
     om_attobs_vec mv;
@@ -712,7 +719,7 @@ static NOINLINE void weigh(om_pf *f, om_vec3 gyro)
 
 /* Every weight underflowed (no particle explains the reading) or something went non-finite:
    redraw around the last good estimate, propagated; this update's readings are dropped. */
-static NOINLINE void recover(om_pf *f, const om_imu_sample *s)
+static NOINLINE_O2 void recover(om_pf *f, const om_imu_sample *s)
 {
     om_pf_scratch *w = &f->scr;
     f->q = w->qp;
@@ -776,7 +783,7 @@ static NOINLINE void commit(om_pf *f)
 }
 
 /* Rest detection: small bias-corrected rate and steady accelerometer for rest_time_s. */
-static NOINLINE void detect_rest(om_pf *f, const om_imu_sample *s, om_vec3 gyro, int acc_valid)
+static NOINLINE_O2 void detect_rest(om_pf *f, const om_imu_sample *s, om_vec3 gyro, int acc_valid)
 {
     const om_pf_config *cfg = &f->cfg;
     om_real dt = f->scr.dt;
