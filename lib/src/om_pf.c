@@ -17,7 +17,8 @@
 #define NOINLINE
 #endif
 /* Phases with one caller whose inlining shrinks the -Os image without deepening its stack
-   (`make size`): separate in speed builds, inlined when built for size. */
+   beyond 512 B (`make size`, M4F and M0+): separate in speed builds, inlined when built for
+   size. (recover is not: inlined it saves 12 B on the M4F but takes the M0+ stack to 552 B.) */
 #if defined(__OPTIMIZE_SIZE__)
 #define NOINLINE_O2
 #else
@@ -719,7 +720,7 @@ static NOINLINE void weigh(om_pf *f, om_vec3 gyro)
 
 /* Every weight underflowed (no particle explains the reading) or something went non-finite:
    redraw around the last good estimate, propagated; this update's readings are dropped. */
-static NOINLINE_O2 void recover(om_pf *f, const om_imu_sample *s)
+static NOINLINE void recover(om_pf *f, const om_imu_sample *s)
 {
     om_pf_scratch *w = &f->scr;
     f->q = w->qp;
