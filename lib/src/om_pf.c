@@ -16,6 +16,14 @@
 #else
 #define NOINLINE
 #endif
+/* Phases with one caller whose inlining shrinks the -Os image without deepening its stack
+   beyond 512 B (`make size`, M4F and M0+): separate in speed builds, inlined when built for
+   size. (recover is not: inlined it saves 12 B on the M4F but takes the M0+ stack to 552 B.) */
+#if defined(__OPTIMIZE_SIZE__)
+#define NOINLINE_O2
+#else
+#define NOINLINE_O2 NOINLINE
+#endif
 
 /* UNROLL(n) before a short fixed loop of the per-particle pass: unrolled in speed builds (GCC
    does not unroll them at -O2 and they cost ~8 % of the update), left a loop under -Os. */
@@ -37,6 +45,9 @@ static om_quat grp_to_quat(const om_real p[3])
     return om_q((OM_R(16.0) - p2) * s, p[0] * k, p[1] * k, p[2] * k);
 }
 
+/* a (x) dq(p): a quaternion times a particle's GRP rotation, one out-of-line copy in -Os builds */
+static OM_SIZE_NOINLINE om_quat mul_grp(om_quat a, const om_real p[3]) { return om_quat_mul(a, grp_to_quat(p)); }
+
 /* unit quaternion -> GRP of its w >= 0 representative: p = 4 v / (1 + w) */
 static OM_SIZE_NOINLINE void quat_to_grp(om_quat q, om_real p[3])
 {
@@ -50,7 +61,47 @@ static OM_SIZE_NOINLINE void quat_to_grp(om_quat q, om_real p[3])
     p[2] = q.z * k;
 }
 
-/* exp(c/2) for a rotation vector c; series to 4th order below 0.1 rad (error < 1e-11) */
+/* exp(c/2) for a rotation vector c; series to 4th order below 0.1 rad (error < 1e-11).
+   Larger angles: om_quat_from_rotvec (sin, cos); built for size, instead c is halved k times
+   to below 0.1 rad, the series taken and squared back k times, (w, v)^2 = (w^2 - |v|^2, 2 w v),
+   and normalised: no om_quat_from_rotvec (172 bytes) and no sinf/cosf (~4 KB of libm) in the
+   image; the angle error stays ~1e-7 of the angle (each squaring doubles the angle and its
+   error alike). The halving is capped and a NaN stays NaN (the update's finiteness check
+   catches it), as through om_quat_from_rotvec. */
+#if defined(__OPTIMIZE_SIZE__)
+/* scalars and an array, not om_quat temporaries: GCC -Os reserves dead stack slots for those */
+static OM_NOINLINE void dq_pow(om_real q[4], om_real cx, om_real cy, om_real cz)
+{
+    om_real t2 = cx * cx + cy * cy + cz * cz, s, h = OM_R(1.0), w, n;
+    unsigned k = 0u, j;
+    for (; !(t2 < OM_R(0.01)) && k < 64u; k++) {
+        h *= OM_R(0.5);
+        t2 *= OM_R(0.25);
+    }
+    s = h * (OM_R(0.5) - t2 * (OM_R(1.0) / OM_R(48.0) - t2 * (OM_R(1.0) / OM_R(3840.0))));
+    w = OM_R(1.0) - t2 * (OM_R(0.125) - t2 * (OM_R(1.0) / OM_R(384.0)));
+    /* (w, s c)^2 = (w^2 - s^2 |c|^2, 2 w s c): only w and the scale s of c change */
+    t2 = cx * cx + cy * cy + cz * cz;
+    for (j = 0; j < k; j++) {
+        n = w * w - s * s * t2;
+        s *= OM_R(2.0) * w;
+        w = n;
+    }
+    n = k != 0u ? OM_R(1.0) / om_sqrt(w * w + s * s * t2) : OM_R(1.0);
+    s *= n;
+    q[0] = w * n;
+    q[1] = cx * s;
+    q[2] = cy * s;
+    q[3] = cz * s;
+}
+
+static om_quat dq_small(om_vec3 c)
+{
+    om_real q[4];
+    dq_pow(q, c.x, c.y, c.z);
+    return om_q(q[0], q[1], q[2], q[3]);
+}
+#else
 static om_quat dq_small(om_vec3 c)
 {
     om_real t2 = om_v3_dot(c, c);
@@ -61,6 +112,14 @@ static om_quat dq_small(om_vec3 c)
     s = OM_R(0.5) - t2 * (OM_R(1.0) / OM_R(48.0) - t2 * (OM_R(1.0) / OM_R(3840.0)));
     return om_q(OM_R(1.0) - t2 * (OM_R(0.125) - t2 * (OM_R(1.0) / OM_R(384.0))), c.x * s, c.y * s, c.z * s);
 }
+#endif
+
+/* Nominal step rotation exp(c/2): om_quat_from_rotvec, or dq_small when built for size. */
+#if defined(__OPTIMIZE_SIZE__)
+#define STEP_ROTATION(c) dq_small(c)
+#else
+#define STEP_ROTATION(c) om_quat_from_rotvec(c)
+#endif
 
 /* the weighted sums of om_pf_scratch.sum after the 16 moments */
 #define SUM_S0 16u /* sum w */
@@ -175,7 +234,7 @@ static void spread_modes(om_pf *f, const om_quat *mode, uint32_t k)
     }
     for (i = 0; i < f->n; i++) {
         om_pf_particle *p = &f->part[i];
-        om_quat d = om_quat_mul(om_quat_mul(om_quat_conj(f->q), mode[i % k]), grp_to_quat(p->x));
+        om_quat d = mul_grp(om_quat_mul(om_quat_conj(f->q), mode[i % k]), p->x);
         quat_to_grp(om_quat_normalize(d), p->x);
         for (j = 0; j < 6u; j++) {
             sp[j] += p->x[SYM_I[j]] * p->x[SYM_J[j]];
@@ -404,7 +463,7 @@ static NOINLINE void resample(om_pf *f, const om_real pbar[3])
 /* ---- update -------------------------------------------------------------------------- */
 
 /* The field's magnitude and dip from the first reading (separate frame: see first_sample). */
-static NOINLINE void learn_first_field(om_pf *f, om_vec3 mag)
+static NOINLINE_O2 void learn_first_field(om_pf *f, om_vec3 mag)
 {
     om_real dip;
     om_attobs_vec mv;
@@ -454,7 +513,7 @@ static NOINLINE void predict(om_pf *f, om_vec3 gyro, om_real dt)
 {
     const om_pf_config *cfg = &f->cfg;
     om_pf_scratch *w = &f->scr;
-    om_quat da = om_quat_from_rotvec(om_v3_scale(om_v3_sub(gyro, f->bias), dt));
+    om_quat da = STEP_ROTATION(om_v3_scale(om_v3_sub(gyro, f->bias), dt));
     om_real wn = cfg->gyro_scale_noise_rthz * om_v3_norm(gyro), qn;
     w->qp = om_quat_normalize(om_quat_mul(f->q, da));
     w->lq = om_quat_mul(om_quat_conj(da), om_quat_conj(f->pend));
@@ -603,7 +662,7 @@ static NOINLINE void weigh(om_pf *f, om_vec3 gyro)
         om_pf_particle *p = &f->part[i];
         om_real *b = p->x + 3;
         om_real c[3], dv[4];
-        om_quat d = om_quat_mul(lq, grp_to_quat(p->x));
+        om_quat d = mul_grp(lq, p->x);
         om_real wi, lw = p->lw - lw_off;
         UNROLL(3)
         for (j = 0; j < 3u; j++) {
@@ -650,7 +709,7 @@ static NOINLINE void weigh(om_pf *f, om_vec3 gyro)
         }
         UNROLL(6)
         for (j = 0; j < 6u; j++) {
-            sum[4u + j] += wi * p->x[(j + 3u) % 6u]; /* bias, then p */
+            sum[4u + j] += wi * p->x[j < 3u ? j + 3u : j - 3u]; /* bias, then p */
             sum[10u + j] += wi * p->x[SYM_I[j]] * p->x[SYM_J[j]];
         }
     }
@@ -725,7 +784,7 @@ static NOINLINE void commit(om_pf *f)
 }
 
 /* Rest detection: small bias-corrected rate and steady accelerometer for rest_time_s. */
-static NOINLINE void detect_rest(om_pf *f, const om_imu_sample *s, om_vec3 gyro, int acc_valid)
+static NOINLINE_O2 void detect_rest(om_pf *f, const om_imu_sample *s, om_vec3 gyro, int acc_valid)
 {
     const om_pf_config *cfg = &f->cfg;
     om_real dt = f->scr.dt;
