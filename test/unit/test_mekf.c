@@ -595,6 +595,20 @@ static void recorded_run(int vector, om_quat *q_out, om_vec3 *b_out, om_real pd[
     *st = om_mekf_get_stats(&f);
 }
 
+/* Host builds (-O2, -Os, double) share glibc and do not contract a*b+c, and reproduce the
+ * recording within 2e-5 rad / 1e-5 rad/s. On the bare-metal target newlib's sinf/cosf round
+ * the test's own truth differently and the FPU fuses a*b+c (-ffp-contract=fast), and the
+ * 90 deg re-level amplifies that: 2.9e-4 rad and 4.2e-5 rad/s measured on mps2-an386, so
+ * there the bounds are 1e-3 rad and 1e-4 rad/s (the covariance bound, which catches a wrong
+ * Q term, is the same everywhere) */
+#if defined(OM_BARE_METAL)
+#define REC_ATT_TOL 1e-3
+#define REC_BIAS_TOL 1e-4
+#else
+#define REC_ATT_TOL 2e-5
+#define REC_BIAS_TOL 1e-5
+#endif
+
 static void test_mekf_recorded_run_reproduced_by_every_build(void)
 {
     /* recorded from build/float (-O2): q (w x y z), bias, diag P, per run (heading, vector) */
@@ -622,10 +636,10 @@ static void test_mekf_recorded_run_reproduced_by_every_build(void)
         /* every path ran */
         OM_CHECK(st.rest_updates > 0u);
         OM_CHECK(st.relevels > 0u);
-        OM_CHECK_LE(om_quat_angle(q, qr), 2e-5);
-        OM_CHECK_LE(om_fabs(b.x - (om_real)REC[v][4]), 1e-5);
-        OM_CHECK_LE(om_fabs(b.y - (om_real)REC[v][5]), 1e-5);
-        OM_CHECK_LE(om_fabs(b.z - (om_real)REC[v][6]), 1e-5);
+        OM_CHECK_LE(om_quat_angle(q, qr), REC_ATT_TOL);
+        OM_CHECK_LE(om_fabs(b.x - (om_real)REC[v][4]), REC_BIAS_TOL);
+        OM_CHECK_LE(om_fabs(b.y - (om_real)REC[v][5]), REC_BIAS_TOL);
+        OM_CHECK_LE(om_fabs(b.z - (om_real)REC[v][6]), REC_BIAS_TOL);
         for (i = 0; i < 6; i++) {
             OM_CHECK_LE(om_fabs(pd[i] / (om_real)REC[v][7 + i] - OM_R(1.0)), 1e-3);
         }
