@@ -1,6 +1,7 @@
 /* test_attobs.c - the shared vector-measurement model (om_attobs). */
 #include "om_test.h"
 #include "openmotion/om_attobs.h"
+#include "openmotion/om_rng.h"
 
 /* float: quaternion/rotation round-off is a few 1e-7; 1e-5 leaves margin but catches a
  * wrong sign or axis (errors of order 1). */
@@ -145,6 +146,103 @@ static void test_attobs_mag_gates_on_norm_and_dip_after_learning(void)
     OM_CHECK(om_attobs_mag(&c, &f, om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0)), up, &v, &dip) == OM_ATTOBS_INVALID);
 }
 
+/* one reading of the field (B, dip) seen level, scaled by gain, dip shifted by ddip, with white
+ * noise sigma (uT) per axis; checked and learned as a filter does */
+static uint32_t feed(const om_attobs_config *c, om_attobs_field *f, om_rng *r, om_real gain, om_real ddip,
+                     om_real sigma)
+{
+    om_vec3 up = om_v3(OM_R(0.0), OM_R(0.0), OM_R(-1.0));
+    om_real d = OM_R(1.0) + ddip, dip;
+    om_vec3 m = om_v3(OM_R(50.0) * gain * om_cos(d) + sigma * om_rng_normal(r), sigma * om_rng_normal(r),
+                      OM_R(50.0) * gain * om_sin(d) + sigma * om_rng_normal(r));
+    om_attobs_vec v;
+    uint32_t g = om_attobs_mag(c, f, m, up, &v, &dip);
+    om_attobs_field_learn(f, c, g, v.norm, dip, OM_R(0.001), OM_R(0.0));
+    return g;
+}
+
+static void test_attobs_mag_noise_estimate_tracks_per_reading_noise(void)
+{
+    /* noise_rel estimates sigma/B from consecutive readings; with a noisy sensor the gates
+     * widen to K sigma and almost no clean reading is refused (a fixed 10 % / 0.07 rad gate
+     * would refuse more than half of the 6 uT readings) */
+    static const om_real sig[3] = {OM_R(0.5), OM_R(2.0), OM_R(6.0)};
+    om_attobs_config c = cfg0();
+    unsigned k;
+    for (k = 0; k < 3; k++) {
+        om_attobs_field f;
+        om_rng r;
+        double sum = 0.0;
+        int i, refused = 0;
+        om_attobs_field_reset(&f);
+        om_rng_seed(&r, 7u + k);
+        for (i = 0; i < 4000; i++) {
+            uint32_t g = feed(&c, &f, &r, OM_R(1.0), OM_R(0.0), sig[k]);
+            if (i >= 2000) {
+                sum += (double)f.noise_rel;
+                refused += g != 0u;
+            }
+        }
+        OM_CHECK_NEAR(sum / 2000.0, (double)sig[k] / 50.0, 0.1 * (double)sig[k] / 50.0);
+        OM_CHECK(refused <= 20); /* <= 1 % */
+    }
+}
+
+static void test_attobs_mag_disturbance_below_reading_noise_still_refused(void)
+{
+    /* 6 uT per reading (12 % of the field): a 30 % norm or 0.3 rad dip disturbance is within
+     * a single reading's 4-sigma spread, but not of the averaged deviation */
+    om_attobs_config c = cfg0();
+    int which;
+    for (which = 0; which < 2; which++) {
+        om_attobs_field f;
+        om_rng r;
+        int i, refused = 0;
+        om_attobs_field_reset(&f);
+        om_rng_seed(&r, 11u);
+        for (i = 0; i < 2000; i++) {
+            (void)feed(&c, &f, &r, OM_R(1.0), OM_R(0.0), OM_R(6.0));
+        }
+        for (i = 0; i < 500; i++) {
+            uint32_t g = which == 0 ? feed(&c, &f, &r, OM_R(1.3), OM_R(0.0), OM_R(6.0))
+                                    : feed(&c, &f, &r, OM_R(1.0), OM_R(0.3), OM_R(6.0));
+            if (i >= 50) {
+                refused += (g & (which == 0 ? OM_ATTOBS_MAG_NORM : OM_ATTOBS_MAG_DIP)) != 0u;
+            }
+        }
+        OM_CHECK(refused >= 440); /* >= 97.7 % of the 450 after the averaging settles */
+        /* the refused readings did not move the field nor inflate the noise estimate */
+        OM_CHECK_NEAR(f.norm_ut, 50.0, 1.0);
+        OM_CHECK(f.noise_rel < OM_R(0.14));
+    }
+}
+
+static void test_attobs_mag_quiet_sensor_gates_each_reading_at_the_tolerance(void)
+{
+    /* 0.02 uT noise: the widening is nil and the averaged deviation is the reading itself,
+     * so the gate is the configured 10 % on every reading */
+    om_attobs_config c = cfg0();
+    om_attobs_field f;
+    om_rng r;
+    int i;
+    om_attobs_field_reset(&f);
+    om_rng_seed(&r, 3u);
+    /* warm-up: the first OM_ATTOBS_WARMUP readings are learned, never gated */
+    OM_CHECK(feed(&c, &f, &r, OM_R(1.0), OM_R(0.0), OM_R(0.02)) == 0u);
+    for (i = 1; i < 31; i++) {
+        OM_CHECK(feed(&c, &f, &r, OM_R(1.0) + OM_R(0.001) * (om_real)(i % 2), OM_R(0.0), OM_R(0.02)) == 0u);
+    }
+    for (i = 0; i < 500; i++) {
+        (void)feed(&c, &f, &r, OM_R(1.0), OM_R(0.0), OM_R(0.02));
+    }
+    OM_CHECK(feed(&c, &f, &r, OM_R(1.09), OM_R(0.0), OM_R(0.02)) == 0u);
+    OM_CHECK(feed(&c, &f, &r, OM_R(1.0), OM_R(0.0), OM_R(0.02)) == 0u);
+    OM_CHECK(feed(&c, &f, &r, OM_R(1.11), OM_R(0.0), OM_R(0.02)) == OM_ATTOBS_MAG_NORM);
+    OM_CHECK(feed(&c, &f, &r, OM_R(1.0), OM_R(0.0), OM_R(0.02)) == 0u);
+    OM_CHECK(feed(&c, &f, &r, OM_R(1.0), OM_R(0.06), OM_R(0.02)) == 0u);
+    OM_CHECK(feed(&c, &f, &r, OM_R(1.0), OM_R(0.08), OM_R(0.02)) == OM_ATTOBS_MAG_DIP);
+}
+
 static void test_attobs_nis_matches_direct_inverse(void)
 {
     /* S = [[2, 0.5, 0.1], [0.5, 1, 0.2], [0.1, 0.2, 3]], y = (1, -1, 2):
@@ -204,6 +302,9 @@ int main(void)
     OM_RUN(test_attobs_heading_innovation_is_yaw_error);
     OM_RUN(test_attobs_project_vertical_removes_tilt);
     OM_RUN(test_attobs_mag_gates_on_norm_and_dip_after_learning);
+    OM_RUN(test_attobs_mag_noise_estimate_tracks_per_reading_noise);
+    OM_RUN(test_attobs_mag_disturbance_below_reading_noise_still_refused);
+    OM_RUN(test_attobs_mag_quiet_sensor_gates_each_reading_at_the_tolerance);
     OM_RUN(test_attobs_nis_matches_direct_inverse);
     OM_RUN(test_attobs_basis_is_orthonormal);
     OM_RUN(test_attobs_counters_count_each_flag);

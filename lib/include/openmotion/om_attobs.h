@@ -35,8 +35,15 @@
  * Gates (all return OM_ATTOBS_* flags; 0 = reading usable):
  * - invalid: non-finite or zero-norm vector;
  * - linear acceleration: ||a| - g| > acc_gate_m_s2;
- * - magnetic disturbance: ||m| - B|/B > mag_norm_gate or |dip - dip_learned| > mag_dip_gate_rad
- *   (only once a field has been learned);
+ * - magnetic disturbance: ||m| - B|/B > g_n or |dip - dip_learned| > g_d (only once a field
+ *   has been learned), with the configured tolerances raised to the sensor's own noise:
+ *   g_n = max(mag_norm_gate, K s), g_d = max(mag_dip_gate_rad, K s), K = OM_ATTOBS_NOISE_K
+ *   (a reading is a disturbance only if noise does not explain its deviation). s is the per-reading noise of |m|/B, estimated online from consecutive
+ *   readings (om_attobs_field.noise_rel): for isotropic white noise of std sigma per axis both
+ *   |m|/B and the dip (rad) carry noise sigma/B. A disturbance is a slow departure of the field,
+ *   so it barely moves the difference of consecutive readings, while white noise dominates
+ *   it; without the widening a noisy or fast-sampled magnetometer (the same noise density
+ *   gives sqrt(rate) more noise per reading) would have most readings refused for noise;
  * - innovation test: NIS = y^T S^-1 y > threshold (om_attobs_nis_scalar / _nis2, OM_CHI2_*).
  *
  * Measurement noise from the sensor specification: a white noise std sigma on each axis of
@@ -94,12 +101,25 @@ typedef struct om_attobs_config {
 /** Validate a measurement configuration: OM_OK or OM_E_ARG (NULL, non-finite, out of range). */
 om_status om_attobs_config_check(const om_attobs_config *cfg) OM_WARN_UNUSED;
 
+/** Gate widening in units of the estimated per-reading noise (Gaussian 4 sigma: a clean
+ *  reading is refused for noise with probability 6e-5). */
+#define OM_ATTOBS_NOISE_K OM_R(4.0)
+
+/** The magnetometer gates start once the learned field is the mean of this many readings
+ *  (all accepted until then), so that the field and the noise estimate are known first. */
+#define OM_ATTOBS_WARMUP OM_R(32.0)
+
 /** Learned earth field (filter-owned). Zero-initialise or call om_attobs_field_reset(). */
 typedef struct om_attobs_field {
     om_real norm_ut;    /**< learned magnitude B, uT */
     om_real dip_rad;    /**< learned dip, rad (> 0: field points down) */
     om_real age_s;      /**< seconds of accepted readings learned (0 = nothing learned) */
     om_real dist_s;     /**< seconds of the current uninterrupted disturbance */
+    om_real last_ut;    /**< |m| of the previous valid reading, uT (0 = none) */
+    om_real noise_rel;  /**< per-reading noise of |m| / B, estimated (see OM_ATTOBS_NOISE_K) */
+    om_real avg_norm;   /**< averaged (|m| - B) / B of the recent readings (see the gates) */
+    om_real avg_dip;    /**< averaged dip - learned dip of the recent readings, rad */
+    om_real n_learned;  /**< readings learned since the field was (re)started (saturates at 1e6) */
 } om_attobs_field;
 
 void om_attobs_field_reset(om_attobs_field *fld);
@@ -143,6 +163,11 @@ uint32_t om_attobs_mag(const om_attobs_config *cfg, const om_attobs_field *fld, 
  *  reading moves B and dip towards the measured values with time constant field_tau_s
  *  (the first sets them; learning is fast while age_s < field_tau_s); a gated one only
  *  accumulates dist_s. dt_s = time since the previous magnetometer reading.
+ *  Every valid reading, gated or not, also updates the noise estimate noise_rel: the mean of
+ *  |(|m_k| - |m_k-1|)| / B over the last ~64 readings, times sqrt(pi)/2 (the difference of
+ *  two readings with white noise sigma has mean absolute value 2 sigma/sqrt(pi)); each
+ *  difference is clipped to max(5 noise_rel, mag_norm_gate) first, so the step at the onset
+ *  of a disturbance does not count as noise.
  *  relearn_s > 0: a disturbance that lasts longer than relearn_s is accepted as the new
  *  field (re-learned from scratch); 0 = never. */
 void om_attobs_field_learn(om_attobs_field *fld, const om_attobs_config *cfg, uint32_t flags,
