@@ -35,8 +35,7 @@ void om_attobs_field_reset(om_attobs_field *fld)
         fld->dist_s = OM_R(0.0);
         fld->last_ut = OM_R(0.0);
         fld->noise_rel = OM_R(0.0);
-        fld->avg_norm = OM_R(0.0);
-        fld->avg_dip = OM_R(0.0);
+        fld->avg[0] = fld->avg[1] = OM_R(0.0);
         fld->n_learned = OM_R(0.0);
     }
 }
@@ -109,27 +108,36 @@ uint32_t om_attobs_acc(const om_attobs_config *cfg, om_vec3 acc, om_attobs_vec *
     return om_fabs(e) > cfg->acc_gate_m_s2 ? OM_ATTOBS_ACC_GATE : 0u;
 }
 
-/* weight of a reading in the averaged deviation: 1 while the noise is within the tolerance
- * (the average is the reading), else the EMA weight a whose average has noise
- * s sqrt(a/(2-a)) = tol/K: a = 2 r^2/(1 + r^2), r = tol/(K s) < 1 (om_attobs.h) */
-static om_real avg_weight(om_real tol, om_real ks)
+/* The magnetometer gates of om_attobs.h for one reading: flags, and the averaged deviations
+ * avg[0] (relative norm) and avg[1] (dip, rad) including it. Per channel: the deviation dev,
+ * the tolerance tol and ks = K s (s = estimated per-reading noise); the reading is refused if
+ * |dev| > max(tol, ks) (noise cannot explain it), or if the average is beyond tol and beyond
+ * ks/sqrt(n) (the learned field, a mean of n readings, is itself off by ~s/sqrt(n)). The
+ * average is an EMA of weight 1 while ks <= tol (it is the reading: a quiet sensor is gated on
+ * each reading), else of weight a = 2 r^2/(1 + r^2), r = tol/ks, whose noise
+ * s sqrt(a/(2 - a)) is tol/K. */
+static uint32_t judge(const om_attobs_config *cfg, const om_attobs_field *fld, om_real norm, om_real dip,
+                      om_real avg[2])
 {
-    om_real r2;
-    if (!(ks > tol)) {
-        return OM_R(1.0);
+    const om_real ks = OM_ATTOBS_NOISE_K * fld->noise_rel;
+    const om_real dev[2] = {(norm - fld->norm_ut) / fld->norm_ut, dip - fld->dip_rad};
+    const om_real tol[2] = {cfg->mag_norm_gate, cfg->mag_dip_gate_rad};
+    uint32_t fl = 0u;
+    unsigned k;
+    for (k = 0; k < 2u; k++) {
+        om_real w = OM_R(1.0), g = tol[k], r2, a;
+        if (ks > g) {
+            r2 = (g / ks) * (g / ks);
+            w = OM_R(2.0) * r2 / (OM_R(1.0) + r2);
+            g = ks;
+        }
+        a = fld->avg[k] + w * (dev[k] - fld->avg[k]);
+        avg[k] = a;
+        if (om_fabs(dev[k]) > g || (om_fabs(a) > tol[k] && a * a * fld->n_learned > ks * ks)) {
+            fl |= k ? OM_ATTOBS_MAG_DIP : OM_ATTOBS_MAG_NORM;
+        }
     }
-    r2 = (tol / ks) * (tol / ks);
-    return OM_R(2.0) * r2 / (OM_R(1.0) + r2);
-}
-
-/* the averaged relative-norm and dip deviations including this reading */
-static void avg_dev(const om_attobs_config *cfg, const om_attobs_field *fld, om_real norm, om_real dip,
-                    om_real *an, om_real *ad)
-{
-    om_real ks = OM_ATTOBS_NOISE_K * fld->noise_rel;
-    om_real wn = avg_weight(cfg->mag_norm_gate, ks), wd = avg_weight(cfg->mag_dip_gate_rad, ks);
-    *an = fld->avg_norm + wn * ((norm - fld->norm_ut) / fld->norm_ut - fld->avg_norm);
-    *ad = fld->avg_dip + wd * ((dip - fld->dip_rad) - fld->avg_dip);
+    return fl;
 }
 
 uint32_t om_attobs_mag(const om_attobs_config *cfg, const om_attobs_field *fld, om_vec3 mag, om_vec3 up,
@@ -148,23 +156,8 @@ uint32_t om_attobs_mag(const om_attobs_config *cfg, const om_attobs_field *fld, 
      * first reading alone, gated before the noise is known, would keep only the readings
      * near that first one (om_attobs.h) */
     if (om_attobs_field_valid(fld) && fld->n_learned >= OM_ATTOBS_WARMUP) {
-        /* a disturbance: beyond what the estimated per-reading noise explains, or an
-         * average over enough readings to beat that noise beyond the tolerance (om_attobs.h);
-         * with a quiet sensor both are the reading against the tolerance */
-        om_real ks = OM_ATTOBS_NOISE_K * fld->noise_rel, an, ad;
-        om_real gn = cfg->mag_norm_gate > ks ? cfg->mag_norm_gate : ks;
-        om_real gd = cfg->mag_dip_gate_rad > ks ? cfg->mag_dip_gate_rad : ks;
-        /* the learned field itself, a mean of n_learned readings, is off by ~s/sqrt(n): the
-         * average must also exceed K s/sqrt(n) (compared squared) */
-        om_real ks2n = ks * ks / (fld->n_learned > OM_R(1.0) ? fld->n_learned : OM_R(1.0));
-        avg_dev(cfg, fld, tmp.norm, dip, &an, &ad);
-        if (om_fabs(tmp.norm - fld->norm_ut) > gn * fld->norm_ut ||
-            (om_fabs(an) > cfg->mag_norm_gate && an * an > ks2n)) {
-            fl |= OM_ATTOBS_MAG_NORM;
-        }
-        if (om_fabs(dip - fld->dip_rad) > gd || (om_fabs(ad) > cfg->mag_dip_gate_rad && ad * ad > ks2n)) {
-            fl |= OM_ATTOBS_MAG_DIP;
-        }
+        om_real avg[2];
+        fl = judge(cfg, fld, tmp.norm, dip, avg);
     }
     if (out != NULL) {
         *out = tmp;
@@ -187,23 +180,21 @@ void om_attobs_field_learn(om_attobs_field *fld, const om_attobs_config *cfg, ui
         dt_s = OM_R(0.0);
     }
     if (om_attobs_field_valid(fld)) {
-        /* the averaged deviations, as om_attobs_mag judged them (before this reading moves
-         * the noise estimate or the field) */
-        avg_dev(cfg, fld, norm_ut, dip_rad, &fld->avg_norm, &fld->avg_dip);
-    }
-    if (om_attobs_field_valid(fld) && fld->last_ut > OM_R(0.0)) {
-        /* per-reading noise from consecutive readings (om_attobs.h); 0.886 = sqrt(pi)/2 */
-        om_real d = om_fabs(norm_ut - fld->last_ut) / fld->norm_ut;
-        om_real cap = OM_R(5.0) * fld->noise_rel;
+        om_real d = om_fabs(norm_ut - fld->last_ut) / fld->norm_ut, cap = OM_R(5.0) * fld->noise_rel, m;
+        /* the averaged deviations as om_attobs_mag judged them, before this reading moves
+         * the noise estimate or the field */
+        (void)judge(cfg, fld, norm_ut, dip_rad, fld->avg);
+        /* per-reading noise from consecutive readings (om_attobs.h): sqrt(pi)/2 mean |d|, a
+         * running mean over the first readings, then an EMA over 64 (a first d after
+         * om_mekf_set_field, against last_ut = 0, is clipped and weighs 1/64) */
         if (cap < cfg->mag_norm_gate) {
             cap = cfg->mag_norm_gate;
         }
         if (d > cap) {
             d = cap;
         }
-        /* running mean over the first 64 readings, then an EMA of the same length */
-        om_real w = fld->n_learned < OM_R(64.0) ? OM_R(1.0) / fld->n_learned : OM_R(0.015625);
-        fld->noise_rel += (OM_R(0.88622693) * d - fld->noise_rel) * w;
+        m = fld->n_learned < OM_R(63.0) ? fld->n_learned + OM_R(1.0) : OM_R(64.0);
+        fld->noise_rel += (OM_R(0.88622693) * d - fld->noise_rel) / m;
     }
     fld->last_ut = norm_ut;
     if ((flags & (OM_ATTOBS_MAG_NORM | OM_ATTOBS_MAG_DIP)) != 0u) {
@@ -220,14 +211,11 @@ void om_attobs_field_learn(om_attobs_field *fld, const om_attobs_config *cfg, ui
         fld->dip_rad = dip_rad;
         fld->age_s = OM_R(1e-6);
         fld->dist_s = OM_R(0.0);
-        fld->avg_norm = OM_R(0.0);
-        fld->avg_dip = OM_R(0.0);
+        fld->avg[0] = fld->avg[1] = OM_R(0.0);
         fld->n_learned = OM_R(1.0);
         return;
     }
-    if (fld->n_learned < OM_R(1e6)) {
-        fld->n_learned += OM_R(1.0);
-    }
+    fld->n_learned += OM_R(1.0); /* stops growing at 2^24 in float: still "many" */
     /* running mean while young (time constant = age), exponential forgetting afterwards */
     fld->age_s += dt_s;
     tau = fld->age_s < cfg->field_tau_s ? fld->age_s : cfg->field_tau_s;

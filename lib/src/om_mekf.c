@@ -427,8 +427,7 @@ om_status om_mekf_set_field(om_mekf *f, om_real norm_ut, om_real dip_rad)
     f->field.age_s = f->cfg->obs.field_tau_s; /* a full time constant: learning is slow */
     f->field.dist_s = OM_R(0.0);
     f->field.n_learned = OM_R(1e6); /* known: gates at once (om_attobs.h) */
-    f->field.avg_norm = OM_R(0.0);
-    f->field.avg_dip = OM_R(0.0);
+    f->field.avg[0] = f->field.avg[1] = OM_R(0.0);
     return OM_OK;
 }
 

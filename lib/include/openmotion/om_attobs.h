@@ -117,9 +117,8 @@ typedef struct om_attobs_field {
     om_real dist_s;     /**< seconds of the current uninterrupted disturbance */
     om_real last_ut;    /**< |m| of the previous valid reading, uT (0 = none) */
     om_real noise_rel;  /**< per-reading noise of |m| / B, estimated (see OM_ATTOBS_NOISE_K) */
-    om_real avg_norm;   /**< averaged (|m| - B) / B of the recent readings (see the gates) */
-    om_real avg_dip;    /**< averaged dip - learned dip of the recent readings, rad */
-    om_real n_learned;  /**< readings learned since the field was (re)started (saturates at 1e6) */
+    om_real avg[2];     /**< averaged (|m| - B)/B and dip - learned dip (rad) of recent readings */
+    om_real n_learned;  /**< readings learned since the field was (re)started */
 } om_attobs_field;
 
 void om_attobs_field_reset(om_attobs_field *fld);
