@@ -363,20 +363,23 @@ static void inc(uint32_t *c)
     }
 }
 
+/* the counter of each flag bit (INVALID, ACC_GATE, MAG_NORM, MAG_DIP, NIS, DEGEN) for an
+ * accelerometer and a magnetometer observation; 0xFF: the flag does not occur */
+#define CNT(m) (uint8_t) offsetof(om_attobs_counters, m)
+static const uint8_t cnt_off[2][6] = {
+    {CNT(acc_invalid), CNT(acc_gated), 0xFFu, 0xFFu, CNT(acc_nis), 0xFFu},
+    {CNT(mag_invalid), 0xFFu, CNT(mag_norm), CNT(mag_dip), CNT(mag_nis), CNT(mag_degenerate)}};
+
 void om_attobs_count(om_attobs_counters *c, int is_mag, uint32_t fl)
 {
-    if (c == NULL || fl == 0u) {
+    unsigned b;
+    if (c == NULL) {
         return;
     }
-    if (!is_mag) {
-        if (fl & OM_ATTOBS_INVALID) { inc(&c->acc_invalid); }
-        if (fl & OM_ATTOBS_ACC_GATE) { inc(&c->acc_gated); }
-        if (fl & OM_ATTOBS_NIS) { inc(&c->acc_nis); }
-    } else {
-        if (fl & OM_ATTOBS_INVALID) { inc(&c->mag_invalid); }
-        if (fl & OM_ATTOBS_MAG_NORM) { inc(&c->mag_norm); }
-        if (fl & OM_ATTOBS_MAG_DIP) { inc(&c->mag_dip); }
-        if (fl & OM_ATTOBS_NIS) { inc(&c->mag_nis); }
-        if (fl & OM_ATTOBS_DEGEN) { inc(&c->mag_degenerate); }
+    for (b = 0; b < 6u; b++) {
+        uint8_t off = cnt_off[is_mag != 0][b];
+        if ((fl & (1u << b)) != 0u && off != 0xFFu) {
+            inc((uint32_t *)(void *)((char *)c + off));
+        }
     }
 }
