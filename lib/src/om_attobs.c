@@ -109,19 +109,18 @@ uint32_t om_attobs_acc(const om_attobs_config *cfg, om_vec3 acc, om_attobs_vec *
 }
 
 /* The magnetometer gates of om_attobs.h for one reading: flags, and the averaged deviations
- * avg[0] (relative norm) and avg[1] (dip, rad) including it. Per channel: the deviation dev,
- * the tolerance tol and ks = K s (s = estimated per-reading noise); the reading is refused if
- * |dev| > max(tol, ks) (noise cannot explain it), or if the average is beyond tol and beyond
- * ks/sqrt(n) (the learned field, a mean of n readings, is itself off by ~s/sqrt(n)). The
- * average is an EMA of weight 1 while ks <= tol (it is the reading: a quiet sensor is gated on
- * each reading), else of weight a = 2 r^2/(1 + r^2), r = tol/ks, whose noise
- * s sqrt(a/(2 - a)) is tol/K. */
-static uint32_t judge(const om_attobs_config *cfg, const om_attobs_field *fld, om_real norm, om_real dip,
-                      om_real avg[2])
+ * avg[0] (relative norm) and avg[1] (dip, rad) including it. dn = |m| - B, dev = (dn/B, dip
+ * deviation), ks = K s (s = estimated per-reading noise). Per channel, the reading is refused if
+ * its deviation exceeds max(tol, ks) (noise cannot explain it), or if the average is beyond tol
+ * and beyond ks/sqrt(n) (the learned field, a mean of n readings, is itself off by
+ * ~s/sqrt(n)). The average is an EMA of weight 1 while ks <= tol (it is the reading: a quiet
+ * sensor is gated on each reading, and the -O2 callers take that case inline), else of weight
+ * a = 2 r^2/(1 + r^2), r = tol/ks, whose noise s sqrt(a/(2 - a)) is tol/K. */
+static uint32_t judge(const om_attobs_config *cfg, const om_attobs_field *fld, om_real dn, const om_real dev[2],
+                      om_real ks, om_real avg[2])
 {
-    const om_real ks = OM_ATTOBS_NOISE_K * fld->noise_rel;
-    const om_real dev[2] = {(norm - fld->norm_ut) / fld->norm_ut, dip - fld->dip_rad};
     const om_real tol[2] = {cfg->mag_norm_gate, cfg->mag_dip_gate_rad};
+    const om_real mag[2] = {om_fabs(dn), om_fabs(dev[1])}, scale[2] = {fld->norm_ut, OM_R(1.0)};
     uint32_t fl = 0u;
     unsigned k;
     for (k = 0; k < 2u; k++) {
@@ -133,12 +132,15 @@ static uint32_t judge(const om_attobs_config *cfg, const om_attobs_field *fld, o
         }
         a = fld->avg[k] + w * (dev[k] - fld->avg[k]);
         avg[k] = a;
-        if (om_fabs(dev[k]) > g || (om_fabs(a) > tol[k] && a * a * fld->n_learned > ks * ks)) {
+        if (mag[k] > g * scale[k] || (om_fabs(a) > tol[k] && a * a * fld->n_learned > ks * ks)) {
             fl |= k ? OM_ATTOBS_MAG_DIP : OM_ATTOBS_MAG_NORM;
         }
     }
     return fl;
 }
+
+/* 1 when the estimated noise is within both tolerances (judge() reduces to the tolerances) */
+#define QUIET(cfg, ks) ((ks) <= (cfg)->mag_norm_gate && (ks) <= (cfg)->mag_dip_gate_rad)
 
 uint32_t om_attobs_mag(const om_attobs_config *cfg, const om_attobs_field *fld, om_vec3 mag, om_vec3 up,
                        om_attobs_vec *out, om_real *dip_rad)
@@ -155,9 +157,19 @@ uint32_t om_attobs_mag(const om_attobs_config *cfg, const om_attobs_field *fld, 
     /* gates once the field is a mean of OM_ATTOBS_WARMUP readings: a field set from the
      * first reading alone, gated before the noise is known, would keep only the readings
      * near that first one (om_attobs.h) */
-    if (om_attobs_field_valid(fld) && fld->n_learned >= OM_ATTOBS_WARMUP) {
-        om_real avg[2];
-        fl = judge(cfg, fld, tmp.norm, dip, avg);
+    if (fld != NULL && fld->n_learned >= OM_ATTOBS_WARMUP) { /* n_learned > 0: a valid field */
+        om_real ks = OM_ATTOBS_NOISE_K * fld->noise_rel, dn = tmp.norm - fld->norm_ut, dev[2], avg[2];
+        dev[1] = dip - fld->dip_rad;
+#ifndef __OPTIMIZE_SIZE__
+        if (QUIET(cfg, ks)) {
+            fl = (om_fabs(dn) > cfg->mag_norm_gate * fld->norm_ut ? OM_ATTOBS_MAG_NORM : 0u) |
+                 (om_fabs(dev[1]) > cfg->mag_dip_gate_rad ? OM_ATTOBS_MAG_DIP : 0u);
+        } else
+#endif
+        {
+            dev[0] = dn / fld->norm_ut;
+            fl = judge(cfg, fld, dn, dev, ks, avg);
+        }
     }
     if (out != NULL) {
         *out = tmp;
@@ -171,7 +183,7 @@ uint32_t om_attobs_mag(const om_attobs_config *cfg, const om_attobs_field *fld, 
 void om_attobs_field_learn(om_attobs_field *fld, const om_attobs_config *cfg, uint32_t flags, om_real norm_ut,
                            om_real dip_rad, om_real dt_s, om_real relearn_s)
 {
-    om_real a, tau;
+    om_real a, tau, last = norm_ut;
     if (fld == NULL || cfg == NULL || (flags & OM_ATTOBS_INVALID) != 0u || !om_isfinite(norm_ut) ||
         !om_isfinite(dip_rad) || !(norm_ut > OM_R(0.0))) {
         return;
@@ -179,24 +191,38 @@ void om_attobs_field_learn(om_attobs_field *fld, const om_attobs_config *cfg, ui
     if (!om_isfinite(dt_s) || dt_s < OM_R(0.0)) {
         dt_s = OM_R(0.0);
     }
-    if (om_attobs_field_valid(fld)) {
-        om_real d = om_fabs(norm_ut - fld->last_ut) / fld->norm_ut, cap = OM_R(5.0) * fld->noise_rel, m;
+    if (fld->n_learned > OM_R(0.0)) { /* a valid field */
+        om_real ks = OM_ATTOBS_NOISE_K * fld->noise_rel;
         /* the averaged deviations as om_attobs_mag judged them, before this reading moves
-         * the noise estimate or the field */
-        (void)judge(cfg, fld, norm_ut, dip_rad, fld->avg);
-        /* per-reading noise from consecutive readings (om_attobs.h): sqrt(pi)/2 mean |d|, a
-         * running mean over the first readings, then an EMA over 64 (a first d after
-         * om_mekf_set_field, against last_ut = 0, is clipped and weighs 1/64) */
-        if (cap < cfg->mag_norm_gate) {
-            cap = cfg->mag_norm_gate;
+         * the noise estimate or the field. A quiet sensor needs none (its gate is the reading
+         * against the tolerance), so -O2 builds skip them; when the noise rises past a
+         * tolerance the EMA weight starts from 1 (judge()), so a stale average does not count. */
+#ifndef __OPTIMIZE_SIZE__
+        if (!QUIET(cfg, ks))
+#endif
+        {
+            om_real dev[2];
+            dev[0] = (norm_ut - fld->norm_ut) / fld->norm_ut;
+            dev[1] = dip_rad - fld->dip_rad;
+            (void)judge(cfg, fld, norm_ut - fld->norm_ut, dev, ks, fld->avg);
         }
-        if (d > cap) {
-            d = cap;
+        if (fld->last_ut > OM_R(0.0)) {
+            /* per-reading noise from disjoint pairs of consecutive readings (om_attobs.h):
+             * sqrt(pi)/2 mean |d|, a running mean over the first pairs, then an EMA over 32
+             * pairs; d clipped so that the onset of a disturbance is not noise */
+            om_real d = om_fabs(norm_ut - fld->last_ut) / fld->norm_ut, cap = OM_R(5.0) * fld->noise_rel, m;
+            if (cap < cfg->mag_norm_gate) {
+                cap = cfg->mag_norm_gate;
+            }
+            if (d > cap) {
+                d = cap;
+            }
+            m = fld->n_learned < OM_R(62.0) ? OM_R(0.5) * fld->n_learned + OM_R(1.0) : OM_R(32.0);
+            fld->noise_rel += (OM_R(0.88622693) * d - fld->noise_rel) / m;
+            last = OM_R(0.0); /* the pair is used: the next reading starts a new one */
         }
-        m = fld->n_learned < OM_R(63.0) ? fld->n_learned + OM_R(1.0) : OM_R(64.0);
-        fld->noise_rel += (OM_R(0.88622693) * d - fld->noise_rel) / m;
     }
-    fld->last_ut = norm_ut;
+    fld->last_ut = last;
     if ((flags & (OM_ATTOBS_MAG_NORM | OM_ATTOBS_MAG_DIP)) != 0u) {
         fld->dist_s += dt_s;
         if (relearn_s > OM_R(0.0) && fld->dist_s > relearn_s) {
@@ -205,7 +231,7 @@ void om_attobs_field_learn(om_attobs_field *fld, const om_attobs_config *cfg, ui
         return;
     }
     fld->dist_s = OM_R(0.0);
-    if (!om_attobs_field_valid(fld)) {
+    if (!(fld->n_learned > OM_R(0.0))) { /* no field yet */
     start: /* the first field (or a new one) */
         fld->norm_ut = norm_ut;
         fld->dip_rad = dip_rad;

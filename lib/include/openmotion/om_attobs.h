@@ -118,7 +118,7 @@ typedef struct om_attobs_field {
     om_real last_ut;    /**< |m| of the previous valid reading, uT (0 = none) */
     om_real noise_rel;  /**< per-reading noise of |m| / B, estimated (see OM_ATTOBS_NOISE_K) */
     om_real avg[2];     /**< averaged (|m| - B)/B and dip - learned dip (rad) of recent readings */
-    om_real n_learned;  /**< readings learned since the field was (re)started */
+    om_real n_learned;  /**< readings learned since the field was (re)started; > 0 iff a field is set */
 } om_attobs_field;
 
 void om_attobs_field_reset(om_attobs_field *fld);
