@@ -116,11 +116,13 @@ uint32_t om_attobs_acc(const om_attobs_config *cfg, om_vec3 acc, om_attobs_vec *
  * ~s/sqrt(n)). The average is an EMA of weight 1 while ks <= tol (it is the reading: a quiet
  * sensor is gated on each reading, and the -O2 callers take that case inline), else of weight
  * a = 2 r^2/(1 + r^2), r = tol/ks, whose noise s sqrt(a/(2 - a)) is tol/K. */
-static uint32_t judge(const om_attobs_config *cfg, const om_attobs_field *fld, om_real dn, const om_real dev[2],
-                      om_real ks, om_real avg[2])
+static uint32_t judge(const om_attobs_config *cfg, const om_attobs_field *fld, om_real norm, om_real dip,
+                      om_real avg[2])
 {
+    const om_real ks = OM_ATTOBS_NOISE_K * fld->noise_rel, b = fld->norm_ut;
+    const om_real dev[2] = {(norm - b) / b, dip - fld->dip_rad};
     const om_real tol[2] = {cfg->mag_norm_gate, cfg->mag_dip_gate_rad};
-    const om_real mag[2] = {om_fabs(dn), om_fabs(dev[1])}, scale[2] = {fld->norm_ut, OM_R(1.0)};
+    const om_real scale[2] = {b, OM_R(1.0)}, mag[2] = {om_fabs(norm - b), om_fabs(dev[1])};
     uint32_t fl = 0u;
     unsigned k;
     for (k = 0; k < 2u; k++) {
@@ -158,17 +160,16 @@ uint32_t om_attobs_mag(const om_attobs_config *cfg, const om_attobs_field *fld, 
      * first reading alone, gated before the noise is known, would keep only the readings
      * near that first one (om_attobs.h) */
     if (fld != NULL && fld->n_learned >= OM_ATTOBS_WARMUP) { /* n_learned > 0: a valid field */
-        om_real ks = OM_ATTOBS_NOISE_K * fld->noise_rel, dn = tmp.norm - fld->norm_ut, dev[2], avg[2];
-        dev[1] = dip - fld->dip_rad;
+        om_real avg[2];
 #ifndef __OPTIMIZE_SIZE__
+        om_real ks = OM_ATTOBS_NOISE_K * fld->noise_rel;
         if (QUIET(cfg, ks)) {
-            fl = (om_fabs(dn) > cfg->mag_norm_gate * fld->norm_ut ? OM_ATTOBS_MAG_NORM : 0u) |
-                 (om_fabs(dev[1]) > cfg->mag_dip_gate_rad ? OM_ATTOBS_MAG_DIP : 0u);
+            fl = (om_fabs(tmp.norm - fld->norm_ut) > cfg->mag_norm_gate * fld->norm_ut ? OM_ATTOBS_MAG_NORM : 0u) |
+                 (om_fabs(dip - fld->dip_rad) > cfg->mag_dip_gate_rad ? OM_ATTOBS_MAG_DIP : 0u);
         } else
 #endif
         {
-            dev[0] = dn / fld->norm_ut;
-            fl = judge(cfg, fld, dn, dev, ks, avg);
+            fl = judge(cfg, fld, tmp.norm, dip, avg);
         }
     }
     if (out != NULL) {
@@ -192,19 +193,15 @@ void om_attobs_field_learn(om_attobs_field *fld, const om_attobs_config *cfg, ui
         dt_s = OM_R(0.0);
     }
     if (fld->n_learned > OM_R(0.0)) { /* a valid field */
-        om_real ks = OM_ATTOBS_NOISE_K * fld->noise_rel;
         /* the averaged deviations as om_attobs_mag judged them, before this reading moves
          * the noise estimate or the field. A quiet sensor needs none (its gate is the reading
          * against the tolerance), so -O2 builds skip them; when the noise rises past a
          * tolerance the EMA weight starts from 1 (judge()), so a stale average does not count. */
 #ifndef __OPTIMIZE_SIZE__
-        if (!QUIET(cfg, ks))
+        if (!QUIET(cfg, OM_ATTOBS_NOISE_K * fld->noise_rel))
 #endif
         {
-            om_real dev[2];
-            dev[0] = (norm_ut - fld->norm_ut) / fld->norm_ut;
-            dev[1] = dip_rad - fld->dip_rad;
-            (void)judge(cfg, fld, norm_ut - fld->norm_ut, dev, ks, fld->avg);
+            (void)judge(cfg, fld, norm_ut, dip_rad, fld->avg);
         }
         if (fld->last_ut > OM_R(0.0)) {
             /* per-reading noise from disjoint pairs of consecutive readings (om_attobs.h):

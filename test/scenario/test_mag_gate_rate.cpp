@@ -6,12 +6,13 @@
 // Simulator, `strong` preset (magnetometer 2 uT per reading at 100 Hz, 6.3 uT at 1 kHz, on a
 // 50 uT field; uncalibrated scale and hard iron), 60 s, seed 3, total RMSE over the moving rows.
 // Measured (float, 2026-12-13), per-reading gates before -> noise-aware gates now:
-//   mekf  smooth  100 Hz 4.32 -> 3.36   1 kHz 11.19 -> 3.89
-//   mekf  mixed   100 Hz 3.24 -> 2.67   1 kHz 12.95 -> 2.84   (mixed: with magnetic disturbances)
-//   usque         the same within 0.05 deg
+//   mekf   smooth  100 Hz 4.32 -> 3.32   1 kHz 11.19 -> 3.77
+//   mekf   mixed   100 Hz 3.24 -> 2.67   1 kHz 12.95 -> 2.84   (mixed: with magnetic disturbances)
+//   usque  smooth  100 Hz 4.28 -> 3.40   1 kHz 11.37 -> 3.90;  mixed 3.28 -> 2.67, 12.99 -> 2.90
 // Bounds: 1 kHz within 1.5x the 100 Hz figure and below 5 deg (the old gates fail both by 2x).
 // A second case keeps the disturbance rejection honest: `magdist` at 1 kHz, where widening the
-// per-reading gate alone (no averaged deviation) let the disturbances in: 17.7 deg, now 5.18.
+// per-reading gate alone (no averaged deviation) let the disturbances in: 17.7 deg; old gates
+// 8.55, now 5.13.
 #include <cstdio>
 #include <string>
 
