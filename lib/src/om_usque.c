@@ -242,17 +242,26 @@ static int chol(om_real a[][N], int n)
  *   P+ = P - K b^T - b K^T + s K K^T,  b = P H^T, s = H P H^T + r
  * keeps P consistent; it is P - K b^T for the optimal gain. 0 if s < r or not finite (P is
  * no longer PSD along H): nothing changed. */
-static int scalar_update(om_usque *f, const om_real h[N], om_real r, om_real y, int vert)
+/* b = Pm h (b may be NULL: not wanted); returns h^T Pm h */
+static OM_SIZE_NOINLINE om_real pm_h(om_real (*restrict pm)[N], const om_real h[N], om_real *b)
 {
-    om_real(*restrict pm)[N] = f->Pm;
-    om_real *restrict xp = f->xp;
-    om_real b[N], kg[N], sv = OM_R(0.0);
+    om_real sv = OM_R(0.0), t[N];
     int i, j;
+    if (!b) b = t;
     for (i = 0; i < N; i++) {
         b[i] = OM_R(0.0);
         for (j = 0; j < N; j++) b[i] += pm[i][j] * h[j];
     }
     for (i = 0; i < N; i++) sv += b[i] * h[i];
+    return sv;
+}
+
+static int scalar_update(om_usque *f, const om_real h[N], om_real r, om_real y, int vert)
+{
+    om_real(*restrict pm)[N] = f->Pm;
+    om_real *restrict xp = f->xp;
+    om_real b[N], kg[N], sv = pm_h(pm, h, b);
+    int i, j;
     sv += r;
     if (!(sv >= r) || !om_isfinite(sv)) return 0;
     for (i = 0; i < N; i++) kg[i] = b[i] / sv;
@@ -294,7 +303,17 @@ static om_status numeric_abort(om_usque *f)
     return OM_E_NUMERIC;
 }
 
-static int vec_ok(om_vec3 v) { return om_v3_isfinite(v) && om_v3_dot(v, v) > OM_R(1e-12); }
+/* every component finite. Size builds: one comparison, a - a being 0 for a finite a and NaN
+ * otherwise, so the sum is 0 exactly when all three are finite (no overflow: 0 + 0 + 0) */
+static int v3_finite(om_vec3 v)
+{
+#ifdef __OPTIMIZE_SIZE__
+    return (v.x - v.x) + (v.y - v.y) + (v.z - v.z) == OM_R(0.0);
+#else
+    return om_v3_isfinite(v);
+#endif
+}
+static int vec_ok(om_vec3 v) { return v3_finite(v) && om_v3_dot(v, v) > OM_R(1e-12); }
 
 /* check a valid magnetometer reading at attitude q against the learned field (om_attobs gates)
  * and learn from it. The first field is only learned once the tilt is known well enough for
@@ -407,7 +426,11 @@ static NOINLINE int predict(om_usque *f, om_vec3 gyro, om_real dt)
             for (i = 0; i < 3; i++) b[i] = f->bias[i] + (sg ? -L[i + 3][col] : L[i + 3][col]);
             /* q_hat cancels: dq_i+ = e_0^-1 (x) dq_i (x) e_i */
             d = exp_rot(om_v3(gyro.x - b[0], gyro.y - b[1], gyro.z - b[2]), dt);
+#ifdef __OPTIMIZE_SIZE__ /* dqc = 1 exactly for the bias columns: the product is d exactly */
+            d = om_quat_mul(dqc, d);
+#else
             if (col < 3) d = om_quat_mul(dqc, d);
+#endif
             d = om_quat_mul(e0c, d);
             f->dq[1 + col + sg * N] = d;
             quat_to_grp(d, a, fg, x);
@@ -475,6 +498,9 @@ static NOINLINE long acc_stage(om_usque *f, const om_imu_sample *s, int have_acc
     om_attobs_vec av;
     uint32_t afl;
     int i, j, m, n;
+#ifdef __OPTIMIZE_SIZE__
+    om_real dx[N];
+#endif
 
     f->acc_lp = rot_inv(f->e0, f->acc_lp);
     if (!have_acc) return 0;
@@ -483,11 +509,17 @@ static NOINLINE long acc_stage(om_usque *f, const om_imu_sample *s, int have_acc
         if (!f->have_lp) al = OM_R(1.0);
         lp = om_v3_add(f->acc_lp, om_v3_scale(om_v3_sub(s->acc_m_s2, f->acc_lp), al));
     }
+    /* an invalid low-pass (overflowed) restarts from this reading. Size builds: the same as
+     * a loop, which runs at most twice (the reading itself is valid: have_acc) */
+#ifdef __OPTIMIZE_SIZE__
+    while ((afl = om_attobs_acc(&c->obs, lp, &av)) & OM_ATTOBS_INVALID) lp = s->acc_m_s2;
+#else
     afl = om_attobs_acc(&c->obs, lp, &av);
-    if (afl & OM_ATTOBS_INVALID) { /* the low-pass overflowed: restart it from this reading */
+    if (afl & OM_ATTOBS_INVALID) {
         lp = s->acc_m_s2;
         afl = om_attobs_acc(&c->obs, lp, &av);
     }
+#endif
     f->acc_lp = lp;
     f->have_lp = 1;
     if (c->acc_tau_s > OM_R(0.0)) {
@@ -546,12 +578,21 @@ static NOINLINE long acc_stage(om_usque *f, const om_imu_sample *s, int have_acc
     si[1][1] = sv[0][0] / det;
     for (i = 0; i < N; i++) {
         for (m = 0; m < 2; m++) K[i][m] = px[i][0] * si[0][m] + px[i][1] * si[1][m];
+#ifdef __OPTIMIZE_SIZE__ /* the correction kept for the low-pass below (same values) */
+        dx[i] = K[i][0] * nu[0] + K[i][1] * nu[1];
+        xp[i] += dx[i];
+#else
         xp[i] += K[i][0] * nu[0] + K[i][1] * nu[1];
+#endif
     }
     /* half of this (non-gross) attitude correction carried into the accelerometer low-pass,
      * l <- l - (dp/2) x l (dp the GRP correction, = the rotation vector to first order): as
      * the MEKF (om_mekf.c fold()), a low-pass turned with the gyro only lags its drift */
+#ifdef __OPTIMIZE_SIZE__
+    ub = om_v3(dx[0], dx[1], dx[2]);
+#else
     ub = om_v3(K[0][0] * nu[0] + K[0][1] * nu[1], K[1][0] * nu[0] + K[1][1] * nu[1], K[2][0] * nu[0] + K[2][1] * nu[1]);
+#endif
     if (om_v3_dot(ub, ub) <= OM_R(1e-4)) {
         f->acc_lp = om_v3_sub(f->acc_lp, om_v3_cross(om_v3_scale(ub, OM_R(0.5)), f->acc_lp));
     }
@@ -589,13 +630,19 @@ static NOINLINE long mag_stage(om_usque *f, om_vec3 mag, int *used)
     om_attobs_vec mv;
     om_attobs_heading hd;
     uint32_t mfl;
+#ifndef __OPTIMIZE_SIZE__
     int i, j;
+#endif
     earth_down(q1, h);
+#ifdef __OPTIMIZE_SIZE__ /* the same sum, over the attitude block (h is zero on the bias) */
+    ph = pm_h(f->Pm, h, NULL);
+#else
     for (i = 0; i < 3; i++) {
         om_real t = OM_R(0.0);
         for (j = 0; j < 3; j++) t += f->Pm[i][j] * h[j];
         ph += h[i] * t;
     }
+#endif
     /* tilt variance: attitude variance off the vertical axis, averaged per axis */
     tv = OM_R(0.5) * (f->Pm[0][0] + f->Pm[1][1] + f->Pm[2][2] - ph);
     if (tv < OM_R(0.0)) tv = OM_R(0.0);
@@ -617,7 +664,14 @@ static NOINLINE long mag_stage(om_usque *f, om_vec3 mag, int *used)
     /* the heading is linear in the error state to first order, y = d . (dp - dp+)
      * (om_attobs.h): its unscented transform is the linear update up to O(|dp|^3), so the
      * exact linear Kalman update is used on (x+, P+), gain kept on the vertical */
+#ifdef __OPTIMIZE_SIZE__
+    /* the 2-component test with y1 = 0 and an independent unit s11 is y^2 / s with the same
+     * rejections (s not > 0 or not finite, y not finite): bit for bit the scalar test, and
+     * om_attobs_nis_scalar is not linked in */
+    mfl = om_attobs_nis_gate(om_attobs_nis2(hd.y_rad, OM_R(0.0), ph + hd.var_rad2, OM_R(0.0), OM_R(1.0)), c->nis_mag);
+#else
     mfl = om_attobs_nis_gate(om_attobs_nis_scalar(hd.y_rad, ph + hd.var_rad2), c->nis_mag);
+#endif
     if (mfl) {
         f->flags |= OM_USQUE_GATE_MAG_NIS;
         return (long)mfl;
@@ -742,7 +796,7 @@ om_status om_usque_update(om_usque *f, const om_imu_sample *s)
     f->flags = 0;
 
     /* ---- input screening (contract in om_types.h / README) ---- */
-    if ((s->has & OM_HAS_GYRO) && !om_v3_isfinite(s->gyro_rad_s)) goto bad_input;
+    if ((s->has & OM_HAS_GYRO) && !v3_finite(s->gyro_rad_s)) goto bad_input;
     if (s->has & OM_HAS_ACC) {
         if (om_attobs_acc(&c->obs, s->acc_m_s2, (om_attobs_vec *)0) & OM_ATTOBS_INVALID) {
             f->flags |= OM_USQUE_REJECT_ACC;

@@ -12,6 +12,7 @@ typedef struct gen {
     uint32_t seed;
     om_vec3 bias;    /* true gyro bias */
     double t;
+    int still;       /* 1: no rotation (rest) */
 } gen;
 
 static om_real urand(gen *g) /* uniform in [-1, 1) */
@@ -31,11 +32,13 @@ static void gen_init(gen *g, om_quat q0, om_vec3 bias)
     g->seed = 12345u;
     g->bias = bias;
     g->t = 0.0;
+    g->still = 0;
 }
 
 static om_vec3 gen_rate(const gen *g)
 {
     double t = g->t;
+    if (g->still) return om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
     return om_v3((om_real)(0.3 * sin(0.5 * t)), (om_real)(0.2 * cos(0.3 * t)), (om_real)(0.4 * sin(0.2 * t + 1.0)));
 }
 
@@ -417,6 +420,81 @@ static void test_usque_enu_frame_is_ned_rotated(void)
     OM_CHECK_LE(om_quat_angle(om_quat_from_ned(om_usque_get_quat(&n), OM_FRAME_ENU), om_usque_get_quat(&e)), 1e-5);
 }
 
+/* A recorded run: 40 s of 9D motion with one magnetometer reading turned 30 deg in heading
+ * (passes the norm/dip gates, fails the heading innovation test), one accelerometer low-pass
+ * made invalid (restarted from the reading), then 10 s at rest (zero-rate bias updates).
+ * The final attitude, bias and covariance diagonal are compared with the values recorded from
+ * the -O2 build of the same precision (host gcc, x86-64). This pins the size-build forms of
+ * om_usque.c (-Os, __OPTIMIZE_SIZE__, run by make check-unit SIZE=1), which must compute the
+ * same filter. Tolerances: the float -Os build (the whole library at -Os, every size form in
+ * it) differs from the float -O2 one by 6e-7 rad, 0 rad/s and 3e-6 relative on the
+ * covariance diagonal after these 4000 steps; float and double differ by 1.5e-4 rad, 2e-6 rad/s
+ * and 0.1%, i.e. a rounding-level change anywhere is amplified to ~1e-6 rad here, a change of
+ * float-vs-double size to ~1e-4. The bounds (1e-5 rad, 2e-7 rad/s, 1e-4 relative) sit between
+ * the two: ulp-level reformulations pass, a wrong term fails. */
+#define REC_ATT_TOL_RAD 1e-5
+#define REC_BIAS_TOL_RAD_S 2e-7
+#define REC_REL_TOL 1e-4
+static void test_usque_matches_recorded_run(void)
+{
+    /* recorded: float and double -O2 builds, this scenario */
+    static const double rec[2][13] = {
+        {-0.102427483, -0.108441807, 0.711930335, 0.68622458, 0.0101733701, -0.0198255181, 0.00486962497,
+         2.43875929e-05, 1.76929836e-06, 2.49755758e-05, 6.9563324e-09, 6.80919277e-09, 6.94689239e-09},
+        {-0.102384593, -0.108379943, 0.711947886, 0.686222552, 0.01017359, -0.019823938, 0.00486780464,
+         2.43859206e-05, 1.76931092e-06, 2.49712648e-05, 6.96519386e-09, 6.81789899e-09, 6.95585126e-09}};
+    const double *q_rec = rec[sizeof(om_real) == sizeof(double)], *b_rec = q_rec + 4, *pd_rec = q_rec + 7;
+    om_usque f;
+    om_usque_config c = OM_USQUE_CONFIG_DEFAULT;
+    gen g;
+    om_usque_stats st;
+    om_real p[36];
+    om_quat q, qr;
+    om_vec3 b;
+    int k, nis_seen = 0, restart_ok = 0;
+    double prel = 0.0;
+    c.obs.sigma_mag_ut = OM_R(1.0); /* heading sigma ~0.04 rad: the heading test can refuse 30 deg */
+    OM_CHECK(om_usque_init(&f, &c) == OM_OK);
+    gen_init(&g, om_quat_from_euler(OM_R(0.3), OM_R(-0.2), OM_R(1.0)), om_v3(OM_R(0.01), OM_R(-0.02), OM_R(0.005)));
+    for (k = 0; k < 4000; k++) {
+        om_imu_sample s;
+        om_status r;
+        if (k == 3000) g.still = 1;
+        s = gen_next(&g);
+        if (k == 2000) { /* the field turned 30 deg about the vertical */
+            om_quat rz = om_quat_from_euler(OM_R(0.0), OM_R(0.0), OM_R(0.5236));
+            om_vec3 m = om_v3(FIELD_UT * om_cos(DIP_RAD), OM_R(0.0), FIELD_UT * om_sin(DIP_RAD));
+            s.mag_ut = om_quat_rotate_inv(g.q, om_quat_rotate(rz, m));
+        }
+        if (k == 2500) f.acc_lp = om_v3((om_real)NAN, OM_R(0.0), OM_R(0.0)); /* an overflowed low-pass */
+        r = om_usque_update(&f, &s);
+        if (k == 2000) nis_seen = (om_usque_get_flags(&f) & OM_USQUE_GATE_MAG_NIS) != 0u && r == OM_PARTIAL;
+        if (k == 2500) /* restarted from this reading (then turned by the small correction) */
+            restart_ok = om_v3_isfinite(f.acc_lp) && om_v3_norm(om_v3_sub(f.acc_lp, s.acc_m_s2)) < OM_R(1e-2);
+    }
+    OM_CHECK(nis_seen);
+    OM_CHECK(restart_ok);
+    om_usque_get_stats(&f, &st);
+    OM_CHECK(st.rest_updates > 50u);
+    OM_CHECK(st.obs.mag_nis >= 1u);
+    q = om_quat_to_ned(om_usque_get_quat(&f), f.cfg.frame);
+    b = om_usque_get_bias(&f);
+    om_usque_get_covariance(&f, p);
+    qr = om_q((om_real)q_rec[0], (om_real)q_rec[1], (om_real)q_rec[2], (om_real)q_rec[3]);
+    for (k = 0; k < 6; k++) {
+        double rel = ((double)p[k * 7] - pd_rec[k]) / pd_rec[k];
+        if ((rel < 0 ? -rel : rel) > prel) prel = rel < 0 ? -rel : rel;
+    }
+    printf("  vs recorded: attitude %.3g rad, bias %.3g %.3g %.3g rad/s, P diagonal %.3g relative (%u rest updates)\n",
+           (double)om_quat_angle(q, qr), (double)b.x - b_rec[0], (double)b.y - b_rec[1], (double)b.z - b_rec[2], prel,
+           st.rest_updates);
+    OM_CHECK_LE(om_quat_angle(q, qr), REC_ATT_TOL_RAD);
+    OM_CHECK_LE(om_fabs(b.x - (om_real)b_rec[0]), REC_BIAS_TOL_RAD_S);
+    OM_CHECK_LE(om_fabs(b.y - (om_real)b_rec[1]), REC_BIAS_TOL_RAD_S);
+    OM_CHECK_LE(om_fabs(b.z - (om_real)b_rec[2]), REC_BIAS_TOL_RAD_S);
+    OM_CHECK_LE(prel, REC_REL_TOL);
+}
+
 int main(void)
 {
     OM_RUN(test_usque_config_validation);
@@ -430,5 +508,6 @@ int main(void)
     OM_RUN(test_usque_multirate_tracks);
     OM_RUN(test_usque_estimates_gyro_bias);
     OM_RUN(test_usque_enu_frame_is_ned_rotated);
+    OM_RUN(test_usque_matches_recorded_run);
     OM_TEST_END("test_usque");
 }
