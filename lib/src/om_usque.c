@@ -33,6 +33,9 @@
 #define P_BIAS_MAX OM_R(1.0)
 static const om_real P_LIM[2][2] = {{P_ATT_MIN, P_ATT_MAX}, {P_BIAS_MIN, P_BIAS_MAX}};
 
+/* f->flags |= b: one out-of-line copy in size builds (flags sits beyond the short offsets) */
+static OM_SIZE_NOINLINE void flag(om_usque *f, uint32_t b) { f->flags |= b; }
+
 /* Ranges of the real-valued configuration members (a table: one loop instead of nineteen
  * tests). Every lower bound is 0; OPEN: 0 excluded. The upper bounds are a short table of
  * their own; BIG stands for "no upper bound" and rejects infinities. Every comparison is
@@ -203,9 +206,16 @@ static om_quat exp_rot(om_vec3 w, om_real dt)
     om_real h2 = OM_R(0.25) * t2;
     om_real c, k;
     if (h2 < OM_R(0.01)) {
+#if defined(__OPTIMIZE_SIZE__) && !(defined(OM_REAL_DOUBLE) && OM_REAL_DOUBLE)
+        /* float size builds: to h^4; the h^6 terms (< 1.4e-9 relative) are 1/40 of float's
+         * rounding */
+        c = OM_R(1.0) - h2 * (OM_R(0.5) - h2 * (OM_R(1.0) / OM_R(24.0)));
+        k = OM_R(0.5) * (OM_R(1.0) - h2 * (OM_R(1.0) / OM_R(6.0) - h2 * (OM_R(1.0) / OM_R(120.0))));
+#else
         c = OM_R(1.0) - h2 * (OM_R(0.5) - h2 * (OM_R(1.0) / OM_R(24.0) - h2 * (OM_R(1.0) / OM_R(720.0))));
         k = OM_R(0.5) * (OM_R(1.0) - h2 * (OM_R(1.0) / OM_R(6.0) - h2 * (OM_R(1.0) / OM_R(120.0) -
                                                                           h2 * (OM_R(1.0) / OM_R(5040.0)))));
+#endif
     } else {
         om_real t = om_sqrt(t2);
         om_real h = OM_R(0.5) * t;
@@ -285,7 +295,7 @@ static om_status numeric_abort(om_usque *f)
 {
     int i;
     f->stats.numeric_fail++;
-    f->flags |= OM_USQUE_NUMERIC;
+    flag(f, OM_USQUE_NUMERIC);
     if (f->fail_prev) {
         om_real d[N];
         for (i = 0; i < N; i++) {
@@ -350,11 +360,13 @@ static NOINLINE om_status start(om_usque *f, const om_imu_sample *s, int have_ac
         if (om_quat_from_acc_mag(s->acc_m_s2, um ? &s->mag_ut : (const om_vec3 *)0, &q0) < 0) return OM_E_NODATA;
         f->q = om_quat_normalize(q0);
         set_p0(f, N);
+#ifndef __OPTIMIZE_SIZE__ /* already zero: not initialised means reset (memset) since */
         f->bias[0] = f->bias[1] = f->bias[2] = OM_R(0.0);
+#endif
         f->acc_lp = s->acc_m_s2;
         f->have_lp = 1;
         f->inited = 1;
-        f->flags |= OM_USQUE_INIT;
+        flag(f, OM_USQUE_INIT);
     } /* else: the first sample after set_quat only starts the clock */
     if (have_mag) (void)mag_check_learn(f, f->q, s->mag_ut, OM_R(0.0), f->P[0][0], &mv);
     f->have_t = 1;
@@ -454,8 +466,13 @@ static NOINLINE int predict(om_usque *f, om_vec3 gyro, om_real dt)
         xm[i] = w0 * chi[0][i] + wi * acc_s;
         xm[i + 3] = f->bias[i];
     }
+#ifdef __OPTIMIZE_SIZE__ /* the same, the long loop inside (not unrolled) */
+    for (i = 0; i < 3; i++)
+        for (j = 0; j < NS; j++) chi[j][i] -= xm[i]; /* deviations from here on */
+#else
     for (j = 0; j < NS; j++)
         for (i = 0; i < 3; i++) chi[j][i] -= xm[i]; /* deviations from here on */
+#endif
     /* each entry + its Q-bar term (qa, qab, qb on the block diagonals), both triangles */
     for (i = 0; i < N; i++) {
         for (k = 0; k <= i; k++) {
@@ -527,7 +544,7 @@ static NOINLINE long acc_stage(om_usque *f, const om_imu_sample *s, int have_acc
         av.var *= nc > OM_R(1.0) ? nc : OM_R(1.0);
     }
     if (afl) {
-        f->flags |= OM_USQUE_GATE_ACC;
+        flag(f, OM_USQUE_GATE_ACC);
         return (long)afl;
     }
 
@@ -565,7 +582,7 @@ static NOINLINE long acc_stage(om_usque *f, const om_imu_sample *s, int have_acc
     }
     afl = om_attobs_nis_gate(om_attobs_nis2(nu[0], nu[1], sv[0][0], sv[1][0], sv[1][1]), c->nis_acc);
     if (afl) {
-        f->flags |= OM_USQUE_GATE_ACC_NIS;
+        flag(f, OM_USQUE_GATE_ACC_NIS);
         f->acc_nis_s += dt;
         return (long)afl;
     }
@@ -604,7 +621,7 @@ static NOINLINE long acc_stage(om_usque *f, const om_imu_sample *s, int have_acc
         }
     }
     f->acc_nis_s = OM_R(0.0);
-    f->flags |= OM_USQUE_ACC_USED;
+    flag(f, OM_USQUE_ACC_USED);
     return 0;
 }
 
@@ -654,11 +671,11 @@ static NOINLINE long mag_stage(om_usque *f, om_vec3 mag, int *used)
     }
     f->mag_dt_s = OM_R(0.0);
     if (mfl || f->mag_clean_s < c->mag_holdoff_s) { /* gated, or the disturbance hold-off */
-        f->flags |= OM_USQUE_GATE_MAG;
+        flag(f, OM_USQUE_GATE_MAG);
         return (long)mfl;
     }
     if (om_attobs_mag_heading(&c->obs, q1, mag, tv, &hd) != OM_OK) {
-        f->flags |= OM_USQUE_MAG_DEGEN;
+        flag(f, OM_USQUE_MAG_DEGEN);
         return (long)OM_ATTOBS_DEGEN;
     }
     /* the heading is linear in the error state to first order, y = d . (dp - dp+)
@@ -673,11 +690,11 @@ static NOINLINE long mag_stage(om_usque *f, om_vec3 mag, int *used)
     mfl = om_attobs_nis_gate(om_attobs_nis_scalar(hd.y_rad, ph + hd.var_rad2), c->nis_mag);
 #endif
     if (mfl) {
-        f->flags |= OM_USQUE_GATE_MAG_NIS;
+        flag(f, OM_USQUE_GATE_MAG_NIS);
         return (long)mfl;
     }
     if (!scalar_update(f, h, hd.var_rad2, hd.y_rad, 1)) return -1;
-    f->flags |= OM_USQUE_MAG_USED;
+    flag(f, OM_USQUE_MAG_USED);
     *used = 1;
     return 0;
 }
@@ -698,7 +715,7 @@ static NOINLINE int rest_stage(om_usque *f, const om_imu_sample *s, om_vec3 gyro
     } else {
         if ((f->rest_s += dt) < c->rest_time_s) return 1;
         f->rest_s = c->rest_time_s;
-        f->flags |= OM_USQUE_REST;
+        flag(f, OM_USQUE_REST);
         g[0] = gyro.x;
         g[1] = gyro.y;
         g[2] = gyro.z;
@@ -778,7 +795,7 @@ static NOINLINE void recover(om_usque *f)
     }
     if (n) {
         f->stats.recoveries += (uint32_t)n;
-        f->flags |= OM_USQUE_RECOVER;
+        flag(f, OM_USQUE_RECOVER);
     }
 }
 
@@ -799,7 +816,7 @@ om_status om_usque_update(om_usque *f, const om_imu_sample *s)
     if ((s->has & OM_HAS_GYRO) && !v3_finite(s->gyro_rad_s)) goto bad_input;
     if (s->has & OM_HAS_ACC) {
         if (om_attobs_acc(&c->obs, s->acc_m_s2, (om_attobs_vec *)0) & OM_ATTOBS_INVALID) {
-            f->flags |= OM_USQUE_REJECT_ACC;
+            flag(f, OM_USQUE_REJECT_ACC);
             om_attobs_count(&f->stats.obs, 0, OM_ATTOBS_INVALID);
             ret = OM_PARTIAL;
         } else {
@@ -810,7 +827,7 @@ om_status om_usque_update(om_usque *f, const om_imu_sample *s)
         if (vec_ok(s->mag_ut)) {
             have_mag = 1;
         } else {
-            f->flags |= OM_USQUE_REJECT_MAG;
+            flag(f, OM_USQUE_REJECT_MAG);
             om_attobs_count(&f->stats.obs, 1, OM_ATTOBS_INVALID);
             ret = OM_PARTIAL;
         }
@@ -834,7 +851,7 @@ om_status om_usque_update(om_usque *f, const om_imu_sample *s)
     if (have_mag && f->acc_nis_s > OM_R(0.0)) {
         /* the gravity innovation is failing its test: the tilt is in doubt and a levelled
          * heading would be wrong; the reading waits (as in om_mekf) */
-        f->flags |= OM_USQUE_GATE_MAG;
+        flag(f, OM_USQUE_GATE_MAG);
         ret = OM_PARTIAL;
     } else if (have_mag) {
         int used = 0;
@@ -862,7 +879,7 @@ om_status om_usque_update(om_usque *f, const om_imu_sample *s)
 numeric:
     return numeric_abort(f);
 bad_input:
-    f->flags |= OM_USQUE_BAD_INPUT;
+    flag(f, OM_USQUE_BAD_INPUT);
     f->stats.input_rejected++;
     return OM_E_INPUT;
 }
