@@ -33,6 +33,13 @@
 #define P_BIAS_MAX OM_R(1.0)
 static const om_real P_LIM[2][2] = {{P_ATT_MIN, P_ATT_MAX}, {P_BIAS_MIN, P_BIAS_MAX}};
 
+/* ROLLED before a short loop: size builds (GCC) keep it a loop instead of unrolling it */
+#if defined(__OPTIMIZE_SIZE__) && defined(__GNUC__) && !defined(__clang__) && __GNUC__ >= 8
+#define ROLLED _Pragma("GCC unroll 1")
+#else
+#define ROLLED
+#endif
+
 /* f->flags |= b: one out-of-line copy in size builds (flags sits beyond the short offsets) */
 static OM_SIZE_NOINLINE void flag(om_usque *f, uint32_t b) { f->flags |= b; }
 
@@ -278,7 +285,7 @@ static int scalar_update(om_usque *f, const om_real h[N], om_real r, om_real y, 
     if (vert) {
         for (i = 0; i < N; i += 3) {
             om_real p = kg[i] * h[0] + kg[i + 1] * h[1] + kg[i + 2] * h[2];
-            for (j = 0; j < 3; j++) kg[i + j] = p * h[j];
+            ROLLED for (j = 0; j < 3; j++) kg[i + j] = p * h[j];
         }
     }
     for (i = 0; i < N; i++) {
@@ -778,7 +785,7 @@ static NOINLINE void recover(om_usque *f)
     om_real r2 = f->cfg.recover_att_rad * f->cfg.recover_att_rad, v[N];
     int i, j, n = 0;
     if (f->acc_nis_s > f->cfg.recover_s) {
-        for (i = 0; i < 3; i++)
+        ROLLED for (i = 0; i < 3; i++)
             if (f->P[i][i] < r2) f->P[i][i] = r2;
         f->acc_nis_s = OM_R(0.0);
         /* the field's dip was learned with the wrong tilt: learn it again once the tilt has
