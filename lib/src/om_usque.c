@@ -33,6 +33,16 @@
 #define P_BIAS_MAX OM_R(1.0)
 static const om_real P_LIM[2][2] = {{P_ATT_MIN, P_ATT_MAX}, {P_BIAS_MIN, P_BIAS_MAX}};
 
+/* ROLLED before a short loop: size builds (GCC) keep it a loop instead of unrolling it */
+#if defined(__OPTIMIZE_SIZE__) && defined(__GNUC__) && !defined(__clang__) && __GNUC__ >= 8
+#define ROLLED _Pragma("GCC unroll 1")
+#else
+#define ROLLED
+#endif
+
+/* f->flags |= b: one out-of-line copy in size builds (flags sits beyond the short offsets) */
+static OM_SIZE_NOINLINE void flag(om_usque *f, uint32_t b) { f->flags |= b; }
+
 /* Ranges of the real-valued configuration members (a table: one loop instead of nineteen
  * tests). Every lower bound is 0; OPEN: 0 excluded. The upper bounds are a short table of
  * their own; BIG stands for "no upper bound" and rejects infinities. Every comparison is
@@ -203,9 +213,16 @@ static om_quat exp_rot(om_vec3 w, om_real dt)
     om_real h2 = OM_R(0.25) * t2;
     om_real c, k;
     if (h2 < OM_R(0.01)) {
+#if defined(__OPTIMIZE_SIZE__) && !(defined(OM_REAL_DOUBLE) && OM_REAL_DOUBLE)
+        /* float size builds: to h^4; the h^6 terms (< 1.4e-9 relative) are 1/40 of float's
+         * rounding */
+        c = OM_R(1.0) - h2 * (OM_R(0.5) - h2 * (OM_R(1.0) / OM_R(24.0)));
+        k = OM_R(0.5) * (OM_R(1.0) - h2 * (OM_R(1.0) / OM_R(6.0) - h2 * (OM_R(1.0) / OM_R(120.0))));
+#else
         c = OM_R(1.0) - h2 * (OM_R(0.5) - h2 * (OM_R(1.0) / OM_R(24.0) - h2 * (OM_R(1.0) / OM_R(720.0))));
         k = OM_R(0.5) * (OM_R(1.0) - h2 * (OM_R(1.0) / OM_R(6.0) - h2 * (OM_R(1.0) / OM_R(120.0) -
                                                                           h2 * (OM_R(1.0) / OM_R(5040.0)))));
+#endif
     } else {
         om_real t = om_sqrt(t2);
         om_real h = OM_R(0.5) * t;
@@ -242,24 +259,33 @@ static int chol(om_real a[][N], int n)
  *   P+ = P - K b^T - b K^T + s K K^T,  b = P H^T, s = H P H^T + r
  * keeps P consistent; it is P - K b^T for the optimal gain. 0 if s < r or not finite (P is
  * no longer PSD along H): nothing changed. */
-static int scalar_update(om_usque *f, const om_real h[N], om_real r, om_real y, int vert)
+/* b = Pm h (b may be NULL: not wanted); returns h^T Pm h */
+static OM_SIZE_NOINLINE om_real pm_h(om_real (*restrict pm)[N], const om_real h[N], om_real *b)
 {
-    om_real(*restrict pm)[N] = f->Pm;
-    om_real *restrict xp = f->xp;
-    om_real b[N], kg[N], sv = OM_R(0.0);
+    om_real sv = OM_R(0.0), t[N];
     int i, j;
+    if (!b) b = t;
     for (i = 0; i < N; i++) {
         b[i] = OM_R(0.0);
         for (j = 0; j < N; j++) b[i] += pm[i][j] * h[j];
     }
     for (i = 0; i < N; i++) sv += b[i] * h[i];
+    return sv;
+}
+
+static int scalar_update(om_usque *f, const om_real h[N], om_real r, om_real y, int vert)
+{
+    om_real(*restrict pm)[N] = f->Pm;
+    om_real *restrict xp = f->xp;
+    om_real b[N], kg[N], sv = pm_h(pm, h, b);
+    int i, j;
     sv += r;
     if (!(sv >= r) || !om_isfinite(sv)) return 0;
     for (i = 0; i < N; i++) kg[i] = b[i] / sv;
     if (vert) {
         for (i = 0; i < N; i += 3) {
             om_real p = kg[i] * h[0] + kg[i + 1] * h[1] + kg[i + 2] * h[2];
-            for (j = 0; j < 3; j++) kg[i + j] = p * h[j];
+            ROLLED for (j = 0; j < 3; j++) kg[i + j] = p * h[j];
         }
     }
     for (i = 0; i < N; i++) {
@@ -276,7 +302,7 @@ static om_status numeric_abort(om_usque *f)
 {
     int i;
     f->stats.numeric_fail++;
-    f->flags |= OM_USQUE_NUMERIC;
+    flag(f, OM_USQUE_NUMERIC);
     if (f->fail_prev) {
         om_real d[N];
         for (i = 0; i < N; i++) {
@@ -294,7 +320,17 @@ static om_status numeric_abort(om_usque *f)
     return OM_E_NUMERIC;
 }
 
-static int vec_ok(om_vec3 v) { return om_v3_isfinite(v) && om_v3_dot(v, v) > OM_R(1e-12); }
+/* every component finite. Size builds: one comparison, a - a being 0 for a finite a and NaN
+ * otherwise, so the sum is 0 exactly when all three are finite (no overflow: 0 + 0 + 0) */
+static int v3_finite(om_vec3 v)
+{
+#ifdef __OPTIMIZE_SIZE__
+    return (v.x - v.x) + (v.y - v.y) + (v.z - v.z) == OM_R(0.0);
+#else
+    return om_v3_isfinite(v);
+#endif
+}
+static int vec_ok(om_vec3 v) { return v3_finite(v) && om_v3_dot(v, v) > OM_R(1e-12); }
 
 /* check a valid magnetometer reading at attitude q against the learned field (om_attobs gates)
  * and learn from it. The first field is only learned once the tilt is known well enough for
@@ -331,11 +367,13 @@ static NOINLINE om_status start(om_usque *f, const om_imu_sample *s, int have_ac
         if (om_quat_from_acc_mag(s->acc_m_s2, um ? &s->mag_ut : (const om_vec3 *)0, &q0) < 0) return OM_E_NODATA;
         f->q = om_quat_normalize(q0);
         set_p0(f, N);
+#ifndef __OPTIMIZE_SIZE__ /* already zero: not initialised means reset (memset) since */
         f->bias[0] = f->bias[1] = f->bias[2] = OM_R(0.0);
+#endif
         f->acc_lp = s->acc_m_s2;
         f->have_lp = 1;
         f->inited = 1;
-        f->flags |= OM_USQUE_INIT;
+        flag(f, OM_USQUE_INIT);
     } /* else: the first sample after set_quat only starts the clock */
     if (have_mag) (void)mag_check_learn(f, f->q, s->mag_ut, OM_R(0.0), f->P[0][0], &mv);
     f->have_t = 1;
@@ -407,7 +445,11 @@ static NOINLINE int predict(om_usque *f, om_vec3 gyro, om_real dt)
             for (i = 0; i < 3; i++) b[i] = f->bias[i] + (sg ? -L[i + 3][col] : L[i + 3][col]);
             /* q_hat cancels: dq_i+ = e_0^-1 (x) dq_i (x) e_i */
             d = exp_rot(om_v3(gyro.x - b[0], gyro.y - b[1], gyro.z - b[2]), dt);
+#ifdef __OPTIMIZE_SIZE__ /* dqc = 1 exactly for the bias columns: the product is d exactly */
+            d = om_quat_mul(dqc, d);
+#else
             if (col < 3) d = om_quat_mul(dqc, d);
+#endif
             d = om_quat_mul(e0c, d);
             f->dq[1 + col + sg * N] = d;
             quat_to_grp(d, a, fg, x);
@@ -431,8 +473,13 @@ static NOINLINE int predict(om_usque *f, om_vec3 gyro, om_real dt)
         xm[i] = w0 * chi[0][i] + wi * acc_s;
         xm[i + 3] = f->bias[i];
     }
+#ifdef __OPTIMIZE_SIZE__ /* the same, the long loop inside (not unrolled) */
+    for (i = 0; i < 3; i++)
+        for (j = 0; j < NS; j++) chi[j][i] -= xm[i]; /* deviations from here on */
+#else
     for (j = 0; j < NS; j++)
         for (i = 0; i < 3; i++) chi[j][i] -= xm[i]; /* deviations from here on */
+#endif
     /* each entry + its Q-bar term (qa, qab, qb on the block diagonals), both triangles */
     for (i = 0; i < N; i++) {
         for (k = 0; k <= i; k++) {
@@ -475,6 +522,9 @@ static NOINLINE long acc_stage(om_usque *f, const om_imu_sample *s, int have_acc
     om_attobs_vec av;
     uint32_t afl;
     int i, j, m, n;
+#ifdef __OPTIMIZE_SIZE__
+    om_real dx[N];
+#endif
 
     f->acc_lp = rot_inv(f->e0, f->acc_lp);
     if (!have_acc) return 0;
@@ -483,11 +533,17 @@ static NOINLINE long acc_stage(om_usque *f, const om_imu_sample *s, int have_acc
         if (!f->have_lp) al = OM_R(1.0);
         lp = om_v3_add(f->acc_lp, om_v3_scale(om_v3_sub(s->acc_m_s2, f->acc_lp), al));
     }
+    /* an invalid low-pass (overflowed) restarts from this reading. Size builds: the same as
+     * a loop, which runs at most twice (the reading itself is valid: have_acc) */
+#ifdef __OPTIMIZE_SIZE__
+    while ((afl = om_attobs_acc(&c->obs, lp, &av)) & OM_ATTOBS_INVALID) lp = s->acc_m_s2;
+#else
     afl = om_attobs_acc(&c->obs, lp, &av);
-    if (afl & OM_ATTOBS_INVALID) { /* the low-pass overflowed: restart it from this reading */
+    if (afl & OM_ATTOBS_INVALID) {
         lp = s->acc_m_s2;
         afl = om_attobs_acc(&c->obs, lp, &av);
     }
+#endif
     f->acc_lp = lp;
     f->have_lp = 1;
     if (c->acc_tau_s > OM_R(0.0)) {
@@ -495,7 +551,7 @@ static NOINLINE long acc_stage(om_usque *f, const om_imu_sample *s, int have_acc
         av.var *= nc > OM_R(1.0) ? nc : OM_R(1.0);
     }
     if (afl) {
-        f->flags |= OM_USQUE_GATE_ACC;
+        flag(f, OM_USQUE_GATE_ACC);
         return (long)afl;
     }
 
@@ -533,7 +589,7 @@ static NOINLINE long acc_stage(om_usque *f, const om_imu_sample *s, int have_acc
     }
     afl = om_attobs_nis_gate(om_attobs_nis2(nu[0], nu[1], sv[0][0], sv[1][0], sv[1][1]), c->nis_acc);
     if (afl) {
-        f->flags |= OM_USQUE_GATE_ACC_NIS;
+        flag(f, OM_USQUE_GATE_ACC_NIS);
         f->acc_nis_s += dt;
         return (long)afl;
     }
@@ -546,12 +602,21 @@ static NOINLINE long acc_stage(om_usque *f, const om_imu_sample *s, int have_acc
     si[1][1] = sv[0][0] / det;
     for (i = 0; i < N; i++) {
         for (m = 0; m < 2; m++) K[i][m] = px[i][0] * si[0][m] + px[i][1] * si[1][m];
+#ifdef __OPTIMIZE_SIZE__ /* the correction kept for the low-pass below (same values) */
+        dx[i] = K[i][0] * nu[0] + K[i][1] * nu[1];
+        xp[i] += dx[i];
+#else
         xp[i] += K[i][0] * nu[0] + K[i][1] * nu[1];
+#endif
     }
     /* half of this (non-gross) attitude correction carried into the accelerometer low-pass,
      * l <- l - (dp/2) x l (dp the GRP correction, = the rotation vector to first order): as
      * the MEKF (om_mekf.c fold()), a low-pass turned with the gyro only lags its drift */
+#ifdef __OPTIMIZE_SIZE__
+    ub = om_v3(dx[0], dx[1], dx[2]);
+#else
     ub = om_v3(K[0][0] * nu[0] + K[0][1] * nu[1], K[1][0] * nu[0] + K[1][1] * nu[1], K[2][0] * nu[0] + K[2][1] * nu[1]);
+#endif
     if (om_v3_dot(ub, ub) <= OM_R(1e-4)) {
         f->acc_lp = om_v3_sub(f->acc_lp, om_v3_cross(om_v3_scale(ub, OM_R(0.5)), f->acc_lp));
     }
@@ -563,7 +628,7 @@ static NOINLINE long acc_stage(om_usque *f, const om_imu_sample *s, int have_acc
         }
     }
     f->acc_nis_s = OM_R(0.0);
-    f->flags |= OM_USQUE_ACC_USED;
+    flag(f, OM_USQUE_ACC_USED);
     return 0;
 }
 
@@ -589,13 +654,19 @@ static NOINLINE long mag_stage(om_usque *f, om_vec3 mag, int *used)
     om_attobs_vec mv;
     om_attobs_heading hd;
     uint32_t mfl;
+#ifndef __OPTIMIZE_SIZE__
     int i, j;
+#endif
     earth_down(q1, h);
+#ifdef __OPTIMIZE_SIZE__ /* the same sum, over the attitude block (h is zero on the bias) */
+    ph = pm_h(f->Pm, h, NULL);
+#else
     for (i = 0; i < 3; i++) {
         om_real t = OM_R(0.0);
         for (j = 0; j < 3; j++) t += f->Pm[i][j] * h[j];
         ph += h[i] * t;
     }
+#endif
     /* tilt variance: attitude variance off the vertical axis, averaged per axis */
     tv = OM_R(0.5) * (f->Pm[0][0] + f->Pm[1][1] + f->Pm[2][2] - ph);
     if (tv < OM_R(0.0)) tv = OM_R(0.0);
@@ -607,23 +678,30 @@ static NOINLINE long mag_stage(om_usque *f, om_vec3 mag, int *used)
     }
     f->mag_dt_s = OM_R(0.0);
     if (mfl || f->mag_clean_s < c->mag_holdoff_s) { /* gated, or the disturbance hold-off */
-        f->flags |= OM_USQUE_GATE_MAG;
+        flag(f, OM_USQUE_GATE_MAG);
         return (long)mfl;
     }
     if (om_attobs_mag_heading(&c->obs, q1, mag, tv, &hd) != OM_OK) {
-        f->flags |= OM_USQUE_MAG_DEGEN;
+        flag(f, OM_USQUE_MAG_DEGEN);
         return (long)OM_ATTOBS_DEGEN;
     }
     /* the heading is linear in the error state to first order, y = d . (dp - dp+)
      * (om_attobs.h): its unscented transform is the linear update up to O(|dp|^3), so the
      * exact linear Kalman update is used on (x+, P+), gain kept on the vertical */
+#ifdef __OPTIMIZE_SIZE__
+    /* the 2-component test with y1 = 0 and an independent unit s11 is y^2 / s with the same
+     * rejections (s not > 0 or not finite, y not finite): bit for bit the scalar test, and
+     * om_attobs_nis_scalar is not linked in */
+    mfl = om_attobs_nis_gate(om_attobs_nis2(hd.y_rad, OM_R(0.0), ph + hd.var_rad2, OM_R(0.0), OM_R(1.0)), c->nis_mag);
+#else
     mfl = om_attobs_nis_gate(om_attobs_nis_scalar(hd.y_rad, ph + hd.var_rad2), c->nis_mag);
+#endif
     if (mfl) {
-        f->flags |= OM_USQUE_GATE_MAG_NIS;
+        flag(f, OM_USQUE_GATE_MAG_NIS);
         return (long)mfl;
     }
     if (!scalar_update(f, h, hd.var_rad2, hd.y_rad, 1)) return -1;
-    f->flags |= OM_USQUE_MAG_USED;
+    flag(f, OM_USQUE_MAG_USED);
     *used = 1;
     return 0;
 }
@@ -644,7 +722,7 @@ static NOINLINE int rest_stage(om_usque *f, const om_imu_sample *s, om_vec3 gyro
     } else {
         if ((f->rest_s += dt) < c->rest_time_s) return 1;
         f->rest_s = c->rest_time_s;
-        f->flags |= OM_USQUE_REST;
+        flag(f, OM_USQUE_REST);
         g[0] = gyro.x;
         g[1] = gyro.y;
         g[2] = gyro.z;
@@ -707,7 +785,7 @@ static NOINLINE void recover(om_usque *f)
     om_real r2 = f->cfg.recover_att_rad * f->cfg.recover_att_rad, v[N];
     int i, j, n = 0;
     if (f->acc_nis_s > f->cfg.recover_s) {
-        for (i = 0; i < 3; i++)
+        ROLLED for (i = 0; i < 3; i++)
             if (f->P[i][i] < r2) f->P[i][i] = r2;
         f->acc_nis_s = OM_R(0.0);
         /* the field's dip was learned with the wrong tilt: learn it again once the tilt has
@@ -724,7 +802,7 @@ static NOINLINE void recover(om_usque *f)
     }
     if (n) {
         f->stats.recoveries += (uint32_t)n;
-        f->flags |= OM_USQUE_RECOVER;
+        flag(f, OM_USQUE_RECOVER);
     }
 }
 
@@ -742,10 +820,10 @@ om_status om_usque_update(om_usque *f, const om_imu_sample *s)
     f->flags = 0;
 
     /* ---- input screening (contract in om_types.h / README) ---- */
-    if ((s->has & OM_HAS_GYRO) && !om_v3_isfinite(s->gyro_rad_s)) goto bad_input;
+    if ((s->has & OM_HAS_GYRO) && !v3_finite(s->gyro_rad_s)) goto bad_input;
     if (s->has & OM_HAS_ACC) {
         if (om_attobs_acc(&c->obs, s->acc_m_s2, (om_attobs_vec *)0) & OM_ATTOBS_INVALID) {
-            f->flags |= OM_USQUE_REJECT_ACC;
+            flag(f, OM_USQUE_REJECT_ACC);
             om_attobs_count(&f->stats.obs, 0, OM_ATTOBS_INVALID);
             ret = OM_PARTIAL;
         } else {
@@ -756,7 +834,7 @@ om_status om_usque_update(om_usque *f, const om_imu_sample *s)
         if (vec_ok(s->mag_ut)) {
             have_mag = 1;
         } else {
-            f->flags |= OM_USQUE_REJECT_MAG;
+            flag(f, OM_USQUE_REJECT_MAG);
             om_attobs_count(&f->stats.obs, 1, OM_ATTOBS_INVALID);
             ret = OM_PARTIAL;
         }
@@ -780,7 +858,7 @@ om_status om_usque_update(om_usque *f, const om_imu_sample *s)
     if (have_mag && f->acc_nis_s > OM_R(0.0)) {
         /* the gravity innovation is failing its test: the tilt is in doubt and a levelled
          * heading would be wrong; the reading waits (as in om_mekf) */
-        f->flags |= OM_USQUE_GATE_MAG;
+        flag(f, OM_USQUE_GATE_MAG);
         ret = OM_PARTIAL;
     } else if (have_mag) {
         int used = 0;
@@ -808,7 +886,7 @@ om_status om_usque_update(om_usque *f, const om_imu_sample *s)
 numeric:
     return numeric_abort(f);
 bad_input:
-    f->flags |= OM_USQUE_BAD_INPUT;
+    flag(f, OM_USQUE_BAD_INPUT);
     f->stats.input_rejected++;
     return OM_E_INPUT;
 }
