@@ -267,12 +267,12 @@ static void reinit(om_pf *f)
 
 /* ---- configuration ------------------------------------------------------------ */
 
-/* The om_real members max_dt_s .. rest_sigma_rad_s, in declaration order, must be finite and
+/* The om_real members max_dt_s .. roughen_tilt_h, in declaration order, must be finite and
    >= 0; those in CFG_POS strictly > 0; reinit_loglik (CFG_NEG) strictly < 0. Upper bounds below. */
-#define CFG_NREAL 20u
+#define CFG_NREAL 21u
 #define CFG_NEG (1u << 9)
 #define CFG_POS (1u << 0 | 1u << 1 | 1u << 4 | 1u << 6 | 1u << 7 | CFG_NEG | 1u << 17 | 1u << 18 | 1u << 19)
-typedef char cfg_reals_are_contiguous[(offsetof(om_pf_config, rest_sigma_rad_s) - offsetof(om_pf_config, max_dt_s) ==
+typedef char cfg_reals_are_contiguous[(offsetof(om_pf_config, roughen_tilt_h) - offsetof(om_pf_config, max_dt_s) ==
                                        (CFG_NREAL - 1u) * sizeof(om_real) &&
                                        offsetof(om_pf_config, reinit_loglik) - offsetof(om_pf_config, max_dt_s) ==
                                            9u * sizeof(om_real))
@@ -295,7 +295,8 @@ static om_status check_config(const om_pf_config *c)
             return OM_E_ARG;
         }
     }
-    if (c->resample_frac > OM_R(1.0) || !(c->roughen_h < OM_R(1.0)) || !(c->mag_outlier_prob < OM_R(1.0))) {
+    if (c->resample_frac > OM_R(1.0) || !(c->roughen_h < OM_R(1.0)) || !(c->roughen_tilt_h < OM_R(1.0)) ||
+        !(c->mag_outlier_prob < OM_R(1.0))) {
         return OM_E_ARG;
     }
     return om_attobs_config_check(&c->obs);
@@ -364,7 +365,10 @@ static NOINLINE void resample(om_pf *f, const om_real pbar[3])
 {
     uint32_t i, j, n = f->n, dst;
     om_real *c = f->scr.c, *l = f->scr.l, cum, u0, nn = (om_real)n, h = f->cfg.roughen_h;
-    om_real a = om_sqrt(OM_R(1.0) - h * h);
+    om_real a = om_sqrt(OM_R(1.0) - h * h), ht = f->cfg.roughen_tilt_h;
+    om_real at = om_sqrt(OM_R(1.0) - ht * ht);
+    const om_vec3 up = om_attobs_up(f->scr.qp);
+    const om_real uu[3] = {up.x, up.y, up.z};
     om_real xb[6];
     int r, k, m;
     uint32_t prev = 0u;
@@ -438,10 +442,14 @@ static NOINLINE void resample(om_pf *f, const om_real pbar[3])
             f->part[dst].lw = OM_R(1.0);
         }
     }
-    /* Liu-West kernel: x <- a x + (1 - a) xbar + h L eps keeps mean and covariance */
+    /* Liu-West kernel: x <- a x + (1 - a) xbar + h L eps keeps mean and covariance. The
+       bandwidth differs between the heading direction and the tilt plane (see om_pf.h,
+       roughen_tilt_h): a wide kernel there keeps the bias diversity that lets the cloud follow
+       the gravity evidence; about the vertical, where the heading is often unobserved
+       (magnetometer gated), a narrow one keeps the estimate from diffusing. */
     for (i = 0; i < n; i++) {
         om_pf_particle *p = &f->part[i];
-        om_real e[6];
+        om_real e[6], d[6], jj[6];
         for (k = 0; k < 6; k++) {
             e[k] = om_rng_normal(&f->rng);
         }
@@ -450,7 +458,18 @@ static NOINLINE void resample(om_pf *f, const om_real pbar[3])
             for (m = 0; m <= r; m++) {
                 j6 += l[r * (r + 1) / 2 + m] * e[m];
             }
-            p->x[r] = xb[r] + a * (p->x[r] - xb[r]) + h * j6;
+            d[r] = p->x[r] - xb[r];
+            jj[r] = j6;
+        }
+        /* split along the body-frame vertical u: heading part (h, a), tilt plane (ht, at),
+           for the attitude error and for the bias alike */
+        for (k = 0; k < 6; k += 3) {
+            om_real du = d[k] * uu[0] + d[k + 1] * uu[1] + d[k + 2] * uu[2];
+            om_real ju = jj[k] * uu[0] + jj[k + 1] * uu[1] + jj[k + 2] * uu[2];
+            for (r = 0; r < 3; r++) {
+                p->x[k + r] = xb[k + r] + at * (d[k + r] - du * uu[r]) + ht * (jj[k + r] - ju * uu[r]) +
+                              (a * du + h * ju) * uu[r];
+            }
         }
         clamp_grp(p->x);
         p->lw = OM_R(0.0);

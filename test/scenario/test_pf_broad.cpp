@@ -4,9 +4,10 @@
 //
 // The cloud's path is chaotic: any change in the last bit of an input (here: the initial attitude,
 // when om_quat_from_acc_mag was rewritten) moves single trials as much as a new seed does. So each
-// trial runs with seeds 1, 2, 3 and the MEDIAN is checked. Measured (float, 2026-12-13, tools/broad.sh
-// pf --param seed=S): 01 2.09/2.04/2.07, 24 1.58/1.61/1.43, 28 2.63/2.30/2.41 deg (seeds 4-6 on 28:
-// 2.20/2.22/2.45; all-ten means 2.79-2.94). Bound on the median: measured median x 1.2 + 0.2 deg, a
+// trial runs with seeds 1, 2, 3 and the MEDIAN is checked. Measured (float, 2026-12-13, with the
+// split Liu-West kernel, roughen_tilt_h; sorted): 01 2.10/2.12/2.12, 24 1.47/1.48/1.59, 28
+// 1.69/1.86/2.06 deg (before it, tools/broad.sh pf --param seed=S: 01 2.09/2.04/2.07, 24
+// 1.58/1.61/1.43, 28 2.63/2.30/2.41; all-ten means 2.79-2.94, now 2.64). Bound on the median: measured median x 1.2 + 0.2 deg, a
 // regression rather than the Monte-Carlo path.
 #include <algorithm>
 #include <cstdio>
@@ -23,7 +24,7 @@ struct Measured {
     const char *prefix;
     double total_9d;
 };
-const Measured MEASURED[] = {{"01_", 2.07}, {"24_", 1.58}, {"28_", 2.41}};
+const Measured MEASURED[] = {{"01_", 2.12}, {"24_", 1.48}, {"28_", 1.86}};
 
 void test_pf_broad_three_trials_within_regression_bounds()
 {

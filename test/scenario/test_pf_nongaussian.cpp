@@ -13,8 +13,10 @@
 //    PF, even with its heavy-tailed heading likelihood (1 - eps) N + eps U, does NOT beat the MEKF
 //    (whose gates reject most bursts): pinned as a regression bound only.
 //
-// Measured (float, 2026-12-13): multi-modal: pf 3.39 vs mekf 7.13 deg whole-run RMSE (mean of 12
-// runs; pf better by 3.74 deg, 2.1x); magheavy: pf 3.16, pf+mixture 3.25, mekf 1.86 deg (pf loses).
+// Measured (float, 2026-12-13, with the split Liu-West kernel, roughen_tilt_h): multi-modal: pf
+// 2.16 vs mekf 7.08 deg whole-run RMSE (mean of 12 runs; pf better by 4.93 deg, 3.3x; before it:
+// pf 3.39 vs 7.13); magheavy: pf 2.27, pf+mixture 2.32, mekf 1.82 deg (pf loses; before: 3.16,
+// 3.25, 1.86).
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -27,7 +29,7 @@
 
 namespace {
 
-const double PF_MEAN = 3.16, PFM_MEAN = 3.25;  // magheavy: measured means over seeds 1-3, 60 s, float
+const double PF_MEAN = 2.27, PFM_MEAN = 2.32;  // magheavy: measured means over seeds 1-3, 60 s, float
 
 bool quick_mode()
 {
@@ -111,8 +113,9 @@ void test_pf_beats_mekf_with_multimodal_heading_prior()
     smk /= runs;
     std::printf("  mean over %d runs: pf %.2f deg, mekf %.2f deg: pf better by %.2f deg (mekf / pf = %.2f)\n", runs, spf,
                 smk, smk - spf, smk / spf);
-    /* the claim: the PF beats the MEKF here. Measured (float, seeds 1-3 x r 0-3, 60 s): pf 3.39, mekf
-       7.13 deg (ratio 0.48; pf better in 9 of 12 runs, worse only when the start is right, r = 0).
+    /* the claim: the PF beats the MEKF here. Measured (float, seeds 1-3 x r 0-3, 60 s): pf 2.16, mekf
+       7.08 deg (ratio 0.31; before the split kernel pf 3.39, ratio 0.48, pf better in 9 of 12 runs,
+       worse only when the start is right, r = 0).
        Bound pf <= 0.7 mekf: the PF's per-run RMSE spreads 1.1-5.4 deg (std ~1.5), so its mean over 12
        runs has a std ~0.45 deg and the bound (5.0 deg) leaves ~3.5 std; the quick run (one seed,
        30 s) weighs the MEKF's transient more, so its ratio is smaller still. */
@@ -152,8 +155,9 @@ void test_pf_vs_mekf_heavy_tailed_magnetic_disturbances()
     smekf /= seeds;
     std::printf("  mean: pf %.2f, pf+mixture %.2f, mekf %.2f deg; pf+mixture / mekf = %.2f\n", spf, spfm, smekf,
                 spfm / smekf);
-    /* regression bounds on the measured means (x 1.3 + 0.3 deg; x 2 for the one-seed 30 s quick run) */
-    const double k = quick ? 2.0 : 1.3;
+    /* regression bounds on the measured means (x 1.3 + 0.3 deg; x 2.8 for the one-seed 30 s quick
+       run, i.e. the quick bound of 6.6 deg it had before the means dropped, not re-measured) */
+    const double k = quick ? 2.8 : 1.3;
     OM_CHECK_LE(spf, k * PF_MEAN + 0.3);
     OM_CHECK_LE(spfm, k * PFM_MEAN + 0.3);
 }

@@ -121,6 +121,10 @@ static void test_pf_init_validates_config_and_buffer(void)
     OM_CHECK(om_pf_init(&f, &c, g_buf, NP) == OM_E_ARG);
     c = cfg_default(); c.roughen_h = OM_R(1.0);
     OM_CHECK(om_pf_init(&f, &c, g_buf, NP) == OM_E_ARG);
+    c = cfg_default(); c.roughen_tilt_h = OM_R(1.0);
+    OM_CHECK(om_pf_init(&f, &c, g_buf, NP) == OM_E_ARG);
+    c = cfg_default(); c.roughen_tilt_h = OM_R(-0.1);
+    OM_CHECK(om_pf_init(&f, &c, g_buf, NP) == OM_E_ARG);
     c = cfg_default(); c.gyro_noise_rad_s_rthz = OM_R(0.0);
     OM_CHECK(om_pf_init(&f, &c, g_buf, NP) == OM_E_ARG);
     c = cfg_default(); c.reinit_loglik = OM_R(1.0);

@@ -44,7 +44,16 @@
  * N_eff < resample_frac N; then Liu & West (2001) kernel regularisation: every particle is
  * shrunk towards the weighted mean by a = sqrt(1 - h^2) and jittered with h L eps, L L^T the
  * weighted 6x6 covariance before resampling, which keeps the cloud's mean and covariance and
- * restores diversity (roughening against sample impoverishment).
+ * restores diversity (roughening against sample impoverishment). The bandwidth is split along
+ * the body-frame vertical u: components of the attitude error and of the bias along u (heading,
+ * and the bias that drives it) use roughen_h, those in the tilt plane roughen_tilt_h. Measured
+ * why: with a single small h (0.2) the tilt/bias cloud collapses after a few seconds to far
+ * below its true error (simulator, strong preset: bias spread 1e-4 rad/s against a bias error of
+ * 0.03 rad/s, attitude spread 0.25 deg against an inclination error of 10 deg): the gravity
+ * likelihood can then move the mean only by the cloud's width per step, and the bias never
+ * reaches a value outside its initial support. Silverman's bandwidth in the tilt plane keeps it
+ * spread; the same h about the vertical, where the magnetometer is often gated and the heading
+ * runs on the gyro, makes the heading diffuse (BROAD trial 32, attached magnet: 1.6 -> 2.4 deg).
  *
  * Re-initialisation: when the best particle's log-likelihood of one update is below
  * reinit_loglik (every linear weight would underflow), or weights become non-finite, or after
@@ -56,7 +65,8 @@
  *
  * Memory: the caller passes the particle buffer: sizeof(om_pf_particle) = OM_PF_PARTICLE_BYTES =
  * 7 om_real = 28 bytes per particle (float build; 56 with OM_REAL=double), plus sizeof(om_pf) for
- * the state (772 bytes on Cortex-M4F): RAM = 772 + 28 N bytes, 7940 bytes at the default N = 256.
+ * the state (796 bytes on Cortex-M4F, arm-none-eabi-gcc sizeof): RAM = 796 + 28 N bytes,
+ * 7964 bytes at the default N = 256.
  * Flash does not grow with N (`make size`: the pf row counts the om_math, om_attobs and om_rng
  * code it pulls in). No heap, no VLA, no globals. Cost: O(N) per update (one pass, plus two on
  * resampling steps).
@@ -113,7 +123,8 @@ typedef struct om_pf_config {
     om_real sigma_bias0_rad_s;   /**< initial bias spread (std per axis), rad/s (default 0.01) */
     om_real sigma_reinit_rad;    /**< attitude spread of a re-initialised cloud, rad (default 0.3) */
     om_real resample_frac;       /**< resample when N_eff < resample_frac * N, (0, 1] (default 0.5) */
-    om_real roughen_h;           /**< Liu-West kernel bandwidth h, [0, 1) (default 0.2) */
+    om_real roughen_h;           /**< Liu-West kernel bandwidth h about the body-frame vertical (heading
+                                      error and the bias component that drives it), [0, 1) (default 0.2) */
     om_real reinit_loglik;       /**< re-initialise when the best log-likelihood < this (< 0, default -60) */
     om_real acc_nis_gate;        /**< 2-dof chi-square gate on the gravity innovation (0 = off, default 13.8) */
     om_real mag_nis_gate;        /**< 1-dof chi-square gate on the heading innovation (0 = off, default 10.8) */
@@ -126,6 +137,10 @@ typedef struct om_pf_config {
     om_real rest_acc_m_s2;       /**< rest: |a - lowpass(a)| below this, m/s^2 (default 0.5) */
     om_real rest_time_s;         /**< rest: both hold this long, s (default 1.5) */
     om_real rest_sigma_rad_s;    /**< zero-rate likelihood at rest: gyro = b + N(0, sigma^2), rad/s (default 0.005) */
+    om_real roughen_tilt_h;      /**< Liu-West bandwidth in the tilt plane (attitude error and bias components
+                                      perpendicular to the body-frame vertical), [0, 1); roughen_h is then
+                                      the bandwidth about the vertical (default 0.54: Silverman's rule
+                                      h = (4 / ((d + 2) N))^(1 / (d + 4)), d = 6, at N = 256) */
     om_attobs_config obs;        /**< measurement model, gates (om_attobs.h); the PF's defaults differ from
                                       OM_ATTOBS_CONFIG_DEFAULT: sigma_acc 1.5 m/s^2 (the low-passed gravity
                                       is lagged and time-correlated: a weak, slow correction), sigma_mag
@@ -138,6 +153,7 @@ typedef struct om_pf_config {
         OM_FRAME_NED, 1, 1u, OM_R(0.5), OM_R(0.003), OM_R(1e-4), OM_R(0.0), OM_R(0.05), OM_R(0.01), \
             OM_R(0.3), OM_R(0.5), OM_R(0.2), OM_R(-60.0), OM_R(13.816), OM_R(10.828), OM_R(2.0),     \
             OM_R(0.0), OM_R(5.0), OM_R(2.0), OM_R(0.035), OM_R(0.5), OM_R(1.5), OM_R(0.005),         \
+            OM_R(0.54),                                                                            \
         {                                                                                          \
             OM_GRAVITY_M_S2, OM_R(1.5), OM_R(1.0), OM_R(2.0), OM_R(5.0), OM_R(0.10), OM_R(0.15),     \
                 OM_R(20.0), OM_R(2.0)                                                              \
