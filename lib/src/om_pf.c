@@ -449,26 +449,28 @@ static NOINLINE void resample(om_pf *f, const om_real pbar[3])
        (magnetometer gated), a narrow one keeps the estimate from diffusing. */
     for (i = 0; i < n; i++) {
         om_pf_particle *p = &f->part[i];
-        om_real e[6], d[6], jj[6];
+        om_real e[6], *d = p->x;
         for (k = 0; k < 6; k++) {
             e[k] = om_rng_normal(&f->rng);
         }
-        for (r = 0; r < 6; r++) {
+        /* e <- L e in place (row r reads e[0..r]: last row first) and x <- x - xbar, so that the
+           kernel needs no further arrays on the stack */
+        for (r = 5; r >= 0; r--) {
             om_real j6 = OM_R(0.0);
             for (m = 0; m <= r; m++) {
                 j6 += l[r * (r + 1) / 2 + m] * e[m];
             }
-            d[r] = p->x[r] - xb[r];
-            jj[r] = j6;
+            e[r] = j6;
+            d[r] -= xb[r];
         }
         /* split along the body-frame vertical u: heading part (h, a), tilt plane (ht, at),
            for the attitude error and for the bias alike */
         for (k = 0; k < 6; k += 3) {
             om_real du = d[k] * uu[0] + d[k + 1] * uu[1] + d[k + 2] * uu[2];
-            om_real ju = jj[k] * uu[0] + jj[k + 1] * uu[1] + jj[k + 2] * uu[2];
+            om_real ju = e[k] * uu[0] + e[k + 1] * uu[1] + e[k + 2] * uu[2];
             for (r = 0; r < 3; r++) {
-                p->x[k + r] = xb[k + r] + at * (d[k + r] - du * uu[r]) + ht * (jj[k + r] - ju * uu[r]) +
-                              (a * du + h * ju) * uu[r];
+                d[k + r] = xb[k + r] + at * (d[k + r] - du * uu[r]) + ht * (e[k + r] - ju * uu[r]) +
+                           (a * du + h * ju) * uu[r];
             }
         }
         clamp_grp(p->x);
