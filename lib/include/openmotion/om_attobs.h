@@ -35,15 +35,21 @@
  * Gates (all return OM_ATTOBS_* flags; 0 = reading usable):
  * - invalid: non-finite or zero-norm vector;
  * - linear acceleration: ||a| - g| > acc_gate_m_s2;
- * - magnetic disturbance: ||m| - B|/B > g_n or |dip - dip_learned| > g_d (only once a field
- *   has been learned), with the configured tolerances raised to the sensor's own noise:
- *   g_n = max(mag_norm_gate, K s), g_d = max(mag_dip_gate_rad, K s), K = OM_ATTOBS_NOISE_K
- *   (a reading is a disturbance only if noise does not explain its deviation). s is the per-reading noise of |m|/B, estimated online from consecutive
- *   readings (om_attobs_field.noise_rel): for isotropic white noise of std sigma per axis both
- *   |m|/B and the dip (rad) carry noise sigma/B. A disturbance is a slow departure of the field,
- *   so it barely moves the difference of consecutive readings, while white noise dominates
- *   it; without the widening a noisy or fast-sampled magnetometer (the same noise density
- *   gives sqrt(rate) more noise per reading) would have most readings refused for noise;
+ * - magnetic disturbance, once the learned field is the mean of OM_ATTOBS_WARMUP readings
+ *   (all readings are learned until then). Per channel c (relative norm (|m| - B)/B, and dip -
+ *   learned dip in rad) with tolerance tol_c (mag_norm_gate, mag_dip_gate_rad), a reading is
+ *   refused if
+ *   (a) |c| > max(tol_c, K s): noise cannot explain its deviation (K = OM_ATTOBS_NOISE_K), or
+ *   (b) the average A_c of the recent deviations has |A_c| > tol_c and |A_c| > K s/sqrt(n):
+ *       a persistent disturbance, even one smaller than a single reading's noise (n =
+ *       n_learned: the learned field is itself off by ~s/sqrt(n)).
+ *   s is the per-reading noise of |m|/B, estimated online (om_attobs_field.noise_rel): for
+ *   isotropic white noise sigma per axis both |m|/B and the dip carry noise sigma/B. A is an
+ *   EMA of weight 1 while K s <= tol (A is the reading: a quiet sensor is gated on each reading
+ *   against the tolerance, as without the noise estimate), else of weight a = 2 r^2/(1 + r^2),
+ *   r = tol/(K s), which makes A's own noise s sqrt(a/(2 - a)) = tol/K. Without this a noisy or
+ *   fast-sampled magnetometer (the same noise density gives sqrt(rate) more noise per
+ *   reading) had most readings refused for noise, and the heading drifted;
  * - innovation test: NIS = y^T S^-1 y > threshold (om_attobs_nis_scalar / _nis2, OM_CHI2_*).
  *
  * Measurement noise from the sensor specification: a white noise std sigma on each axis of
@@ -162,9 +168,11 @@ uint32_t om_attobs_mag(const om_attobs_config *cfg, const om_attobs_field *fld, 
  *  reading moves B and dip towards the measured values with time constant field_tau_s
  *  (the first sets them; learning is fast while age_s < field_tau_s); a gated one only
  *  accumulates dist_s. dt_s = time since the previous magnetometer reading.
- *  Every valid reading, gated or not, also updates the noise estimate noise_rel: the mean of
- *  |(|m_k| - |m_k-1|)| / B over the last ~64 readings, times sqrt(pi)/2 (the difference of
- *  two readings with white noise sigma has mean absolute value 2 sigma/sqrt(pi)); each
+ *  Every valid reading, gated or not, also updates the averages A (see the gates) and the
+ *  noise estimate noise_rel: from disjoint pairs of consecutive readings, sqrt(pi)/2 times the
+ *  mean of |(|m_k| - |m_k-1|)| / B (the difference of two readings with white noise sigma has
+ *  mean absolute value 2 sigma/sqrt(pi); a disturbance, a slow departure of the field, barely
+ *  moves it), a running mean over the first pairs and then an EMA over 32 pairs; each
  *  difference is clipped to max(5 noise_rel, mag_norm_gate) first, so the step at the onset
  *  of a disturbance does not count as noise.
  *  relearn_s > 0: a disturbance that lasts longer than relearn_s is accepted as the new
