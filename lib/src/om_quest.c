@@ -211,6 +211,46 @@ static OM_NOINLINE om_real top_lambda(const om_quest_terms *t)
     return tr;
 }
 
+/* Both forms of om_quest_solve_b below share these two steps, inlined into each (the same
+ * code as written out in place). */
+#if defined(__GNUC__) || defined(__clang__)
+#define SHARED_INLINE inline __attribute__((always_inline))
+#else
+#define SHARED_INLINE inline
+#endif
+
+/* lambda is the same in every turned frame (K' = T K T^T is similar to K): solve for it in
+ * the frame about `axis`, whose terms (*t) also give the eigenvector. Newton on the
+ * characteristic polynomial; when it fails, the squaring fallback, and *fallback = 1.
+ * @return 0, or -1 when there is no finite lambda */
+static SHARED_INLINE int solve_lambda(const om_mat3 *b, int axis, om_real lam0, int max_iter, om_quest_terms *t,
+                                      om_real *lam, int *fallback)
+{
+    terms_from_b(b, axis, t);
+    if (quest_newton(t, lam0, max_iter, lam) != 0) {
+        *lam = top_lambda(t);
+        if (!om_isfinite(*lam)) {
+            return -1;
+        }
+        *fallback = 1;
+    }
+    return 0;
+}
+
+/* The turn whose frame has the largest scalar part: in the frame turned about axis i the
+ * scalar part is -q_i of the solution q in the untouched frame, so the choice is the largest
+ * component of q; q_k is +-c[k xor (a+1)] for Shuster's vector c in the frame about a. */
+static SHARED_INLINE int best_turn(const om_real c[4], int a)
+{
+    int best = 0, i;
+    for (i = 1; i < 4; i++) {
+        if (c[i ^ (a + 1)] * c[i ^ (a + 1)] > c[best ^ (a + 1)] * c[best ^ (a + 1)]) {
+            best = i;
+        }
+    }
+    return best - 1;
+}
+
 #if OM_SMALL
 /* Size build: the same steps as below with the candidate vector as an array c (w, x, y, z)
  * of the turned frame: then unturn, normalisation and the sign are one loop, since
@@ -238,13 +278,8 @@ int om_quest_solve_b(const om_mat3 *b, om_real lam0, int max_iter, om_quat *q_io
     int a = *axis, fallback = 0, i;
     const om_real degen2 = OM_REAL_IS_DOUBLE ? OM_R(1e-24) : OM_R(1e-8);
 
-    terms_from_b(b, a, t);
-    if (quest_newton(t, lam0, max_iter, &lam) != 0) {
-        lam = top_lambda(t);
-        if (!om_isfinite(lam)) {
-            return -1;
-        }
-        fallback = 1;
+    if (solve_lambda(b, a, lam0, max_iter, t, &lam, &fallback) != 0) {
+        return -1;
     }
     n2 = frame_vector(NULL, a, lam, t, c);
     for (i = -1; i < 3 && !(n2 >= degen2); i++) {
@@ -254,14 +289,9 @@ int om_quest_solve_b(const om_mat3 *b, om_real lam0, int max_iter, om_quat *q_io
         }
     }
     if (c[0] * c[0] < OM_R(0.1) * n2) {
-        int best = 0;
-        for (i = 1; i < 4; i++) {
-            if (c[i ^ (a + 1)] * c[i ^ (a + 1)] > c[best ^ (a + 1)] * c[best ^ (a + 1)]) {
-                best = i;
-            }
-        }
-        if (best - 1 != a) {
-            a = best - 1;
+        int best = best_turn(c, a);
+        if (best != a) {
+            a = best;
             n2 = frame_vector(b, a, lam, t, c);
         }
     }
@@ -325,15 +355,9 @@ int om_quest_solve_b(const om_mat3 *b, om_real lam0, int max_iter, om_quat *q_io
      * float rounding of x and gamma is ~1e-7 of O(1) terms */
     const om_real degen2 = OM_REAL_IS_DOUBLE ? OM_R(1e-24) : OM_R(1e-8);
 
-    /* lambda is the same in every turned frame (K' = T K T^T is similar to K): solve for it in
-     * the frame in use, whose terms also give the eigenvector */
-    terms_from_b(b, a, t);
-    if (quest_newton(t, lam0, max_iter, &lam) != 0) {
-        lam = top_lambda(t);
-        if (!om_isfinite(lam)) {
-            return -1;
-        }
-        fallback = 1;
+    /* lambda in the frame in use (solve_lambda) */
+    if (solve_lambda(b, a, lam0, max_iter, t, &lam, &fallback) != 0) {
+        return -1;
     }
     v = frame_vector(NULL, a, lam, t, &n2);
     /* exactly 180 deg in the frame in use: the first frame where the vector is determined */
@@ -344,21 +368,13 @@ int om_quest_solve_b(const om_mat3 *b, om_real lam0, int max_iter, om_quat *q_io
         }
     }
     /* w^2 < 0.1 |v|^2: more than ~140 deg from the frame in use: turn to the frame where the
-     * scalar part is largest. In the frame turned about axis i the scalar part is -q_i of the
-     * solution q in the untouched frame, so the choice is the largest component of q; q_k is
-     * +-v_(k xor (a+1)) (see unturn). (Degenerate and non-finite n2 fall through to the test
-     * below.) */
+     * scalar part is largest (best_turn; see unturn). (Degenerate and non-finite n2 fall
+     * through to the test below.) */
     if (v.w * v.w < OM_R(0.1) * n2) {
-        om_real c[4];
-        int best = 0;
-        c[0] = v.w; c[1] = v.x; c[2] = v.y; c[3] = v.z;
-        for (i = 1; i < 4; i++) {
-            if (c[i ^ (a + 1)] * c[i ^ (a + 1)] > c[best ^ (a + 1)] * c[best ^ (a + 1)]) {
-                best = i;
-            }
-        }
-        if (best - 1 != a) {
-            a = best - 1;
+        const om_real c[4] = {v.w, v.x, v.y, v.z};
+        int best = best_turn(c, a);
+        if (best != a) {
+            a = best;
             v = frame_vector(b, a, lam, t, &n2);
         }
     }
