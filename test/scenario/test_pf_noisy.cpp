@@ -13,11 +13,13 @@
 // so the statistic is the MEAN whole-run total-angle RMSE over 16 runs: strong preset,
 // trajectories smooth/fast/mixed/magdist x simulator seeds 1, 3 x filter seeds 1, 2.
 // Measured (float, 2026-12-13, this file's statistic): before the split kernel 16.50 deg, after
-// 8.06 deg (MEKF on the same runs 3.96). Bound 12 deg = 1.5x the measured value, about midway:
+// 8.06 deg (MEKF on the same runs 3.96); on main, with the noise-aware magnetometer gates of
+// om_attobs as well, 9.36 deg (a new chaotic path: the same kernel). Bound 12 deg = 1.5x the measured value, about midway:
 // the old behaviour fails it, and so does a regression that loses half the gain (single runs
 // range 2-14 deg, so a new chaotic path moves the 16-run mean by ~1 deg).
 // A second check on the consumer preset (mixed, magdist x sim seeds 1, 2 x filter seeds 1, 2) is
-// a regression bound only: measured before 3.45, after 2.72 deg (MEKF 1.75); bound 3.6 (the
+// a regression bound only: measured before 3.45, after 2.72 deg (MEKF 1.75; on main with the
+// noise-aware gates 2.75); bound 3.6 (the
 // 8-run mean is noisier: single runs 1.8-4.0 deg).
 // Float build only (the Monte-Carlo path differs between builds); ~5 s.
 #include <cmath>
@@ -28,34 +30,10 @@
 
 #include "filters/filter.hpp"
 #include "sim/sim.hpp"
+#include "sim_rmse.hpp"
 #include "om_test.h"
 
 namespace {
-
-double run_rmse_deg(const om::sim::Output &o, int filter_seed, bool &ok)
-{
-    const om::FilterInfo *fi = om::find_filter("pf");
-    ok = fi != nullptr;
-    if (!ok) return 0;
-    om::FilterOptions opt;
-    opt.params.emplace_back("seed", std::to_string(filter_seed));
-    std::string err;
-    auto f = fi->make(opt, err);
-    ok = f != nullptr;
-    if (!ok) return 0;
-    double s2 = 0;
-    long n = 0;
-    for (size_t k = 0; k < o.samples.size(); k++) {
-        om_status st = f->update(o.samples[k]);
-        (void)st;
-        om_quat q = f->quat();
-        if (!om_quat_isfinite(q)) ok = false;
-        double e = static_cast<double>(om_quat_angle(q, o.truth_ned[k]));
-        s2 += e * e;
-        n++;
-    }
-    return n > 0 ? std::sqrt(s2 / static_cast<double>(n)) * 180.0 / M_PI : 0.0;
-}
 
 double mean_rmse(const char *preset, const char *const *traj, int ntraj, const int *seeds, int nseeds, bool &ok)
 {
@@ -79,7 +57,9 @@ double mean_rmse(const char *preset, const char *const *traj, int ntraj, const i
             }
             for (int fs = 1; fs <= 2; fs++) {
                 bool rok = false;
-                double r = run_rmse_deg(o, fs, rok);
+                om::FilterOptions opt;
+                opt.params.emplace_back("seed", std::to_string(fs));
+                double r = rmse_deg("pf", o, opt, 0.0, rok);
                 ok = ok && rok;
                 std::printf("  %-8s %-8s sim seed %d filter seed %d: %6.2f deg\n", preset, traj[t], seeds[s], fs, r);
                 sum += r;
@@ -98,7 +78,7 @@ void test_pf_noisy_strong_preset_cloud_follows_gravity()
     const int seeds[] = {1, 3};
     bool ok = false;
     double m = mean_rmse("strong", traj, 4, seeds, 2, ok);
-    std::printf("  strong: mean whole-run RMSE %.2f deg over 16 runs (measured 8.06; before the split kernel 16.50)\n", m);
+    std::printf("  strong: mean whole-run RMSE %.2f deg over 16 runs (measured 9.36; before the split kernel 16.50)\n", m);
     OM_CHECK(ok);
     OM_CHECK_LE(m, 12.0);
 }
@@ -111,7 +91,7 @@ void test_pf_noisy_consumer_preset_regression_bound()
     const int seeds[] = {1, 2};
     bool ok = false;
     double m = mean_rmse("consumer", traj, 2, seeds, 2, ok);
-    std::printf("  consumer: mean whole-run RMSE %.2f deg over 8 runs (measured 2.72; before 3.45)\n", m);
+    std::printf("  consumer: mean whole-run RMSE %.2f deg over 8 runs (measured 2.75; before 3.45)\n", m);
     OM_CHECK(ok);
     OM_CHECK_LE(m, 3.6);
 }

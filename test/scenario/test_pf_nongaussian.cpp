@@ -16,7 +16,8 @@
 // Measured (float, 2026-12-13, with the split Liu-West kernel, roughen_tilt_h): multi-modal: pf
 // 2.16 vs mekf 7.08 deg whole-run RMSE (mean of 12 runs; pf better by 4.93 deg, 3.3x; before it:
 // pf 3.39 vs 7.13); magheavy: pf 2.27, pf+mixture 2.32, mekf 1.82 deg (pf loses; before: 3.16,
-// 3.25, 1.86).
+// 3.25, 1.86); on main with the noise-aware magnetometer gates: magheavy pf 1.99, pf+mixture
+// 2.21, mekf 1.82, multi-modal unchanged.
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -25,6 +26,7 @@
 #include "common/score.hpp"
 #include "filters/filter.hpp"
 #include "sim/sim.hpp"
+#include "sim_rmse.hpp"
 #include "om_test.h"
 
 namespace {
@@ -36,37 +38,6 @@ bool quick_mode()
     const char *real = std::getenv("OM_REAL");
     bool quick = std::getenv("OM_TEST_QUICK") != nullptr;
     return quick || (real != nullptr && std::strcmp(real, "float") != 0);
-}
-
-// RMSE (deg) of the total angle from t >= t_from; err1 = the error at t = 1 s
-double rmse_deg(const char *name, const om::sim::Output &o, const om::FilterOptions &opt, double t_from, bool &ok,
-                double *err1 = nullptr)
-{
-    const om::FilterInfo *fi = om::find_filter(name);
-    ok = fi != nullptr;
-    if (!ok) return 0;
-    std::string err;
-    auto f = fi->make(opt, err);
-    ok = f != nullptr;
-    if (!ok) return 0;
-    double s2 = 0;
-    long n = 0;
-    bool got1 = false;
-    for (size_t k = 0; k < o.samples.size(); k++) {
-        om_status st = f->update(o.samples[k]);
-        (void)st;
-        om_quat q = f->quat();
-        if (!om_quat_isfinite(q)) ok = false;
-        double e = static_cast<double>(om_quat_angle(q, o.truth_ned[k]));
-        if (err1 && !got1 && o.t[k] >= 1.0) {
-            *err1 = e * 180.0 / M_PI;
-            got1 = true;
-        }
-        if (o.t[k] < t_from) continue;
-        s2 += e * e;
-        n++;
-    }
-    return n > 0 ? std::sqrt(s2 / static_cast<double>(n)) * 180.0 / M_PI : 0;
 }
 
 void test_pf_beats_mekf_with_multimodal_heading_prior()
