@@ -16,15 +16,21 @@ WARN_C := -std=c99 -Wall -Wextra -Wpedantic -Wconversion -Wdouble-promotion -Wsh
 WARN_CXX := -std=c++17 -Wall -Wextra -Wpedantic -Wconversion -Wdouble-promotion -Wshadow \
             -Wundef -Wvla -Werror
 DEFS := $(if $(filter double,$(OM_REAL)),-DOM_REAL_DOUBLE=1,)
-OPT := $(if $(SIZE),-Os,-O2) -g
+OPT := $(if $(SIZE),-Os,-O2)
+# Debug info: full for the C library and port code (small), line tables only for the C++ host
+# side. Full -g on the Eigen references made every test program ~100 MB and a `make test` tree
+# ~8 GB, which filled CI's disk; -g1 keeps file:line in sanitizer and gdb backtraces at 1/8 the
+# size. `make CXXDBG=-g` for full C++ debug info.
+CDBG ?= -g
+CXXDBG ?= -g1
 SAN_ON := -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all
 SANFLAGS := $(if $(SAN),$(SAN_ON))
 INC := -Ilib/include -Iport -Ihost -Itest
 EIGEN := -isystem /usr/include/eigen3
 USB_CFLAGS := $(shell pkg-config --cflags libusb-1.0 2>/dev/null)
 USB_LIBS := $(shell pkg-config --libs libusb-1.0 2>/dev/null)
-CFLAGS_ALL := $(WARN_C) $(OPT) $(DEFS) $(SANFLAGS) $(INC) -MMD -MP
-CXXFLAGS_ALL := $(WARN_CXX) $(OPT) $(DEFS) $(SANFLAGS) $(INC) $(EIGEN) $(USB_CFLAGS) -MMD -MP
+CFLAGS_ALL := $(WARN_C) $(OPT) $(CDBG) $(DEFS) $(SANFLAGS) $(INC) -MMD -MP
+CXXFLAGS_ALL := $(WARN_CXX) $(OPT) $(CXXDBG) $(DEFS) $(SANFLAGS) $(INC) $(EIGEN) $(USB_CFLAGS) -MMD -MP
 LDLIBS := $(USB_LIBS) -lm -lpthread
 
 LIB_SRC := $(wildcard lib/src/*.c)
