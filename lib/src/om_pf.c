@@ -499,12 +499,12 @@ static NOINLINE om_status first_sample(om_pf *f, const om_imu_sample *s, int has
     om_quat q0;
     if (!has_acc || !om_attobs_valid(s->acc_m_s2)) {
         f->flags = has_acc ? OM_PF_ACC_INVALID : 0u;
-        return OM_E_STATE;
+        return OM_E_NODATA;
     }
     if ((cfg->use_mag && !has_mag) ||
         om_quat_from_acc_mag(s->acc_m_s2, cfg->use_mag ? &s->mag_ut : NULL, &q0) != OM_OK) {
         f->flags = cfg->use_mag && has_mag ? OM_PF_MAG_INVALID : 0u;
-        return OM_E_STATE;
+        return OM_E_NODATA;
     }
     f->q = om_quat_canonical(q0);
     draw_cloud(f, cfg->sigma_att0_rad, om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0)));

@@ -523,7 +523,7 @@ static void test_pf_multirate_input_tracks(void)
         if (k % 10 != 0) x.has &= (uint8_t)~OM_HAS_MAG;
         if (k % 2 != 0) x.has &= (uint8_t)~OM_HAS_ACC;
         st = om_pf_update(&f, &x);
-        if (k > 0 && st == OM_E_STATE) break;
+        if (k > 0 && st == OM_E_NODATA) break;
     }
     OM_CHECK_LE(err_deg(&f, s.q), 3.0);
 }

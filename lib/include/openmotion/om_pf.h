@@ -244,8 +244,8 @@ om_status om_pf_set_modes(om_pf *f, const om_quat *modes, size_t k) OM_WARN_UNUS
  * @brief One IMU sample: propagate the cloud with the gyro, weight it with the usable readings,
  *        resample when degenerate.
  * @return OM_OK; OM_PARTIAL (a reading rejected or gated, see flags); OM_E_INPUT (bad dt or
- *         non-finite gyro: sample not used, state untouched); OM_E_ARG (NULL); OM_E_STATE
- *         (not initialised and the sample cannot initialise it).
+ *         non-finite gyro: sample not used, state untouched); OM_E_ARG (NULL); OM_E_NODATA
+ *         (not initialised and the sample cannot initialise it, as every filter here).
  */
 om_status om_pf_update(om_pf *f, const om_imu_sample *s) OM_WARN_UNUSED;
 /** @brief Weighted-mean attitude, sensor-to-earth in cfg.frame (identity before init). */
