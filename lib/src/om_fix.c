@@ -165,8 +165,11 @@ void om_quat_q30_from_rotvec_small(const om_vec3_q30 *theta, om_quat_q30 *out)
     unsigned k = 0, i;
     int64_t n2;
     th.x = theta->x; th.y = theta->y; th.z = theta->z;
-    /* |theta|^2 in Q30 (a Q30 vector's squared norm is < 12: kept in 64 bits) */
-    n2 = ((int64_t)th.x * th.x + (int64_t)th.y * th.y + (int64_t)th.z * th.z + Q30_HALF_LSB) >> 30;
+    /* |theta|^2 in Q30. Each square is at most 2^62 (Q60, < 4), their sum up to 3 * 2^62: beyond
+       int64 (the fuzzer found a full-scale step), within uint64, so summed unsigned; the same
+       rounding as before, and n2 < 3 * 2^32 */
+    n2 = (int64_t)(((uint64_t)((int64_t)th.x * th.x) + (uint64_t)((int64_t)th.y * th.y) +
+                    (uint64_t)((int64_t)th.z * th.z) + (uint64_t)Q30_HALF_LSB) >> 30);
     /* halve the angle until |theta| <= 0.5 rad; square the result back k times below */
     while (n2 > (int64_t)Q30(0.25) && k < 3u) {
         th.x /= 2; th.y /= 2; th.z /= 2;

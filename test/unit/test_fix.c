@@ -211,6 +211,30 @@ static void test_quat_q30_from_rotvec_small_matches_exponential_map(void)
     OM_CHECK_LE(worst_norm, 32 * LSB30);
 }
 
+/* found by fuzz_filters: a full-scale rotation vector (every component near +-2 rad, Q30's
+ * limit) overflowed the int64 sum of squares (3 x 2^62), undefined behaviour that UBSan
+ * reports. Now summed unsigned: the result is the exponential map of |theta| = 3.46 rad,
+ * halved 3 times and squared back (the 3 squarings bound the error as above) */
+static void test_quat_q30_from_rotvec_small_full_scale_vector_does_not_overflow(void)
+{
+    static const int32_t v[4][3] = {{INT32_MAX, INT32_MAX, INT32_MAX},
+                                    {INT32_MIN, INT32_MIN, INT32_MIN},
+                                    {INT32_MAX, INT32_MIN, INT32_MAX},
+                                    {INT32_MIN, 0, INT32_MAX}};
+    unsigned i;
+    for (i = 0; i < 4; i++) {
+        double th[3], ref[4], got[4];
+        om_vec3_q30 t;
+        om_quat_q30 q;
+        t.x = v[i][0]; t.y = v[i][1]; t.z = v[i][2];
+        th[0] = q30d(t.x); th[1] = q30d(t.y); th[2] = q30d(t.z);
+        om_quat_q30_from_rotvec_small(&t, &q);
+        qd(&q, got);
+        rotvec_quat(th, ref);
+        OM_CHECK_LE(quat_angle_d(got, ref), 32 * LSB30);
+    }
+}
+
 static void test_quat_q30_mul_normalize_rotate_match_double(void)
 {
     unsigned i;
@@ -314,6 +338,7 @@ int main(void)
     OM_RUN(test_v3_q30_normalize_unit_for_any_scale_and_rejects_zero);
     OM_RUN(test_q30_sincos_small_within_8_lsb_on_half_radian);
     OM_RUN(test_quat_q30_from_rotvec_small_matches_exponential_map);
+    OM_RUN(test_quat_q30_from_rotvec_small_full_scale_vector_does_not_overflow);
     OM_RUN(test_quat_q30_mul_normalize_rotate_match_double);
     OM_RUN(test_quat_q30_integrate_constant_rate_matches_exact_rotation);
     OM_RUN(test_quat_q30_normalize_zero_gives_identity);
