@@ -6,6 +6,7 @@
 
 #define NB OM_MAGONLINE_BUCKETS
 #define NC OM_MAGONLINE_CELLS
+#define RAW_ABSURD OM_R(1e6) /* |raw| beyond this is refused (see learn()) */
 
 /* finite and >= lo / > lo (one out-of-line copy each under -Os: the checks below are many) */
 OM_SIZE_NOINLINE static int ge(om_real x, om_real lo) { return om_isfinite(x) && x >= lo; }
@@ -63,7 +64,8 @@ static int bucket_of(const om_magonline *m, const om_calib_sensor *cal, int use_
     for (k = 1; k < 3; k++)
         if (om_fabs(a[k]) > om_fabs(a[ax])) ax = k;
     mx = om_fabs(a[ax]);
-    if (!(mx > OM_R(0.0)) || !om_isfinite(mx)) return -1;
+    /* every component finite: a NaN one is never the largest, and floor(NaN) is no index */
+    if (!(mx > OM_R(0.0)) || !om_v3_isfinite(v)) return -1;
     face = 2 * ax + (a[ax] < OM_R(0.0) ? 1 : 0);
     o1 = (ax + 1) % 3;
     o2 = (ax + 2) % 3;
@@ -268,7 +270,11 @@ static OM_NOINLINE void try_fit(om_magonline *m)
 static OM_NOINLINE om_status learn(om_magonline *m, om_vec3 raw)
 {
     int k;
-    if (!om_v3_isfinite(raw) || om_v3_dot(raw, raw) == OM_R(0.0)) {
+    /* beyond RAW_ABSURD (any unit: 16-bit counts stay below 6e4, a magnetometer's range below
+       1e4 uT) a reading is a fault, not a field; let in, it would push the running centre to
+       infinity and then NaN (the fuzzer's FLT_MAX followed by -FLT_MAX) */
+    om_real r2 = om_v3_dot(raw, raw);
+    if (!om_v3_isfinite(raw) || r2 == OM_R(0.0) || !(r2 < RAW_ABSURD * RAW_ABSURD)) {
         m->rejected++;
         return OM_E_INPUT;
     }

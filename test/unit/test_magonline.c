@@ -1,5 +1,7 @@
 /* test_magonline.c - om_magonline: recursive hard/soft-iron calibration from normal use,
  * quality measure and disturbance safeguards. */
+#include <float.h>
+
 #include "openmotion/om_magonline.h"
 #include "openmotion/om_math.h"
 #include "om_test.h"
@@ -158,6 +160,25 @@ static void test_magonline_rejects_nan_and_bad_config(void)
     OM_CHECK(om_magonline_init(&m, &c) == OM_E_ARG);
 }
 
+/* found by fuzz_filters: FLT_MAX then -FLT_MAX (finite, so not caught as NaN) pushed the
+ * running centre to infinity and then NaN, after which nothing was ever learned again. Absurd
+ * readings are refused like NaN, and learning from motion afterwards is as good as without */
+static void test_magonline_absurd_readings_are_refused_and_learning_continues(void)
+{
+    static om_magonline m;
+    om_magonline_quality q;
+    OM_CHECK(om_magonline_init(&m, NULL) == OM_OK);
+    feed(&m, 0, 50);
+    OM_CHECK(om_magonline_update(&m, om_v3((om_real)FLT_MAX, OM_R(1.0), OM_R(1.0))) == OM_E_INPUT);
+    OM_CHECK(om_magonline_update(&m, om_v3(-(om_real)FLT_MAX, OM_R(1.0), OM_R(1.0))) == OM_E_INPUT);
+    OM_CHECK(om_magonline_update(&m, om_v3(OM_R(2e6), OM_R(0.0), OM_R(0.0))) == OM_E_INPUT);
+    om_magonline_get_quality(&m, &q);
+    OM_CHECK(q.rejected == 3);
+    feed(&m, 50, 8000);
+    /* the same bound as the clean run of test_magonline_learns_hard_and_soft_iron_from_motion */
+    OM_CHECK_LE(max_dir_err_deg(&m), 1.0);
+}
+
 static void test_magonline_one_sided_motion_gives_hard_iron_only(void)
 {
     /* only the upper half of the sphere (a device that is never turned upside down):
@@ -183,5 +204,6 @@ int main(void)
     OM_RUN(test_magonline_withholds_mag_until_calibrated);
     OM_RUN(test_magonline_rejects_nan_and_bad_config);
     OM_RUN(test_magonline_one_sided_motion_gives_hard_iron_only);
+    OM_RUN(test_magonline_absurd_readings_are_refused_and_learning_continues);
     OM_TEST_END("test_magonline");
 }

@@ -120,7 +120,8 @@ void om_magonline_reset(om_magonline *m);
 /**
  * Learn from one raw reading.
  * @return OM_OK (learned; a fit may have run), OM_PARTIAL (gated: inconsistent with the
- *         committed calibration, not learned), OM_E_INPUT (non-finite or zero), OM_E_ARG.
+ *         committed calibration, not learned), OM_E_INPUT (non-finite, zero, or |raw| >= 1e6,
+ *         a fault rather than a field), OM_E_ARG.
  */
 om_status om_magonline_update(om_magonline *m, om_vec3 raw) OM_WARN_UNUSED;
 /** Committed correction. @return OM_OK, OM_E_NODATA (nothing committed yet; *cal = identity). */
