@@ -18,8 +18,11 @@
 
 #define NMAX_QUEST 16
 
-/* Size: a -Os build (OM_SMALL) takes the rolled-up forms of a few blocks below (same
- * equations, float-rounding-level differences); -O2 keeps the written-out ones. */
+/* Size: a -Os build (OM_SMALL) solves on K itself (the one 4x4 mat-vec recursion of
+ * Cayley-Hamilton: power sums, the adjugate column, see om_quest_solve_b there): the same
+ * method (Newton on the same characteristic polynomial, the same eigenvector and frame
+ * choice), float-rounding-level differences; -O2 keeps Shuster's written-out terms. Newton's
+ * iteration (newton_root) is shared by both. */
 #if defined(__OPTIMIZE_SIZE__)
 #define OM_SMALL 1
 #else
@@ -32,7 +35,15 @@
 #else
 #define HOT_INLINE OM_SIZE_NOINLINE
 #endif
+/* SHARED_INLINE: a step both forms (size build and -O2) share, inlined into each (the same
+ * code as written out in place) */
+#if defined(__GNUC__) || defined(__clang__)
+#define SHARED_INLINE inline __attribute__((always_inline))
+#else
+#define SHARED_INLINE inline
+#endif
 
+#if !OM_SMALL
 /* M v of the row-major 3x3 matrix at m */
 static HOT_INLINE om_vec3 mat_vec(const om_real *m, om_vec3 v)
 {
@@ -40,7 +51,6 @@ static HOT_INLINE om_vec3 mat_vec(const om_real *m, om_vec3 v)
                  m[6] * v.x + m[7] * v.y + m[8] * v.z);
 }
 
-#if !OM_SMALL
 /* q / |q| for a q known to be finite and far from zero (callers check or construct it so) */
 static HOT_INLINE om_quat unit_q(om_quat q)
 {
@@ -57,6 +67,7 @@ static HOT_INLINE om_real norm_above(om_vec3 v, om_real min2)
     return om_isfinite(n2) && n2 > min2 ? om_sqrt(n2) : OM_R(0.0);
 }
 
+#if !OM_SMALL
 /* Terms of B in the earth frame turned 180 deg about axis `axis` (-1: not turned): with
  * r' = T r, T = diag(+-1) keeping that axis, B' = B T negates the columns j != axis, and the
  * solution there is q' = t (x) q, t = (0, e_axis) (Shuster's sequential rotations). */
@@ -85,23 +96,21 @@ static void terms_from_b(const om_mat3 *bm, int axis, om_quest_terms *t)
     t->sz = mat_vec(&s[0][0], t->z);
 }
 
-/* Newton-Raphson on lambda^4 - (a+b) lambda^2 - c lambda + (ab + c sigma - d) = 0 from lam0.
+#endif
+
+/* Newton-Raphson on the characteristic polynomial lambda^4 - apb lambda^2 - c lambda + k0 = 0
+ * (Shuster's apb = a + b, c, k0 = ab + c sigma - d) from lam0; both forms.
  * Returns 0 when it converged to a finite root. */
-static int quest_newton(const om_quest_terms *t, om_real lam0, int max_iter, om_real *lam_out)
+static SHARED_INLINE int newton_root(om_real apb, om_real c, om_real k0, om_real lam0, int max_iter,
+                                     om_real *lam_out)
 {
-    om_real zz = om_v3_dot(t->z, t->z);
-    om_real a = t->sigma * t->sigma - t->kappa;
-    om_real bb = t->sigma * t->sigma + zz;
-    om_real c = t->delta + om_v3_dot(t->z, t->sz);
-    om_real d = om_v3_dot(t->sz, t->sz);
-    om_real k0 = a * bb + c * t->sigma - d;
     om_real lam = lam0;
     const om_real tol = OM_REAL_IS_DOUBLE ? OM_R(1e-12) : OM_R(1e-6);
     int i;
     for (i = 0; i < max_iter; i++) {
         om_real l2 = lam * lam;
-        om_real f = (l2 - (a + bb)) * l2 - c * lam + k0;
-        om_real fp = OM_R(4.0) * l2 * lam - OM_R(2.0) * (a + bb) * lam - c;
+        om_real f = (l2 - apb) * l2 - c * lam + k0;
+        om_real fp = OM_R(4.0) * l2 * lam - OM_R(2.0) * apb * lam - c;
         om_real step;
         if (!(om_fabs(fp) > OM_R(1e-12))) {
             return -1;
@@ -117,6 +126,20 @@ static int quest_newton(const om_quest_terms *t, om_real lam0, int max_iter, om_
         }
     }
     return -1;
+}
+
+#if !OM_SMALL
+/* Shuster's coefficients of the terms: a = sigma^2 - kappa, b = sigma^2 + z.z, c = Delta + z.Sz,
+ * d = |Sz|^2 */
+static int quest_newton(const om_quest_terms *t, om_real lam0, int max_iter, om_real *lam_out)
+{
+    om_real zz = om_v3_dot(t->z, t->z);
+    om_real a = t->sigma * t->sigma - t->kappa;
+    om_real bb = t->sigma * t->sigma + zz;
+    om_real c = t->delta + om_v3_dot(t->z, t->sz);
+    om_real d = om_v3_dot(t->sz, t->sz);
+    om_real k0 = a * bb + c * t->sigma - d;
+    return newton_root(a + bb, c, k0, lam0, max_iter, lam_out);
 }
 
 /* Shuster's optimal quaternion for a given lambda: x = (alpha I + beta S + S^2) z,
@@ -147,6 +170,27 @@ static void k_full(const om_quest_terms *t, om_real k[4][4])
     k[3][3] = t->sigma;
 }
 
+#endif
+
+#if OM_SMALL
+/* Size build: Davenport's K straight from B, scalar-first: K00 = sigma, K0i = Ki0 = z_i,
+ * Kij = B_ij + B_ji - sigma delta_ij (the same sums as terms_from_b and k_full, unturned) */
+static void k_of_b(const om_mat3 *b, om_real k[4][4])
+{
+    om_real sigma = b->m[0][0] + b->m[1][1] + b->m[2][2];
+    int i, j;
+    k[0][0] = sigma;
+    for (i = 0; i < 3; i++) {
+        int i1 = i == 2 ? 0 : i + 1, i2 = i == 0 ? 2 : i - 1;
+        k[0][i + 1] = k[i + 1][0] = b->m[i1][i2] - b->m[i2][i1];
+        for (j = 0; j < 3; j++) {
+            k[i + 1][j + 1] = b->m[i][j] + b->m[j][i] - (i == j ? sigma : OM_R(0.0));
+        }
+    }
+}
+
+void om_quest_k_from_b(const om_mat3 *b, om_real k[4][4]) { k_of_b(b, k); }
+#else
 void om_quest_k_from_b(const om_mat3 *b, om_real k[4][4])
 {
     om_quest_terms t;
@@ -161,6 +205,7 @@ void om_quest_k_from_b(const om_mat3 *b, om_real k[4][4])
         }
     }
 }
+#endif
 
 
 /* The robust fallback when Newton does not converge (a near-multiple top root): K's
@@ -171,6 +216,57 @@ void om_quest_k_from_b(const om_mat3 *b, om_real k[4][4])
  * or is not finite). K of any turned frame will do (similar matrices). Full 4x4 storage
  * (plain loops, 128 bytes of stack); the products stay exactly symmetric (the same terms in
  * the same order for (i, j) and (j, i)). */
+#if OM_SMALL
+/* size build: v <- A v for a 4x4 A (every 4x4 product of the size-build solver) */
+static void mv4(om_real a[4][4], om_real v[4])
+{
+    om_real t[4];
+    int i, l;
+    for (i = 0; i < 4; i++) {
+        t[i] = OM_R(0.0);
+        for (l = 0; l < 4; l++) {
+            t[i] += a[i][l] * v[l];
+        }
+    }
+    memcpy(v, t, sizeof(t));
+}
+
+/* size build: the same on K(B) in k (scalar-first), which it overwrites (64 bytes of stack
+ * fewer); M^2 row by row, M p_j with p_j = row j of M (M symmetric: the same products in the
+ * same order for (i, j) and (j, i)) */
+static OM_NOINLINE om_real top_lambda(const om_mat3 *b, om_real m[4][4])
+{
+    om_real p[4][4], tr = OM_R(0.0);
+    int i, j, it;
+    for (i = 0; i < 4; i++) {
+        m[i][i] += OM_R(1.0);
+    }
+    for (it = 0; it < 10; it++) {
+        tr = OM_R(0.0);
+        for (j = 0; j < 4; j++) {
+            memcpy(p[j], m[j], sizeof(p[j]));
+            mv4(m, p[j]);
+            tr += p[j][j];
+        }
+        if (!(tr > OM_R(0.0)) || !om_isfinite(tr)) {
+            return tr - tr;
+        }
+        for (i = 0; i < 4; i++) {
+            for (j = 0; j < 4; j++) {
+                m[i][j] = p[i][j] / tr;
+            }
+        }
+    }
+    k_of_b(b, p);
+    tr = OM_R(0.0);
+    for (i = 0; i < 4; i++) {
+        for (j = 0; j < 4; j++) {
+            tr += p[i][j] * m[i][j];
+        }
+    }
+    return tr;
+}
+#else
 static OM_NOINLINE om_real top_lambda(const om_quest_terms *t)
 {
     om_real m[4][4], p[4][4];
@@ -210,15 +306,9 @@ static OM_NOINLINE om_real top_lambda(const om_quest_terms *t)
     }
     return tr;
 }
-
-/* Both forms of om_quest_solve_b below share these two steps, inlined into each (the same
- * code as written out in place). */
-#if defined(__GNUC__) || defined(__clang__)
-#define SHARED_INLINE inline __attribute__((always_inline))
-#else
-#define SHARED_INLINE inline
 #endif
 
+#if !OM_SMALL
 /* lambda is the same in every turned frame (K' = T K T^T is similar to K): solve for it in
  * the frame about `axis`, whose terms (*t) also give the eigenvector. Newton on the
  * characteristic polynomial; when it fails, the squaring fallback, and *fallback = 1.
@@ -236,6 +326,7 @@ static SHARED_INLINE int solve_lambda(const om_mat3 *b, int axis, om_real lam0, 
     }
     return 0;
 }
+#endif
 
 /* The turn whose frame has the largest scalar part: in the frame turned about axis i the
  * scalar part is -q_i of the solution q in the untouched frame, so the choice is the largest
@@ -252,62 +343,93 @@ static SHARED_INLINE int best_turn(const om_real c[4], int a)
 }
 
 #if OM_SMALL
-/* Size build: the same steps as below with the candidate vector as an array c (w, x, y, z)
- * of the turned frame: then unturn, normalisation and the sign are one loop, since
- * t^-1 (x) c is a signed permutation, component k = +-c[k ^ (a + 1)] (see unturn). */
-static om_real frame_vector(const om_mat3 *b, int axis, om_real lam, om_quest_terms *t, om_real c[4])
+/* Size build: the same method on K itself (scalar-first), without recomputing the terms per
+ * frame. With p(l) = det(l I - K) = l^4 + c2 l^2 + c1 l + c0 (tr K = 0), Cayley-Hamilton gives
+ * adj(l I - K) = l^3 I + l^2 M2 + l M3 + M4, M2 = K, M3 = K M2 + c2 I, M4 = K M3 + c1 I; at
+ * l = lambda_max it is prod_j (lambda_max - l_j) q q^T, so column i is q scaled by q_i: column 0
+ * is Shuster's vector (x, gamma) of the untouched frame, column i the one of the frame turned
+ * about axis i - 1, unturned (Shuster's sequential rotations as a choice of column; the same
+ * tests pick it as below). The coefficients by Newton's identities from the power sums
+ * p_k = tr K^k: c2 = -p2 / 2, c1 = -p3 / 3, c0 = -(p4 + c2 p2) / 4. */
+
+/* column col of adj(lam I - K) into v, by Horner on the mat-vec recursion; returns |v|^2 */
+static om_real adj_column(om_real k[4][4], const om_real c[2], om_real lam, int col, om_real v[4])
 {
-    om_quat v;
-    if (b != NULL) {
-        terms_from_b(b, axis, t);
+    om_real m[4], n2 = OM_R(0.0);
+    int s, i;
+    for (i = 0; i < 4; i++) {
+        m[i] = v[i] = i == col ? OM_R(1.0) : OM_R(0.0);
     }
-    v = quest_vector(t, lam);
-    c[0] = v.w;
-    c[1] = v.x;
-    c[2] = v.y;
-    c[3] = v.z;
-    return om_quat_dot(v, v);
+    for (s = 2; s >= 0; s--) { /* M2 = K M1 (c3 = 0), then + c2 I, + c1 I */
+        mv4(k, m);
+        if (s < 2) {
+            m[col] += c[s];
+        }
+        for (i = 0; i < 4; i++) {
+            v[i] = lam * v[i] + m[i];
+        }
+    }
+    for (i = 0; i < 4; i++) {
+        n2 += v[i] * v[i];
+    }
+    return n2;
 }
 
 int om_quest_solve_b(const om_mat3 *b, om_real lam0, int max_iter, om_quat *q_io, om_real *lam_out, int *axis,
                      om_quest_terms *t)
 {
-    /* negative components of t^-1 (x) c per turn a + 1 (bit k: component k) */
-    static const uint8_t unturn_neg[4] = {0x0u, 0xau, 0x6u, 0xcu};
-    om_real lam, n2, c[4], u[4], k;
-    int a = *axis, fallback = 0, i;
+    om_real k[4][4], c[2], v[4], p2 = OM_R(0.0), p3 = OM_R(0.0), p4 = OM_R(0.0), lam, n2, s;
+    int i, j, col = *axis + 1, fallback = 0;
     const om_real degen2 = OM_REAL_IS_DOUBLE ? OM_R(1e-24) : OM_R(1e-8);
-
-    if (solve_lambda(b, a, lam0, max_iter, t, &lam, &fallback) != 0) {
-        return -1;
-    }
-    n2 = frame_vector(NULL, a, lam, t, c);
-    for (i = -1; i < 3 && !(n2 >= degen2); i++) {
-        if (i != *axis) {
-            a = i;
-            n2 = frame_vector(b, a, lam, t, c);
+    (void)t;
+    k_of_b(b, k);
+    /* p_k = sum_i e_i^T K^k e_i: with u = K e_i (row i, K symmetric) and w = K u,
+     * p2 = sum u.u, p3 = sum u.w, p4 = sum w.w */
+    for (i = 0; i < 4; i++) {
+        memcpy(v, k[i], sizeof(v));
+        mv4(k, v);
+        for (j = 0; j < 4; j++) {
+            p2 += k[i][j] * k[i][j];
+            p3 += k[i][j] * v[j];
+            p4 += v[j] * v[j];
         }
     }
-    if (c[0] * c[0] < OM_R(0.1) * n2) {
-        int best = best_turn(c, a);
-        if (best != a) {
-            a = best;
-            n2 = frame_vector(b, a, lam, t, c);
+    /* c[1] = c2, c[0] = c1; Newton's apb = -c2, c = -c1, k0 = c0 */
+    c[1] = OM_R(-0.5) * p2;
+    c[0] = p3 * (OM_R(-1.0) / OM_R(3.0));
+    if (newton_root(-c[1], -c[0], OM_R(-0.25) * (p4 + c[1] * p2), lam0, max_iter, &lam) != 0) {
+        lam = top_lambda(b, k);
+        if (!om_isfinite(lam)) {
+            return -1;
         }
+        fallback = 1;
+        k_of_b(b, k);
+    }
+    n2 = adj_column(k, c, lam, col, v);
+    /* the column not determined (exactly 180 deg in the frame in use: it vanishes), or
+     * q_col^2 <= 0.1 (more than ~140 deg from that frame): the frame of the largest q_i^2, i.e.
+     * the largest diagonal entry of adj(lam I - K) (prod_j (lam - l_j) q_i^2) */
+    if (!(n2 >= degen2) || !(v[col] * v[col] > OM_R(0.1) * n2)) {
+        om_real dmax = OM_R(0.0);
+        for (i = 0; i < 4; i++) {
+            (void)adj_column(k, c, lam, i, v);
+            if (v[i] > dmax) {
+                dmax = v[i];
+                col = i;
+            }
+        }
+        n2 = adj_column(k, c, lam, col, v);
     }
     if (!(n2 >= degen2) || !om_isfinite(n2)) {
         return -1;
     }
-    fallback |= a != *axis ? 2 : 0;
-    *axis = a;
-    k = OM_R(1.0) / om_sqrt(n2);
-    for (i = 0; i < 4; i++) {
-        u[i] = ((unturn_neg[a + 1] >> i) & 1u) != 0u ? -c[i ^ (a + 1)] : c[i ^ (a + 1)];
+    fallback |= col != *axis + 1 ? 2 : 0;
+    *axis = col - 1;
+    s = OM_R(1.0) / om_sqrt(n2);
+    if (v[0] * q_io->w + v[1] * q_io->x + v[2] * q_io->y + v[3] * q_io->z < OM_R(0.0)) {
+        s = -s;
     }
-    if (u[0] * q_io->w + u[1] * q_io->x + u[2] * q_io->y + u[3] * q_io->z < OM_R(0.0)) {
-        k = -k;
-    }
-    *q_io = om_q(u[0] * k, u[1] * k, u[2] * k, u[3] * k);
+    *q_io = om_q(v[0] * s, v[1] * s, v[2] * s, v[3] * s);
     *lam_out = lam;
     return fallback;
 }

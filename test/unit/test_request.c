@@ -4,6 +4,8 @@
 #include "openmotion/om_math.h"
 #include "openmotion/om_request.h"
 
+#include <string.h>
+
 /* float: QUEST's characteristic-polynomial route loses ~sqrt(eps) on the eigenvector near
  * multiple roots; 1e-3 rad (0.06 deg) is 10x the worst seen, double 1e-7 */
 #define QTOL (OM_REAL_IS_DOUBLE ? 1e-7 : 1e-3)
@@ -107,6 +109,73 @@ static void test_quest_refuses_degenerate_geometry(void)
     OM_CHECK(om_quest_solve(b, r, w, 2, &q, NULL) == OM_E_DEGENERATE);
     OM_CHECK(om_quat_isfinite(q));
     OM_CHECK(om_quest_solve(b, r, w, 0, &q, NULL) == OM_E_ARG);
+}
+
+/* B of an attitude alone (three earth axes observed exactly, weight 1/3 each): B = R^T / 3 */
+static om_mat3 b_of_attitude(om_quat q)
+{
+    om_mat3 r = om_quat_to_mat(q), b;
+    int i, j;
+    for (i = 0; i < 3; i++)
+        for (j = 0; j < 3; j++) b.m[i][j] = r.m[j][i] / OM_R(3.0);
+    return b;
+}
+
+static void test_quest_solve_b_keeps_and_changes_the_turned_frame(void)
+{
+    /* om_quest_solve_b's contract (both the -O2 and the size-build form): the solution is
+     * computed in the frame turned about *axis while the attitude there is within ~140 deg
+     * (q_axis^2 > 0.1, q_-1 = w); otherwise, or when it is undetermined there (exactly 180
+     * deg), in the frame of the largest |q_i|, and rc bit 1 says the turn changed. Noise-free
+     * B: lambda = 1, q to QTOL; the sign follows q_io. */
+    om_quest_terms t;
+    om_quat truth, q;
+    om_real lam;
+    om_mat3 b;
+    int axis, a, rc;
+    for (a = 0; a < 3; a++) {
+        /* 170 deg about axis a: w^2 = 0.0076 < 0.1, the largest component is axis a */
+        om_real h = OM_R(85.0) * OM_PI / OM_R(180.0);
+        truth = om_q(om_cos(h), a == 0 ? om_sin(h) : OM_R(0.0), a == 1 ? om_sin(h) : OM_R(0.0),
+                     a == 2 ? om_sin(h) : OM_R(0.0));
+        b = b_of_attitude(truth);
+        axis = -1;
+        q = om_quat_identity();
+        rc = om_quest_solve_b(&b, OM_R(1.0), 20, &q, &lam, &axis, &t);
+        OM_CHECK(rc >= 0 && (rc & 2) != 0);
+        OM_CHECK(axis == a);
+        OM_CHECK_LE(ang(q, truth), QTOL);
+        OM_CHECK_NEAR(lam, 1.0, 1e-5);
+        OM_CHECK(om_quat_dot(q, truth) > OM_R(0.0)); /* sign of the reference (w >= 0) */
+        /* kept while it works; the sign follows the reference */
+        q = om_q(-truth.w, -truth.x, -truth.y, -truth.z);
+        rc = om_quest_solve_b(&b, OM_R(1.0), 20, &q, &lam, &axis, &t);
+        OM_CHECK(rc == 0 && axis == a);
+        OM_CHECK(om_quat_dot(q, truth) < OM_R(0.0));
+        OM_CHECK_LE(ang(q, truth), QTOL);
+        /* identity in the frame about a: exactly 180 deg there (undetermined): back to -1 */
+        b = b_of_attitude(om_quat_identity());
+        rc = om_quest_solve_b(&b, OM_R(1.0), 20, &q, &lam, &axis, &t);
+        OM_CHECK(rc >= 0 && (rc & 2) != 0);
+        OM_CHECK(axis == -1);
+        OM_CHECK_LE(ang(q, om_quat_identity()), QTOL);
+        /* exactly 180 deg about a from the untouched frame */
+        truth = om_q(OM_R(0.0), a == 0 ? OM_R(1.0) : OM_R(0.0), a == 1 ? OM_R(1.0) : OM_R(0.0),
+                     a == 2 ? OM_R(1.0) : OM_R(0.0));
+        b = b_of_attitude(truth);
+        rc = om_quest_solve_b(&b, OM_R(1.0), 20, &q, &lam, &axis, &t);
+        OM_CHECK(rc >= 0 && (rc & 2) != 0);
+        OM_CHECK(axis == a);
+        OM_CHECK_LE(ang(q, truth), QTOL);
+    }
+    /* one direction only (B of a single vector, z seen on z): degenerate, nothing written */
+    memset(&b, 0, sizeof(b));
+    b.m[2][2] = OM_R(1.0);
+    axis = -1;
+    q = om_quat_identity();
+    OM_CHECK(om_quest_solve_b(&b, OM_R(1.0), 20, &q, &lam, &axis, &t) == -1);
+    OM_CHECK(axis == -1);
+    OM_CHECK(om_quat_isfinite(q));
 }
 
 static void test_request_propagation_equals_phi_k_phit(void)
@@ -336,6 +405,7 @@ int main(void)
     OM_RUN(test_quest_180deg_about_each_axis);
     OM_RUN(test_quest_random_attitudes);
     OM_RUN(test_quest_refuses_degenerate_geometry);
+    OM_RUN(test_quest_solve_b_keeps_and_changes_the_turned_frame);
     OM_RUN(test_request_propagation_equals_phi_k_phit);
     OM_RUN(test_request_static_equals_batch_quest);
     OM_RUN(test_request_tracks_rotation_through_180deg);
