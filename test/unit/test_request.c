@@ -178,6 +178,40 @@ static void test_quest_solve_b_keeps_and_changes_the_turned_frame(void)
     OM_CHECK(om_quat_isfinite(q));
 }
 
+static void test_quest_k_from_b_is_davenports_k(void)
+{
+    /* K (scalar-first) of a general B against eq. 14 written out: K00 = tr B, K0i = z_i with
+     * z = (B23 - B32, B31 - B13, B12 - B21), Kij = Bij + Bji - tr B delta_ij; and the gain
+     * g(q) = q^T K q equals tr(B^T A(q)) with A = R(q)^T the attitude matrix (Wahba's
+     * objective) for a few q. Sums of a few products of O(1) values: 1e-6 (float). */
+    om_mat3 b;
+    om_real k[4][4], sg, z[3];
+    int i, j, n;
+    for (i = 0; i < 3; i++)
+        for (j = 0; j < 3; j++) b.m[i][j] = (om_real)((i * 7 + j * 3) % 5) / OM_R(4.0) - OM_R(0.4) + OM_R(0.1) * (om_real)j;
+    om_quest_k_from_b(&b, k);
+    sg = b.m[0][0] + b.m[1][1] + b.m[2][2];
+    z[0] = b.m[1][2] - b.m[2][1];
+    z[1] = b.m[2][0] - b.m[0][2];
+    z[2] = b.m[0][1] - b.m[1][0];
+    OM_CHECK_NEAR(k[0][0], sg, 1e-6);
+    for (i = 0; i < 3; i++) {
+        OM_CHECK_NEAR(k[0][i + 1], z[i], 1e-6);
+        OM_CHECK_NEAR(k[i + 1][0], z[i], 1e-6);
+        for (j = 0; j < 3; j++) OM_CHECK_NEAR(k[i + 1][j + 1], b.m[i][j] + b.m[j][i] - (i == j ? sg : OM_R(0.0)), 1e-6);
+    }
+    for (n = 0; n < 4; n++) {
+        om_quat q = om_quat_from_rotvec(om_v3(OM_R(0.7) * (om_real)n, OM_R(-0.4), OM_R(0.9) - OM_R(0.5) * (om_real)n));
+        om_real qv[4] = {q.w, q.x, q.y, q.z}, g = OM_R(0.0), wahba = OM_R(0.0);
+        om_mat3 r = om_quat_to_mat(q);
+        for (i = 0; i < 4; i++)
+            for (j = 0; j < 4; j++) g += qv[i] * k[i][j] * qv[j];
+        for (i = 0; i < 3; i++)
+            for (j = 0; j < 3; j++) wahba += b.m[i][j] * r.m[j][i]; /* tr(B^T R^T) = sum B_ij R_ji */
+        OM_CHECK_NEAR(g, wahba, 1e-5);
+    }
+}
+
 static void test_request_propagation_equals_phi_k_phit(void)
 {
     /* K(R(dq)^T B) == Phi K(B) Phi^T with Phi the right-multiplication matrix of dq */
@@ -406,6 +440,7 @@ int main(void)
     OM_RUN(test_quest_random_attitudes);
     OM_RUN(test_quest_refuses_degenerate_geometry);
     OM_RUN(test_quest_solve_b_keeps_and_changes_the_turned_frame);
+    OM_RUN(test_quest_k_from_b_is_davenports_k);
     OM_RUN(test_request_propagation_equals_phi_k_phit);
     OM_RUN(test_request_static_equals_batch_quest);
     OM_RUN(test_request_tracks_rotation_through_180deg);
