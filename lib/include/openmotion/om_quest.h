@@ -7,6 +7,8 @@
  * repeated-squaring power method as fallback), the eigenvector by Shuster's formula, and
  * Shuster's sequential rotations near 180 deg. om_quest_solve is the one-shot solver;
  * om_quest_solve_b the core that REQUEST (om_request.h) runs on its recursive B.
+ * A size build (-Os) runs the same method on K itself: the polynomial from tr K^k, Shuster's
+ * vector of each turned frame as a column of adj(lambda I - K) (see om_quest.c).
  */
 #ifndef OM_QUEST_H
 #define OM_QUEST_H
@@ -48,7 +50,7 @@ void om_quest_k_from_b(const om_mat3 *b, om_real k[4][4]);
  * @param lam_out the largest eigenvalue (on success)
  * @param axis in/out: the earth-frame 180 deg turn the solution is computed in (-1 none, 0..2
  *        about x, y, z); kept while it works, re-chosen near 180 deg in the turned frame
- * @param t solver scratch
+ * @param t solver scratch (not used by the size build, which keeps K on the stack)
  * @return -1 degenerate (nothing written); else bit 0: lambda from the squaring fallback,
  *         bit 1: the turn changed
  */
