@@ -352,7 +352,8 @@ static SHARED_INLINE int best_turn(const om_real c[4], int a)
  * tests pick it as below). The coefficients by Newton's identities from the power sums
  * p_k = tr K^k: c2 = -p2 / 2, c1 = -p3 / 3, c0 = -(p4 + c2 p2) / 4. */
 
-/* column col of adj(lam I - K) into v, by Horner on the mat-vec recursion; returns |v|^2 */
+/* column col of adj(lam I - K) into v, by Horner on the mat-vec recursion (c = -c1, -c2);
+ * returns |v|^2 */
 static om_real adj_column(om_real k[4][4], const om_real c[2], om_real lam, int col, om_real v[4])
 {
     om_real m[4], n2 = OM_R(0.0);
@@ -363,14 +364,13 @@ static om_real adj_column(om_real k[4][4], const om_real c[2], om_real lam, int 
     for (s = 2; s >= 0; s--) { /* M2 = K M1 (c3 = 0), then + c2 I, + c1 I */
         mv4(k, m);
         if (s < 2) {
-            m[col] += c[s];
+            m[col] -= c[s];
         }
+        n2 = OM_R(0.0);
         for (i = 0; i < 4; i++) {
             v[i] = lam * v[i] + m[i];
+            n2 += v[i] * v[i];
         }
-    }
-    for (i = 0; i < 4; i++) {
-        n2 += v[i] * v[i];
     }
     return n2;
 }
@@ -394,10 +394,10 @@ int om_quest_solve_b(const om_mat3 *b, om_real lam0, int max_iter, om_quat *q_io
             p4 += v[j] * v[j];
         }
     }
-    /* c[1] = c2, c[0] = c1; Newton's apb = -c2, c = -c1, k0 = c0 */
-    c[1] = OM_R(-0.5) * p2;
-    c[0] = p3 * (OM_R(-1.0) / OM_R(3.0));
-    if (newton_root(-c[1], -c[0], OM_R(-0.25) * (p4 + c[1] * p2), lam0, max_iter, &lam) != 0) {
+    /* c[1] = -c2 (Newton's apb), c[0] = -c1 (Newton's c), k0 = c0 */
+    c[1] = OM_R(0.5) * p2;
+    c[0] = p3 * (OM_R(1.0) / OM_R(3.0));
+    if (newton_root(c[1], c[0], OM_R(-0.25) * (p4 - c[1] * p2), lam0, max_iter, &lam) != 0) {
         lam = top_lambda(b, k);
         if (!om_isfinite(lam)) {
             return -1;
