@@ -378,7 +378,7 @@ static om_real adj_column(om_real k[4][4], const om_real c[2], om_real lam, int 
 int om_quest_solve_b(const om_mat3 *b, om_real lam0, int max_iter, om_quat *q_io, om_real *lam_out, int *axis,
                      om_quest_terms *t)
 {
-    om_real k[4][4], c[2], v[4], p2 = OM_R(0.0), p3 = OM_R(0.0), p4 = OM_R(0.0), lam, n2, s;
+    om_real k[4][4], c[2], v[4], u[4], p2 = OM_R(0.0), p3 = OM_R(0.0), p4 = OM_R(0.0), lam, lr, n2, s;
     int i, j, col = *axis + 1, fallback = 0;
     const om_real degen2 = OM_REAL_IS_DOUBLE ? OM_R(1e-24) : OM_R(1e-8);
     (void)t;
@@ -405,20 +405,36 @@ int om_quest_solve_b(const om_mat3 *b, om_real lam0, int max_iter, om_quat *q_io
         fallback = 1;
         k_of_b(b, k);
     }
+    lr = lam;
     n2 = adj_column(k, c, lam, col, v);
+    /* the columns at the Rayleigh quotient v^T K v / |v|^2 of this one, when it is determined:
+     * lambda to second order in the vector's error, where Newton's root carries the rounding
+     * of the polynomial (power sums); in float the eigenvector comes ~10x closer to the
+     * q-method's. The returned lambda stays Newton's (an upper bound, where REQUEST's next
+     * Newton starts). */
+    if (n2 >= degen2) {
+        memcpy(u, v, sizeof(u));
+        mv4(k, u);
+        s = OM_R(0.0);
+        for (i = 0; i < 4; i++) {
+            s += u[i] * v[i];
+        }
+        lr = s / n2;
+        n2 = adj_column(k, c, lr, col, v);
+    }
     /* the column not determined (exactly 180 deg in the frame in use: it vanishes), or
      * q_col^2 <= 0.1 (more than ~140 deg from that frame): the frame of the largest q_i^2, i.e.
      * the largest diagonal entry of adj(lam I - K) (prod_j (lam - l_j) q_i^2) */
     if (!(n2 >= degen2) || !(v[col] * v[col] > OM_R(0.1) * n2)) {
         om_real dmax = OM_R(0.0);
         for (i = 0; i < 4; i++) {
-            (void)adj_column(k, c, lam, i, v);
+            (void)adj_column(k, c, lr, i, v);
             if (v[i] > dmax) {
                 dmax = v[i];
                 col = i;
             }
         }
-        n2 = adj_column(k, c, lam, col, v);
+        n2 = adj_column(k, c, lr, col, v);
     }
     if (!(n2 >= degen2) || !om_isfinite(n2)) {
         return -1;
