@@ -19,7 +19,7 @@ cross-port: $(PORT_M4F_OBJ)
 cross: cross-port
 
 # ---- fuzzing (clang libFuzzer + ASan + UBSan) ---------------------------------------------------
-FUZZ_TARGETS := omb wit csv can gsusb filters
+FUZZ_TARGETS := omb wit csv can gsusb filters calib
 FUZZ_DIR := build/fuzz
 FUZZ_CFLAGS := -std=c99 -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all \
                -Wall -Wextra -Werror -Ilib/include -Iport -Itest/fuzz
@@ -32,8 +32,8 @@ $(FUZZ_DIR)/fuzz_%: test/fuzz/fuzz_%.c test/fuzz/fuzz_common.h $(FUZZ_PORT_SRC) 
 	@mkdir -p $(dir $@)
 	clang $(FUZZ_CFLAGS) -o $@ $< $(FUZZ_PORT_SRC) -lm
 
-# the estimators' fuzzer links the library instead of the port layer
-$(FUZZ_DIR)/fuzz_filters: test/fuzz/fuzz_filters.c test/fuzz/fuzz_common.h $(LIB_SRC) $(wildcard lib/include/openmotion/*.h)
+# the estimators' and the calibration solvers' fuzzers link the library instead of the port layer
+$(FUZZ_DIR)/fuzz_filters $(FUZZ_DIR)/fuzz_calib: $(FUZZ_DIR)/fuzz_%: test/fuzz/fuzz_%.c test/fuzz/fuzz_common.h $(LIB_SRC) $(wildcard lib/include/openmotion/*.h)
 	@mkdir -p $(dir $@)
 	clang $(FUZZ_CFLAGS) -o $@ $< $(LIB_SRC) -lm
 
