@@ -19,7 +19,7 @@ cross-port: $(PORT_M4F_OBJ)
 cross: cross-port
 
 # ---- fuzzing (clang libFuzzer + ASan + UBSan) ---------------------------------------------------
-FUZZ_TARGETS := omb wit csv can gsusb filters calib
+FUZZ_TARGETS := omb wit csv can gsusb filters calib log
 FUZZ_DIR := build/fuzz
 FUZZ_CFLAGS := -std=c99 -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all \
                -Wall -Wextra -Werror -Ilib/include -Iport -Itest/fuzz
@@ -36,6 +36,15 @@ $(FUZZ_DIR)/fuzz_%: test/fuzz/fuzz_%.c test/fuzz/fuzz_common.h $(FUZZ_PORT_SRC) 
 $(FUZZ_DIR)/fuzz_filters $(FUZZ_DIR)/fuzz_calib: $(FUZZ_DIR)/fuzz_%: test/fuzz/fuzz_%.c test/fuzz/fuzz_common.h $(LIB_SRC) $(wildcard lib/include/openmotion/*.h)
 	@mkdir -p $(dir $@)
 	clang $(FUZZ_CFLAGS) -o $@ $< $(LIB_SRC) -lm
+
+# the CLI's CSV log / estimate readers (C++): the library objects it needs built for the fuzzer
+$(FUZZ_DIR)/obj/%.o: lib/src/%.c $(wildcard lib/include/openmotion/*.h)
+	@mkdir -p $(dir $@)
+	clang -std=c99 -g -O1 -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all -Ilib/include -c $< -o $@
+$(FUZZ_DIR)/fuzz_log: test/fuzz/fuzz_log.cpp host/common/log.cpp host/common/log.hpp $(FUZZ_DIR)/obj/om_types.o $(FUZZ_DIR)/obj/om_math.o
+	@mkdir -p $(dir $@)
+	clang++ -std=c++17 -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all -Wall -Wextra -Werror \
+	  -Ilib/include -Ihost -o $@ test/fuzz/fuzz_log.cpp host/common/log.cpp $(FUZZ_DIR)/obj/om_types.o $(FUZZ_DIR)/obj/om_math.o -lm
 
 fuzz-build: $(FUZZ_BIN)
 
