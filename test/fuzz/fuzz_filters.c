@@ -43,12 +43,13 @@ static int take(reader *r, uint8_t *b)
 }
 
 /* one component: `rest` is its value at rest, `step` the offset per selector unit */
-static int value(reader *r, float rest, float step, float *out)
+static int value(reader *r, float rest, float step, om_real *res)
 {
     uint8_t b;
+    float v, *out = &v;
     if (!take(r, &b)) return 0;
     if (b < 0xF0u) {
-        *out = rest + step * (float)((int)b - 120);
+        *res = (om_real)(rest + step * (float)((int)b - 120));
         return 1;
     }
     switch (b & 0x0Fu) {
@@ -71,6 +72,7 @@ static int value(reader *r, float rest, float step, float *out)
         break;
     }
     }
+    *res = (om_real)v; /* the double build gets the float values: the hostile ones are the same */
     return 1;
 }
 
@@ -104,8 +106,8 @@ static int status_ok(om_status st)
 
 static void check_state(om_quat q, om_vec3 b)
 {
-    float n2 = q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z;
-    FUZZ_REQUIRE(isfinite(n2) && fabsf(n2 - 1.0f) < 1e-3f);
+    double n2 = (double)(q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z);
+    FUZZ_REQUIRE(isfinite(n2) && fabs(n2 - 1.0) < 1e-3);
     FUZZ_REQUIRE(isfinite(b.x) && isfinite(b.y) && isfinite(b.z));
 }
 
@@ -131,9 +133,9 @@ static void check_kept(om_status st, om_quat q0, om_vec3 b0, om_quat q1, om_vec3
 
 /* the float sample in the fixed-point filter's formats, saturated (what om_calib_q31_apply
    does with counts); non-finite values become the saturation limit or 0, as a decoder would */
-static int32_t to_q(float v, float scale)
+static int32_t to_q(om_real v, float scale)
 {
-    float x = v * scale;
+    float x = (float)v * scale;
     if (!(x == x)) return 0;
     if (x >= 2147483520.0f) return INT32_MAX;
     if (x <= -2147483648.0f) return INT32_MIN;

@@ -19,7 +19,7 @@ cross-port: $(PORT_M4F_OBJ)
 cross: cross-port
 
 # ---- fuzzing (clang libFuzzer + ASan + UBSan) ---------------------------------------------------
-FUZZ_TARGETS := omb wit csv can gsusb filters calib log
+FUZZ_TARGETS := omb wit csv can gsusb filters filters_double calib log
 FUZZ_DIR := build/fuzz
 FUZZ_CFLAGS := -std=c99 -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all \
                -Wall -Wextra -Werror -Ilib/include -Iport -Itest/fuzz
@@ -37,6 +37,11 @@ $(FUZZ_DIR)/fuzz_filters $(FUZZ_DIR)/fuzz_calib: $(FUZZ_DIR)/fuzz_%: test/fuzz/f
 	@mkdir -p $(dir $@)
 	clang $(FUZZ_CFLAGS) -o $@ $< $(LIB_SRC) -lm
 
+# the estimators again in the double build (OM_REAL_DOUBLE: other rounding, other branches)
+$(FUZZ_DIR)/fuzz_filters_double: test/fuzz/fuzz_filters.c test/fuzz/fuzz_common.h $(LIB_SRC) $(wildcard lib/include/openmotion/*.h)
+	@mkdir -p $(dir $@)
+	clang $(FUZZ_CFLAGS) -DOM_REAL_DOUBLE=1 -o $@ $< $(LIB_SRC) -lm
+
 # the CLI's CSV log / estimate readers (C++): the library objects it needs built for the fuzzer
 $(FUZZ_DIR)/obj/%.o: lib/src/%.c $(wildcard lib/include/openmotion/*.h)
 	@mkdir -p $(dir $@)
@@ -53,13 +58,13 @@ fuzz: $(FUZZ_BIN)
 	@for t in $(FUZZ_TARGETS); do mkdir -p $(FUZZ_DIR)/corpus-$$t; \
 	  echo "== fuzz_$$t ($(FUZZ_SECONDS) s)"; \
 	  $(FUZZ_DIR)/fuzz_$$t -max_total_time=$(FUZZ_SECONDS) -print_final_stats=1 -artifact_prefix=$(FUZZ_DIR)/ \
-	    $(FUZZ_DIR)/corpus-$$t test/fuzz/corpus/$$t || exit 1; done
+	    $(FUZZ_DIR)/corpus-$$t test/fuzz/corpus/$${t%_double} || exit 1; done
 
 # `make fuzz-smoke` (in `make test`): a few seconds per target; summary line for sum_tests.sh
 fuzz-smoke: $(FUZZ_BIN)
 	@p=0; f=0; for t in $(FUZZ_TARGETS); do mkdir -p $(FUZZ_DIR)/corpus-$$t; \
 	  if $(FUZZ_DIR)/fuzz_$$t -max_total_time=$(FUZZ_SMOKE_SECONDS) -print_final_stats=1 -artifact_prefix=$(FUZZ_DIR)/ \
-	     $(FUZZ_DIR)/corpus-$$t test/fuzz/corpus/$$t >$(FUZZ_DIR)/smoke-$$t.log 2>&1; then \
+	     $(FUZZ_DIR)/corpus-$$t test/fuzz/corpus/$${t%_double} >$(FUZZ_DIR)/smoke-$$t.log 2>&1; then \
 	    p=$$((p+1)); echo "fuzz_$$t: ok, $$(grep -o 'stat::number_of_executed_units: *[0-9]*' $(FUZZ_DIR)/smoke-$$t.log | grep -o '[0-9]*$$') runs in $(FUZZ_SMOKE_SECONDS) s"; \
 	  else f=$$((f+1)); echo "FAIL fuzz_$$t (see $(FUZZ_DIR)/smoke-$$t.log)"; tail -20 $(FUZZ_DIR)/smoke-$$t.log; fi; done; \
 	  echo "fuzz-smoke: $$p passed, $$f failed" | tee $(FUZZ_DIR)/fuzz-smoke.log; [ $$f -eq 0 ]
