@@ -1,5 +1,7 @@
 /* test_gyrocal.c - om_gyrocal: scale factors and misalignments from opposite turns
  * (Zhang et al. 2009), bias from the rests. */
+#include <float.h>
+
 #include "openmotion/om_gyrocal.h"
 #include "openmotion/om_math.h"
 #include "om_test.h"
@@ -113,6 +115,31 @@ static void test_gyrocal_rejects_bad_arguments_and_skips_nan_turns(void)
     OM_CHECK(om_gyrocal_solve(NULL, 6, bias(), OM_R(1.0), &r) == OM_E_ARG);
 }
 
+/* found by fuzz_calib: two +y "turns" of FLT_MAX and -FLT_MAX are finite, so they were used,
+ * and cancelled in the +y sum with the real turn's 6.3 rad lost against FLT_MAX: a wrong K
+ * returned as OK with an infinite residual. Integrals outside a factor 4 of the angle are now
+ * skipped like NaN ones, and the fit is the clean one */
+static void test_gyrocal_absurd_turn_integrals_are_skipped(void)
+{
+    om_gyrocal_turn t[9];
+    om_gyrocal_result r;
+    int k, i, j;
+    for (k = 0; k < 6; k++) t[k] = turn(k / 2, (k & 1) ? -1 : 1, 4.0);
+    t[6] = turn(1, 1, 4.0);
+    t[6].integral_rad = om_v3((om_real)FLT_MAX, (om_real)FLT_MAX, -(om_real)FLT_MAX);
+    t[7] = turn(1, 1, 4.0);
+    t[7].integral_rad = om_v3(-(om_real)FLT_MAX, -(om_real)FLT_MAX, (om_real)FLT_MAX);
+    t[8] = turn(0, -1, 4.0);
+    t[8].integral_rad = om_v3_scale(t[8].integral_rad, OM_R(0.1)); /* a turn cut short: 36 deg */
+    /* the +y turn first: its 2 pi is what FLT_MAX absorbed */
+    { om_gyrocal_turn x = t[2]; t[2] = t[6]; t[6] = x; }
+    OM_CHECK(om_gyrocal_solve(t, 9, bias(), OM_R(6.283185307179586), &r) == OM_OK);
+    OM_CHECK(r.pairs[0] == 1 && r.pairs[1] == 1 && r.pairs[2] == 1);
+    for (i = 0; i < 3; i++)
+        for (j = 0; j < 3; j++) OM_CHECK_NEAR(r.cal.K[i][j], KT[i][j], TOL);
+    OM_CHECK(om_isfinite(r.residual_rad));
+}
+
 static void test_gyrocal_integrator_keeps_precision_over_long_turns(void)
 {
     /* 2e5 steps of 1.5 rad/s x 5 ms = 1500 rad; plain float summation would lose ~1e-3 rad */
@@ -135,6 +162,7 @@ int main(void)
     OM_RUN(test_gyrocal_missing_turn_is_named);
     OM_RUN(test_gyrocal_mislabelled_turns_are_refused);
     OM_RUN(test_gyrocal_rejects_bad_arguments_and_skips_nan_turns);
+    OM_RUN(test_gyrocal_absurd_turn_integrals_are_skipped);
     OM_RUN(test_gyrocal_integrator_keeps_precision_over_long_turns);
     OM_TEST_END("test_gyrocal");
 }

@@ -47,7 +47,9 @@ typedef struct om_gyrocal_result {
 
 /**
  * Solve for K from turns and set b from the rest bias.
- * @param turns     detected turns (any order); non-finite ones are skipped
+ * @param turns     detected turns (any order); skipped: non-finite or unlabelled ones, and those
+ *                  whose bias-free integral is not within a factor 4 of angle_rad (no gyro's
+ *                  gain is that far off: a glitch or a saturated integrator, not a turn)
  * @param n         number of turns
  * @param bias      mean raw rate over the rests, rad/s (the bias estimate)
  * @param angle_rad nominal turn angle (2 pi for full turns), > 0
