@@ -47,15 +47,14 @@ static om_vec3 debias(const om_gyrocal_turn *t, om_vec3 bias)
  * in the per-axis sums (FLT_MAX + -FLT_MAX = 0) and corrupt the fit without a trace (found by
  * fuzz_calib). */
 #define TURN_BAND OM_R(4.0)
-static int turn_ok(const om_gyrocal_turn *t, om_vec3 bias, om_real angle)
+static int turn_ok(const om_gyrocal_turn *t, om_vec3 bias, om_real angle, om_vec3 *v)
 {
-    om_vec3 v;
     om_real n2, lo = angle / TURN_BAND, hi = angle * TURN_BAND;
     if (!om_v3_isfinite(t->integral_rad) || !om_isfinite(t->duration_s) || !(t->duration_s > OM_R(0.0)) ||
         t->axis < 0 || t->axis > 2 || (t->sign != 1 && t->sign != -1))
         return 0;
-    v = debias(t, bias);
-    n2 = om_v3_dot(v, v); /* NaN/inf (overflow) fail both tests */
+    *v = debias(t, bias); /* the bias-free integral, for the caller too */
+    n2 = om_v3_dot(*v, *v); /* NaN/inf (overflow) fail both tests */
     return n2 >= lo * lo && n2 <= hi * hi;
 }
 
@@ -74,12 +73,13 @@ om_status om_gyrocal_solve(const om_gyrocal_turn *turns, size_t n, om_vec3 bias,
     for (i = 0; i < 3; i++) vp[i] = vm[i] = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
     for (t = 0; t < n; t++) {
         const om_gyrocal_turn *tr = &turns[t];
-        if (!turn_ok(tr, bias, angle_rad)) continue;
+        om_vec3 v;
+        if (!turn_ok(tr, bias, angle_rad, &v)) continue;
         if (tr->sign > 0) {
-            vp[tr->axis] = om_v3_add(vp[tr->axis], debias(tr, bias));
+            vp[tr->axis] = om_v3_add(vp[tr->axis], v);
             np[tr->axis]++;
         } else {
-            vm[tr->axis] = om_v3_add(vm[tr->axis], debias(tr, bias));
+            vm[tr->axis] = om_v3_add(vm[tr->axis], v);
             nm[tr->axis]++;
         }
     }
@@ -123,8 +123,7 @@ om_status om_gyrocal_solve(const om_gyrocal_turn *turns, size_t n, om_vec3 bias,
         const om_gyrocal_turn *tr = &turns[t];
         om_vec3 v, c;
         om_real e[3];
-        if (!turn_ok(tr, bias, angle_rad)) continue;
-        v = debias(tr, bias);
+        if (!turn_ok(tr, bias, angle_rad, &v)) continue;
         c = om_v3(Di[0][0] * v.x + Di[0][1] * v.y + Di[0][2] * v.z, Di[1][0] * v.x + Di[1][1] * v.y + Di[1][2] * v.z,
                   Di[2][0] * v.x + Di[2][1] * v.y + Di[2][2] * v.z);
         e[0] = c.x;
