@@ -326,9 +326,9 @@ static SHARED_INLINE int solve_lambda(const om_mat3 *b, int axis, om_real lam0, 
     }
     return 0;
 }
-#endif
 
-/* The turn whose frame has the largest scalar part: in the frame turned about axis i the
+/* (-O2 form; the size build chooses by the adjugate's diagonal.) The turn whose frame has the
+ * largest scalar part: in the frame turned about axis i the
  * scalar part is -q_i of the solution q in the untouched frame, so the choice is the largest
  * component of q; q_k is +-c[k xor (a+1)] for Shuster's vector c in the frame about a. */
 static SHARED_INLINE int best_turn(const om_real c[4], int a)
@@ -341,6 +341,7 @@ static SHARED_INLINE int best_turn(const om_real c[4], int a)
     }
     return best - 1;
 }
+#endif
 
 #if OM_SMALL
 /* Size build: the same method on K itself (scalar-first), without recomputing the terms per
