@@ -78,7 +78,10 @@ const char *const FILTER_CLI_HELP =
     "  --format quat|matrix|euler   output columns: t,qw,qx,qy,qz | t,r11..r33 |\n"
     "                      t,roll_deg,pitch_deg,yaw_deg (ZYX)   (default quat)\n"
     "  --param NAME=VALUE  set a filter parameter (repeatable); `openmotion filters` lists them\n"
-    "  --q0 W,X,Y,Z        initial attitude (in --frame) instead of the first acc/mag sample\n";
+    "  --q0 W,X,Y,Z        initial attitude (in --frame) instead of the first acc/mag sample\n"
+    "  --mag-lag auto|off|S  magnetometer latency behind the gyro, compensated in each reading\n"
+    "                      before the filter: estimated on line from the two streams (auto,\n"
+    "                      the default), not compensated (off), or fixed at S seconds\n";
 
 int FilterCli::parse(Args &a)
 {
@@ -121,6 +124,15 @@ int FilterCli::parse(Args &a)
         opts.params.emplace_back(v.substr(0, eq), v.substr(eq + 1));
         return 1;
     }
+    if (a.is("--mag-lag")) {
+        if (!a.value(mag_lag)) return -1;
+        if (!mag_lag_ok(mag_lag)) {
+            std::fprintf(stderr, "openmotion %s: --mag-lag wants auto, off or seconds in [-0.05, 0.05], not '%s'\n",
+                         a.cmd(), mag_lag.c_str());
+            return -1;
+        }
+        return 1;
+    }
     if (a.is("--q0")) {
         if (!a.value(v)) return -1;
         double q[4];
@@ -143,12 +155,7 @@ int FilterCli::parse(Args &a)
 
 std::unique_ptr<Filter> FilterCli::make(std::string &err) const
 {
-    const FilterInfo *fi = find_filter(filter);
-    if (!fi) {
-        err = "unknown filter '" + filter + "' (available: " + filter_names() + ")";
-        return nullptr;
-    }
-    return fi->make(opts, err);
+    return make_pipeline(filter, opts, mag_lag, err);
 }
 
 FILE *open_out(const std::string &path, std::string &err)

@@ -46,6 +46,9 @@ struct FilterCli {
     std::string filter = "cgo";
     FilterOptions opts;
     std::string format = "quat";
+    // --mag-lag auto|off|SECONDS: magnetometer-latency stage before the filter (om_maglag):
+    // estimated on line (auto, the default), none, or a fixed latency
+    std::string mag_lag = "auto";
     // Consumes --filter --frame --no-mag --param --format (and --q0 w,x,y,z); returns 1 if
     // consumed, 0 if not ours, -1 on error (message printed).
     int parse(Args &a);

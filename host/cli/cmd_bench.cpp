@@ -30,6 +30,7 @@ bool time_pass(const om::FilterCli &fc, const std::string &name, const om::Log &
 {
     om::FilterCli c = fc;
     c.filter = name;
+    c.mag_lag = "off"; /* the filter's own update only (Table 2) */
     auto f = c.make(err);
     if (!f) return false;
     double acc = 0;

@@ -27,7 +27,9 @@ const char *HELP_HEAD =
     "  --field-ut B      earth field magnitude, uT (default 50)\n"
     "  --dip-deg D       field inclination, deg, > 0 pointing down (default 60)\n"
     "  --acc-every N     multi-rate: accelerometer reading every N-th row only (others empty)\n"
-    "  --mag-every N     multi-rate: magnetometer reading every N-th row only (others empty)\n\n";
+    "  --mag-every N     multi-rate: magnetometer reading every N-th row only (others empty)\n"
+    "  --mag-lag S       magnetometer latency: each reading shows the attitude of S seconds\n"
+    "                    earlier (default 0)\n\n";
 
 void print_help()
 {
@@ -94,6 +96,12 @@ int cmd_sim(int argc, char **argv)
             if (!a.value_double(field)) return 2;
         } else if (a.is("--dip-deg")) {
             if (!a.value_double(dip)) return 2;
+        } else if (a.is("--mag-lag")) {
+            if (!a.value_double(cfg.mag_lag_s)) return 2;
+            if (!(cfg.mag_lag_s >= 0.0 && cfg.mag_lag_s <= 1.0)) {
+                std::fprintf(stderr, "openmotion sim: --mag-lag must be in [0, 1] s\n");
+                return 2;
+            }
         } else if (a.is("--acc-every") || a.is("--mag-every")) {
             bool is_acc = a.is("--acc-every");
             long v;

@@ -23,16 +23,12 @@ std::vector<std::string> broad_files()
     return v;
 }
 
-Scores run_and_score(const std::string &name, const Log &log, FilterOptions opts, std::string &err)
+Scores run_and_score(const std::string &name, const Log &log, FilterOptions opts, std::string &err,
+                     const std::string &mag_lag)
 {
     opts.frame = OM_FRAME_ENU;
     if (!log.has_mag_cols) opts.use_mag = false;
-    const FilterInfo *fi = find_filter(name);
-    if (!fi) {
-        err = "no filter " + name;
-        return Scores();
-    }
-    std::unique_ptr<Filter> f = fi->make(opts, err);
+    std::unique_ptr<Filter> f = make_pipeline(name, opts, mag_lag, err);
     if (!f) return Scores();
     std::vector<om_quat> est;
     run_filter(*f, log.samples, est);

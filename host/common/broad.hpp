@@ -14,6 +14,7 @@ std::vector<std::string> broad_files();
 
 // Runs registered filter `name` (options as given, frame forced to ENU like the reference)
 // over a log and scores it with BROAD's metrics. err set (and rows = 0) on failure.
-Scores run_and_score(const std::string &name, const Log &log, FilterOptions opts, std::string &err);
+Scores run_and_score(const std::string &name, const Log &log, FilterOptions opts, std::string &err,
+                     const std::string &mag_lag = "auto");
 
 }  // namespace om

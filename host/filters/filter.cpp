@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <sstream>
 
@@ -99,6 +100,78 @@ std::string describe_params(const std::vector<ParamDef> &defs)
         o << "  " << d.help << "\n";
     }
     return o.str();
+}
+
+namespace {
+
+class MagLagFilter : public Filter {
+public:
+    explicit MagLagFilter(std::unique_ptr<Filter> f) : f_(std::move(f)) {}
+    om_maglag lag{};
+    om_status update(const om_imu_sample &s) override
+    {
+        om_imu_sample c = s;
+        (void)om_maglag_update(&lag, &c); /* fails only on NULL */
+        return f_->update(c);
+    }
+    om_quat quat() const override { return f_->quat(); }
+    om_vec3 bias() const override { return f_->bias(); }
+    std::string stats() const override
+    {
+        om_maglag_stats st = om_maglag_get_stats(&lag);
+        char b[160];
+        std::snprintf(b, sizeof b, "; mag lag %.2f ms (%lu pairs, %lu held, %lu skipped)",
+                      1e3 * static_cast<double>(om_maglag_get(&lag)), static_cast<unsigned long>(st.pairs),
+                      static_cast<unsigned long>(st.held), static_cast<unsigned long>(st.skipped));
+        return f_->stats() + b;
+    }
+
+private:
+    std::unique_ptr<Filter> f_;
+};
+
+}  // namespace
+
+std::unique_ptr<Filter> with_mag_lag(std::unique_ptr<Filter> f, const om_maglag_config &cfg, std::string &err)
+{
+    if (!f) return f;
+    auto w = std::make_unique<MagLagFilter>(std::move(f));
+    if (om_maglag_init(&w->lag, &cfg) != OM_OK) {
+        err = "invalid magnetometer-latency settings";
+        return nullptr;
+    }
+    return w;
+}
+
+bool mag_lag_ok(const std::string &mag_lag)
+{
+    if (mag_lag == "auto" || mag_lag == "off") return true;
+    const om_maglag_config d = OM_MAGLAG_CONFIG_DEFAULT;
+    char *end = nullptr;
+    double v = std::strtod(mag_lag.c_str(), &end);
+    return end != mag_lag.c_str() && *end == '\0' && std::fabs(v) <= static_cast<double>(d.max_lag_s);
+}
+
+std::unique_ptr<Filter> make_pipeline(const std::string &name, const FilterOptions &opts,
+                                      const std::string &mag_lag, std::string &err)
+{
+    const FilterInfo *fi = find_filter(name);
+    if (!fi) {
+        err = "unknown filter '" + name + "' (available: " + filter_names() + ")";
+        return nullptr;
+    }
+    if (!mag_lag_ok(mag_lag)) {
+        err = "magnetometer latency must be auto, off or seconds within +-0.05, not '" + mag_lag + "'";
+        return nullptr;
+    }
+    auto f = fi->make(opts, err);
+    if (!f || !opts.use_mag || mag_lag == "off") return f;
+    om_maglag_config c = OM_MAGLAG_CONFIG_DEFAULT;
+    if (mag_lag != "auto") {
+        c.learn = 0;
+        c.lag_s = static_cast<om_real>(std::strtod(mag_lag.c_str(), nullptr));
+    }
+    return with_mag_lag(std::move(f), c, err);
 }
 
 void run_filter(Filter &f, const std::vector<om_imu_sample> &samples, std::vector<om_quat> &out, long *rejected)

@@ -9,6 +9,7 @@
 #include <vector>
 extern "C" {
 #include "openmotion/om.h"
+#include "openmotion/om_maglag.h"
 }
 
 namespace om {
@@ -64,6 +65,18 @@ ParamDef param_bool(const char *name, int *p, const char *help);
 // Applies opts.params to the defs; unknown names or unparsable values fail with a message.
 bool apply_params(const FilterOptions &opts, const std::vector<ParamDef> &defs, std::string &err);
 std::string describe_params(const std::vector<ParamDef> &defs);
+
+// The filter behind a magnetometer-latency stage (om_maglag: estimated on line, or fixed):
+// every sample goes through om_maglag_update before the filter; stats() adds the estimate.
+std::unique_ptr<Filter> with_mag_lag(std::unique_ptr<Filter> f, const om_maglag_config &cfg, std::string &err);
+
+// What `fuse` and `stream` run: the named filter behind the magnetometer-latency stage.
+// mag_lag: "auto" (estimated on line, the default), "off" (no stage), or a fixed latency in
+// seconds ("0.008"). 6D runs (opts.use_mag false) have no stage.
+std::unique_ptr<Filter> make_pipeline(const std::string &name, const FilterOptions &opts,
+                                      const std::string &mag_lag, std::string &err);
+// mag_lag is one of the accepted forms (fixed values within +-max_lag_s of the defaults)
+bool mag_lag_ok(const std::string &mag_lag);
 
 // Runs a filter over a log's samples, one output quaternion per sample (identity-free:
 // before the filter has initialised, its quat() is used as is).

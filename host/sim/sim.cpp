@@ -473,6 +473,8 @@ bool simulate(const Config &cfg, Output &o, std::string &errmsg)
                  rwm = spec.mag.bias_rw * std::sqrt(dt);
     const Vector3d g_ned(0, 0, static_cast<double>(OM_GRAVITY_M_S2));
 
+    std::vector<Quaterniond> qhist;  // true attitudes so far (magnetometer latency)
+    qhist.reserve(n);
     for (size_t k = 0; k < n; k++) {
         const double t = static_cast<double>(k) * dt;
         // rate held over (t_{k-1}, t_k]
@@ -485,6 +487,14 @@ bool simulate(const Config &cfg, Output &o, std::string &errmsg)
         }
         if (q.w() < 0) q.coeffs() = -q.coeffs();
         const Matrix3d R = q.toRotationMatrix();  // sensor -> NED
+        qhist.push_back(q);
+        Matrix3d Rm = R;  // the attitude the magnetometer reading shows (latency)
+        if (cfg.mag_lag_s > 0) {
+            double kl = std::max(0.0, (t - cfg.mag_lag_s) / dt);
+            size_t j = std::min(static_cast<size_t>(kl), k);
+            double fr = j < k ? kl - static_cast<double>(j) : 0.0;
+            Rm = qhist[j].slerp(fr, qhist[std::min(j + 1, k)]).toRotationMatrix();
+        }
 
         Vector3d alin = Vector3d::Zero();
         bool accd = false;
@@ -530,7 +540,7 @@ bool simulate(const Config &cfg, Output &o, std::string &errmsg)
         Vector3d ng = rn.normal3() * sg, na = rn.normal3() * sa, nm = rn.normal3() * sm;
 
         const Vector3d f_true = R.transpose() * (alin - g_ned);  // specific force
-        const Vector3d m_true = R.transpose() * (m_ned + dist_ned) + dist_s;
+        const Vector3d m_true = Rm.transpose() * (m_ned + dist_ned) + dist_s;
         const Vector3d gyro = Kgi * (w + bg) + ng;
         const Vector3d acc = Kai * (f_true + ba) + na;
         const Vector3d mag = Kmi * (m_true + bm) + nm;

@@ -52,6 +52,9 @@ struct Config {
     // (addition) multi-rate output: the accelerometer / magnetometer has a new reading only
     // every N-th sample (OM_HAS_ACC / OM_HAS_MAG clear in the others; CSV fields empty)
     int acc_every = 1, mag_every = 1;
+    // (addition) magnetometer latency: each reading shows the attitude of mag_lag_s earlier
+    // (slerp between the bracketing samples; before t = 0 the first attitude), s, >= 0
+    double mag_lag_s = 0.0;
 };
 
 struct Output {
