@@ -22,6 +22,7 @@
 #include "fuzz_common.h"
 #include "openmotion/om_cgo.h"
 #include "openmotion/om_cgo_q31.h"
+#include "openmotion/om_maglag.h"
 #include "openmotion/om_magonline.h"
 #include "openmotion/om_mekf.h"
 #include "openmotion/om_pf.h"
@@ -187,6 +188,24 @@ static void magonline_step(om_magonline *m, const om_imu_sample *s)
     }
 }
 
+/* the magnetometer-latency stage: the estimate stays finite and bounded, a finite reading
+   stays finite, any other is passed on bit for bit (the filter behind it refuses it) */
+static void maglag_step(om_maglag *l, const om_imu_sample *s, om_imu_sample *out)
+{
+    *out = *s;
+    FUZZ_REQUIRE(om_maglag_update(l, out) == OM_OK);
+    FUZZ_REQUIRE(isfinite(om_maglag_get(l)) && fabs((double)om_maglag_get(l)) <= (double)l->cfg.max_lag_s);
+    FUZZ_REQUIRE(isfinite(l->sez) && isfinite(l->szz) && isfinite(l->see));
+    if (s->has & OM_HAS_MAG) {
+        if (isfinite(s->mag_ut.x) && isfinite(s->mag_ut.y) && isfinite(s->mag_ut.z)) {
+            FUZZ_REQUIRE(isfinite(out->mag_ut.x) && isfinite(out->mag_ut.y) && isfinite(out->mag_ut.z));
+        } else {
+            FUZZ_REQUIRE(memcmp(&s->mag_ut, &out->mag_ut, sizeof s->mag_ut) == 0);
+        }
+    }
+    FUZZ_REQUIRE(memcmp(&s->gyro_rad_s, &out->gyro_rad_s, sizeof s->gyro_rad_s) == 0);
+}
+
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
     static const om_cgo_config cgo_cfg = OM_CGO_CONFIG_DEFAULT;
@@ -204,8 +223,11 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     static om_pf_particle part[PF_N];
     static om_request request;
     static om_magonline mo;
+    static const om_maglag_config ml_cfg = OM_MAGLAG_CONFIG_DEFAULT;
+    static om_maglag ml;
+    static om_mekf mekf_ml;
     reader r = {data, size, 0};
-    om_imu_sample s;
+    om_imu_sample s, c;
 
     FUZZ_REQUIRE(om_cgo_init(&cgo, &cgo_cfg) == OM_OK);
     FUZZ_REQUIRE(om_cgo_q31_init(&cgoq, &cgoq_cfg) == OM_OK);
@@ -214,6 +236,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     FUZZ_REQUIRE(om_pf_init(&pf, &pf_cfg, part, PF_N) == OM_OK);
     FUZZ_REQUIRE(om_request_init(&request, &request_cfg) == OM_OK);
     FUZZ_REQUIRE(om_magonline_init(&mo, &mo_cfg) == OM_OK);
+    FUZZ_REQUIRE(om_maglag_init(&ml, &ml_cfg) == OM_OK);
+    FUZZ_REQUIRE(om_mekf_init(&mekf_ml, &mekf_cfg) == OM_OK);
     memset(&s, 0, sizeof s);
     s.t_us = 1000000u;
     while (next_sample(&r, &s)) {
@@ -224,6 +248,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         STEP(om_request, &request, &s);
         fixed_step(&cgoq, &s);
         magonline_step(&mo, &s);
+        maglag_step(&ml, &s, &c); /* the CLI's pipeline: latency stage, then a filter */
+        STEP(om_mekf, &mekf_ml, &c);
     }
     return 0;
 }

@@ -14,6 +14,9 @@
 #include <stdint.h>
 #include <stdio.h>
 #include "bench_samples.h"
+#if OM_BENCH_MAGLAG
+#include "openmotion/om_maglag.h"
+#endif
 /* the yardstick: the host's textbook 9D Mahony update (host/bench/mahony_textbook.c), with
    the dt computation and sample unpacking a filter does, timed the same way */
 #include "bench/mahony_textbook.c"
@@ -93,6 +96,18 @@ static om_status __attribute__((noinline)) mahony_update(void *p, const void *sp
     return OM_OK;
 }
 
+#if OM_BENCH_MAGLAG
+/* the magnetometer-latency stage compensates the sample in place: on a copy, as a caller
+   would on its own sample (the copy is part of the count, ~10 instructions) */
+static om_status __attribute__((noinline)) maglag_update(void *p, const void *sp)
+{
+    om_imu_sample s = *(const om_imu_sample *)sp;
+    om_status st = om_maglag_update((om_maglag *)p, &s);
+    g_sink += (int)s.mag_ut.x;
+    return st;
+}
+#endif
+
 static double g_insn_per_tick;
 static uint64_t g_base;
 
@@ -165,6 +180,18 @@ int main(void)
             report("pf", run((upd_fn)(void (*)(void))om_pf_update, &f, om_bench_samples, sizeof(om_imu_sample),
                              OM_BENCH_PF_SAMPLES), OM_BENCH_PF_SAMPLES);
             g_base = base;
+        }
+    }
+#endif
+#if OM_BENCH_MAGLAG
+    {
+        static const om_maglag_config cfg = OM_MAGLAG_CONFIG_DEFAULT;
+        static om_maglag l;
+        if (om_maglag_init(&l, &cfg) != OM_OK) {
+            printf("maglag: init failed\n");
+            fails++;
+        } else {
+            report("maglag", run(maglag_update, &l, om_bench_samples, sizeof(om_imu_sample), OM_BENCH_N), OM_BENCH_N);
         }
     }
 #endif

@@ -4,9 +4,10 @@
 //
 // The cloud's path is chaotic: any change in the last bit of an input (here: the initial attitude,
 // when om_quat_from_acc_mag was rewritten) moves single trials as much as a new seed does. So each
-// trial runs with seeds 1, 2, 3 and the MEDIAN is checked. Measured (float, 2026-12-13, with the
-// split Liu-West kernel, roughen_tilt_h; sorted): 01 2.10/2.12/2.12, 24 1.47/1.48/1.59, 28
-// 1.69/1.86/2.06 deg (before it, tools/broad.sh pf --param seed=S: 01 2.09/2.04/2.07, 24
+// trial runs with seeds 1, 2, 3 and the MEDIAN is checked. Measured (float, 2026-12-13, behind
+// the CLI's default magnetometer-latency stage, om_maglag; seeds 1/2/3): 01 1.97/2.01/2.08, 24
+// 1.49/1.50/1.31, 28 2.98/2.91/2.90 deg (without the stage: 01 2.10/2.12/2.12, 24
+// 1.47/1.48/1.59, 28 1.69/1.86/2.06 deg; before the split Liu-West kernel, tools/broad.sh pf --param seed=S: 01 2.09/2.04/2.07, 24
 // 1.58/1.61/1.43, 28 2.63/2.30/2.41; all-ten means 2.79-2.94, now 2.64). Bound on the median: measured median x 1.2 + 0.2 deg, a
 // regression rather than the Monte-Carlo path.
 #include <algorithm>
@@ -24,7 +25,7 @@ struct Measured {
     const char *prefix;
     double total_9d;
 };
-const Measured MEASURED[] = {{"01_", 2.12}, {"24_", 1.48}, {"28_", 1.86}};
+const Measured MEASURED[] = {{"01_", 2.01}, {"24_", 1.49}, {"28_", 2.91}};
 
 void test_pf_broad_three_trials_within_regression_bounds()
 {

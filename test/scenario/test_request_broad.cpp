@@ -2,8 +2,9 @@
 // RMSE and 6D inclination (BROAD metrics), and what the optional rest-based gyro bias buys.
 // Skipped when $OM_SHARED/data/broad is absent.
 //
-// Measured (float, 2026-12-13): 9D mean total 2.14 deg (bias estimate off: 4.05 deg), 6D mean
-// inclination 0.83 deg; per trial in MEASURED. Bounds: mean <= measured + 0.15 deg (tuning
+// Measured (float, 2026-12-13; 9D behind the CLI's default magnetometer-latency stage,
+// om_maglag): 9D mean total 2.00 deg (2.14 without the stage; bias estimate off: 3.94 deg), 6D
+// mean inclination 0.83 deg; per trial in MEASURED. Bounds: mean <= measured + 0.15 deg (tuning
 // changes that mattered moved the mean by >= 0.1 deg); per trial <= 1.25 x measured + 0.3 deg.
 // Under OM_TEST_QUICK (double, sanitizers) three trials run, per-trial bounds only.
 #include <cstdio>
@@ -20,10 +21,10 @@ struct Measured {
     double total_9d, incl_6d;
 };
 const Measured MEASURED[] = {
-    {"01_", 1.40, 0.51}, {"06_", 1.80, 0.80}, {"08_", 3.12, 1.36}, {"10_", 1.50, 0.42}, {"15_", 2.25, 0.50},
-    {"21_", 4.24, 1.58}, {"24_", 1.35, 0.65}, {"26_", 1.57, 0.59}, {"28_", 2.05, 1.12}, {"32_", 2.01, 0.74},
+    {"01_", 1.30, 0.51}, {"06_", 1.66, 0.80}, {"08_", 3.35, 1.37}, {"10_", 1.51, 0.41}, {"15_", 2.32, 0.50},
+    {"21_", 2.74, 1.58}, {"24_", 1.29, 0.65}, {"26_", 1.47, 0.59}, {"28_", 2.13, 1.12}, {"32_", 2.21, 0.74},
 };
-const double MEAN_TOTAL_9D = 2.14, MEAN_INCL_6D = 0.83, MEAN_TOTAL_NOBIAS = 4.05;
+const double MEAN_TOTAL_9D = 2.00, MEAN_INCL_6D = 0.83, MEAN_TOTAL_NOBIAS = 3.94;
 
 const Measured *measured_for(const std::string &path)
 {

@@ -103,7 +103,7 @@ QEMU_FLAGS_an386 := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard -
 QEMU_FLAGS_an385 := -mcpu=cortex-m3 -mthumb -mfloat-abi=soft
 QEMU_LD := --specs=rdimon.specs -T test/qemu/mps2.ld -Wl,--gc-sections
 QEMU_BENCH_N ?= 3000
-QEMU_BENCH_FILTERS := $(foreach f,cgo cgo_q31 mekf usque request pf,$(if $(wildcard lib/include/openmotion/om_$(f).h),$(f)))
+QEMU_BENCH_FILTERS := $(foreach f,cgo cgo_q31 mekf usque request pf maglag,$(if $(wildcard lib/include/openmotion/om_$(f).h),$(f)))
 QEMU_BENCH_DEFS := $(foreach f,$(QEMU_BENCH_FILTERS),-DOM_BENCH_$(shell echo $(f) | tr a-z A-Z)=1) -DOM_BENCH_N=$(QEMU_BENCH_N)
 
 $(QEMU_DIR)/%/obj/lib.stamp: $(LIB_SRC) $(wildcard lib/include/openmotion/*.h) tools/mk/embedded.mk
