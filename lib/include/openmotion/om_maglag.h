@@ -9,7 +9,8 @@
  * ago, so while the device turns at w about the vertical, every heading measurement is off
  * by w tau: 10 ms at 400 deg/s is 4 deg, pulling every filter's heading the same way for as
  * long as the turn lasts. (On the shared BROAD recordings the magnetometer lags the gyro by
- * 7-9 ms on every trial.)
+ * 7-9 ms on every trial, fitted over each whole trial; 4.5 ms where a magnet is attached to
+ * the sensor, see the hard-iron note below.)
  *
  * Model. A constant earth field, seen from the sensor, turns with the body rate w:
  * dm/dt = m x w. A reading r(t) = m(t - tau) is therefore, to first order in w tau,
@@ -47,8 +48,9 @@
  *   om_maglag_update(&lag, &s);        // learns, and compensates s.mag_ut in place
  *   om_mekf_update(&att, &s);
  * @endcode
- * Cost: about 60 floating-point operations per magnetometer reading and 8 per gyro-only
- * sample; no square root, one division.
+ * Cost: about 60 floating-point operations and four divisions per new magnetometer reading,
+ * 10 per other sample, no square root (215 instructions per sample on Cortex-M4F over BROAD
+ * samples, `make test-qemu`); no libm.
  */
 #ifndef OM_MAGLAG_H
 #define OM_MAGLAG_H
