@@ -16,6 +16,12 @@ if [ -f "$trial" ]; then
   echo "== real data: BROAD trial 21 (fast rotation and translation), CGO 9D"
   $OM fuse --filter cgo --frame enu --in "$trial" --out build/demo/broad21_cgo.csv
   $OM eval --in "$trial" --est build/demo/broad21_cgo.csv
+  echo "== the same trial, MEKF 9D (counters and the magnetometer latency it found on stderr)"
+  $OM fuse --filter mekf --frame enu --in "$trial" --out build/demo/broad21_mekf.csv --verbose
+  $OM eval --in "$trial" --est build/demo/broad21_mekf.csv
+  echo "== ... and without the magnetometer-latency stage (--mag-lag off)"
+  $OM fuse --filter mekf --frame enu --mag-lag off --in "$trial" --out build/demo/broad21_mekf_nolag.csv
+  $OM eval --in "$trial" --est build/demo/broad21_mekf_nolag.csv | grep total_rmse
 else
   echo "(no ../shared/data/broad here: real-data part skipped)"
 fi
