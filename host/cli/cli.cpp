@@ -126,9 +126,11 @@ int FilterCli::parse(Args &a)
     }
     if (a.is("--mag-lag")) {
         if (!a.value(mag_lag)) return -1;
-        if (!mag_lag_ok(mag_lag)) {
-            std::fprintf(stderr, "openmotion %s: --mag-lag wants auto, off or seconds in [-0.05, 0.05], not '%s'\n",
-                         a.cmd(), mag_lag.c_str());
+        bool stage;
+        om_maglag_config c;
+        std::string err;
+        if (!parse_mag_lag(mag_lag, stage, c, err)) {
+            std::fprintf(stderr, "openmotion %s: --mag-lag: %s\n", a.cmd(), err.c_str());
             return -1;
         }
         return 1;

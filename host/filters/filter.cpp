@@ -143,13 +143,24 @@ std::unique_ptr<Filter> with_mag_lag(std::unique_ptr<Filter> f, const om_maglag_
     return w;
 }
 
-bool mag_lag_ok(const std::string &mag_lag)
+bool parse_mag_lag(const std::string &mag_lag, bool &stage, om_maglag_config &cfg, std::string &err)
 {
-    if (mag_lag == "auto" || mag_lag == "off") return true;
     const om_maglag_config d = OM_MAGLAG_CONFIG_DEFAULT;
+    cfg = d;
+    stage = mag_lag != "off";
+    if (mag_lag == "auto" || mag_lag == "off") return true;
     char *end = nullptr;
     double v = std::strtod(mag_lag.c_str(), &end);
-    return end != mag_lag.c_str() && *end == '\0' && std::fabs(v) <= static_cast<double>(d.max_lag_s);
+    if (end == mag_lag.c_str() || *end != '\0' || !(std::fabs(v) <= static_cast<double>(d.max_lag_s))) {
+        char b[64];
+        std::snprintf(b, sizeof b, "%g", static_cast<double>(d.max_lag_s));
+        err = std::string("magnetometer latency wants auto, off or seconds in [-") + b + ", " + b + "], not '" +
+              mag_lag + "'";
+        return false;
+    }
+    cfg.learn = 0;
+    cfg.lag_s = static_cast<om_real>(v);
+    return true;
 }
 
 std::unique_ptr<Filter> make_pipeline(const std::string &name, const FilterOptions &opts,
@@ -160,17 +171,11 @@ std::unique_ptr<Filter> make_pipeline(const std::string &name, const FilterOptio
         err = "unknown filter '" + name + "' (available: " + filter_names() + ")";
         return nullptr;
     }
-    if (!mag_lag_ok(mag_lag)) {
-        err = "magnetometer latency must be auto, off or seconds within +-0.05, not '" + mag_lag + "'";
-        return nullptr;
-    }
+    bool stage;
+    om_maglag_config c;
+    if (!parse_mag_lag(mag_lag, stage, c, err)) return nullptr;
     auto f = fi->make(opts, err);
-    if (!f || !opts.use_mag || mag_lag == "off") return f;
-    om_maglag_config c = OM_MAGLAG_CONFIG_DEFAULT;
-    if (mag_lag != "auto") {
-        c.learn = 0;
-        c.lag_s = static_cast<om_real>(std::strtod(mag_lag.c_str(), nullptr));
-    }
+    if (!f || !opts.use_mag || !stage) return f;
     return with_mag_lag(std::move(f), c, err);
 }
 

@@ -75,8 +75,10 @@ std::unique_ptr<Filter> with_mag_lag(std::unique_ptr<Filter> f, const om_maglag_
 // seconds ("0.008"). 6D runs (opts.use_mag false) have no stage.
 std::unique_ptr<Filter> make_pipeline(const std::string &name, const FilterOptions &opts,
                                       const std::string &mag_lag, std::string &err);
-// mag_lag is one of the accepted forms (fixed values within +-max_lag_s of the defaults)
-bool mag_lag_ok(const std::string &mag_lag);
+// Parses a mag_lag value (the forms above; a fixed latency within +-max_lag_s of the default
+// configuration): stage = whether there is a stage, cfg = its configuration; false and err
+// set when the value is not one of the forms.
+bool parse_mag_lag(const std::string &mag_lag, bool &stage, om_maglag_config &cfg, std::string &err);
 
 // Runs a filter over a log's samples, one output quaternion per sample (identity-free:
 // before the filter has initialised, its quat() is used as is).

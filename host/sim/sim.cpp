@@ -473,8 +473,8 @@ bool simulate(const Config &cfg, Output &o, std::string &errmsg)
                  rwm = spec.mag.bias_rw * std::sqrt(dt);
     const Vector3d g_ned(0, 0, static_cast<double>(OM_GRAVITY_M_S2));
 
-    std::vector<Quaterniond> qhist;  // true attitudes so far (magnetometer latency)
-    qhist.reserve(n);
+    std::vector<Quaterniond> qhist;  // true attitudes so far, kept only for a magnetometer latency
+    if (cfg.mag_lag_s > 0) qhist.reserve(n);
     for (size_t k = 0; k < n; k++) {
         const double t = static_cast<double>(k) * dt;
         // rate held over (t_{k-1}, t_k]
@@ -487,9 +487,9 @@ bool simulate(const Config &cfg, Output &o, std::string &errmsg)
         }
         if (q.w() < 0) q.coeffs() = -q.coeffs();
         const Matrix3d R = q.toRotationMatrix();  // sensor -> NED
-        qhist.push_back(q);
         Matrix3d Rm = R;  // the attitude the magnetometer reading shows (latency)
         if (cfg.mag_lag_s > 0) {
+            qhist.push_back(q);
             double kl = std::max(0.0, (t - cfg.mag_lag_s) / dt);
             size_t j = std::min(static_cast<size_t>(kl), k);
             double fr = j < k ? kl - static_cast<double>(j) : 0.0;
