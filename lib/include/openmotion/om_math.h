@@ -36,7 +36,21 @@ extern "C" {
 #define om_log log
 #define om_floor floor
 #else
+#if defined(__GNUC__) && defined(__ARM_FP) && (__ARM_FP & 4)
+/* A core with a single-precision FPU (Cortex-M4F, M7, M33): the square root is the VSQRT
+ * instruction itself. sqrtf() must also set errno for a negative argument, so without
+ * -fno-math-errno GCC emits VSQRT, a NaN test and a call to libm's sqrtf at every call site
+ * (~16 bytes each, 256 bytes in the CGO) and links sqrtf. The library never reads errno, and
+ * the result is the same (NaN for x < 0), whatever flags the firmware is built with. */
+static inline float om_sqrt(float x)
+{
+    float r;
+    __asm__("vsqrt.f32 %0, %1" : "=t"(r) : "t"(x));
+    return r;
+}
+#else
 #define om_sqrt sqrtf
+#endif
 #define om_sin sinf
 #define om_cos cosf
 #define om_tan tanf
