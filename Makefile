@@ -6,7 +6,9 @@ OM_REAL ?= float
 SAN ?=
 # SIZE=1: the library at -Os, as `make size` measures it (size-build code paths, __OPTIMIZE_SIZE__)
 SIZE ?=
-V := $(OM_REAL)$(if $(SAN),-san,)$(if $(SIZE),-os,)
+# OWNMATH=1: float math by the library's own kernels instead of libm (OM_OWN_FLOAT_MATH=1, om_math.h)
+OWNMATH ?=
+V := $(OM_REAL)$(if $(SAN),-san,)$(if $(SIZE),-os,)$(if $(OWNMATH),-ownmath,)
 B := build/$(V)
 
 CC := gcc
@@ -15,7 +17,7 @@ WARN_C := -std=c99 -Wall -Wextra -Wpedantic -Wconversion -Wdouble-promotion -Wsh
           -Wstrict-prototypes -Wmissing-prototypes -Wundef -Wvla -Werror
 WARN_CXX := -std=c++17 -Wall -Wextra -Wpedantic -Wconversion -Wdouble-promotion -Wshadow \
             -Wundef -Wvla -Werror
-DEFS := $(if $(filter double,$(OM_REAL)),-DOM_REAL_DOUBLE=1,)
+DEFS := $(if $(filter double,$(OM_REAL)),-DOM_REAL_DOUBLE=1,)$(if $(OWNMATH), -DOM_OWN_FLOAT_MATH=1,)
 OPT := $(if $(SIZE),-Os,-O2)
 # Debug info: full for the C library and port code (small), line tables only for the C++ host
 # side. Full -g on the Eigen references made every test program ~100 MB and a `make test` tree
@@ -124,9 +126,10 @@ test:
 	$(MAKE) -j2 check-build SAN=1
 	$(MAKE) check SAN=1
 	$(MAKE) -j2 check-unit SIZE=1
+	$(MAKE) -j2 check-unit OWNMATH=1
 	$(MAKE) $(TEST_EXTRA)
 	@tools/sum_tests.sh build/float/check.log build/double/check.log build/float-san/check.log \
-	 build/float-os/check.log $(TEST_LOGS)
+	 build/float-os/check.log build/float-ownmath/check.log $(TEST_LOGS)
 
 demo: build/openmotion
 	@tools/demo.sh

@@ -376,3 +376,197 @@ om_mat3 om_paper_attitude_matrix(const om_real qbar[4])
     }
     return a;
 }
+
+/* ---- the library's own float kernels (om_math.h, "float kernels") ------------------------
+ * Polynomials from Cephes (S. L. Moshier, "Methods and Programs for Mathematical Functions",
+ * 1989: sinf/cosf, atanf, expf, logf), evaluated in float; arguments reduced with Cody-Waite
+ * splittings of pi/2 and ln 2 (the high parts have trailing zero bits, so k * high is exact
+ * for the k that occur). Errors measured against double libm by test_math over dense sweeps. */
+
+/* float <-> its bits, through a union (C99 6.5.2.3: reading another member reinterprets) */
+typedef union {
+    float f;
+    uint32_t u;
+} om_fbits;
+
+static float fabs_(float x) { return x < 0.0f ? -x : x; }
+
+/* sin(r) and cos(r) for |r| <= pi/4, z = r^2 (Cephes sinf/cosf polynomials) */
+static float k_sin(float r, float z)
+{
+    return r + r * z * (-1.6666654611e-1f + z * (8.3321608736e-3f + z * -1.9515295891e-4f));
+}
+static float k_cos(float z)
+{
+    return 1.0f - 0.5f * z + z * z * (4.166664568298827e-2f + z * (-1.388731625493765e-3f + z * 2.443315711809948e-5f));
+}
+
+/* a quiet NaN */
+static float nan_(void)
+{
+    om_fbits b;
+    b.u = 0x7fc00000u;
+    return b.f;
+}
+
+/* sin (cos_shift 0) or cos (1) of x: x = k pi/2 + r, |r| <= pi/4, with pi/2 in three parts
+ * (8 and 11 significant bits, then the rest rounded): k * part is exact for the first two
+ * while |k| < 2^13 (|x| < 12868), where the reduced argument is within ~3e-11 (the third
+ * product's rounding); above, the second product rounds too: up to 1e-6 below 65536 rad
+ * (measured). Beyond 65536 rad (10^4 turns; float resolves x itself only to 2^-7 rad there)
+ * whole turns are taken off in float first: a finite value, the same angle for sin and cos,
+ * within ulp(x) of the exact one. NaN and Inf give NaN. */
+static float sin_cos(float x, int cos_shift)
+{
+    float kf, fk, r, z, v;
+    int k;
+    if (!(fabs_(x) < 65536.0f)) {
+        float t = x * 1.59154943e-1f; /* turns */
+        if (!(fabs_(t) < 3.4e38f)) {
+            return nan_(); /* NaN, +-Inf */
+        }
+        /* from 2^23 turns on, float x is a whole number of turns */
+        x = fabs_(t) < 8388608.0f ? (t - (float)(int32_t)t) * 6.28318548f : 0.0f;
+    }
+    kf = x * 6.36619772e-1f; /* 2/pi */
+    k = (int)(kf + (kf >= 0.0f ? 0.5f : -0.5f));
+    fk = (float)k;
+    r = ((x - fk * 1.5703125f) - fk * 4.837512969970703125e-4f) - fk * 7.549789954891882e-8f;
+    z = r * r;
+    k += cos_shift;
+    v = (k & 1) ? k_cos(z) : k_sin(r, z);
+    return (k & 2) ? -v : v;
+}
+
+float om_sinf(float x) { return sin_cos(x, 0); }
+float om_cosf(float x) { return sin_cos(x, 1); }
+
+static uint32_t sign_(float v)
+{
+    om_fbits b;
+    b.f = v;
+    return b.u >> 31;
+}
+
+/* square root of a float whatever om_real is (the VSQRT instruction where om_sqrt uses it) */
+static float sqrt_(float x)
+{
+#if defined(__GNUC__) && defined(__ARM_FP) && (__ARM_FP & 4)
+    float r;
+    __asm__("vsqrt.f32 %0, %1" : "=t"(r) : "t"(x));
+    return r;
+#else
+    return sqrtf(x);
+#endif
+}
+
+/* atan2: t = min(|x|, |y|) / max(|x|, |y|) in [0, 1], above tan(pi/8) mapped by
+ * t -> (t - 1)/(t + 1) (atan t = pi/4 + atan of that), then Cephes' atanf polynomial on
+ * |t| <= tan(pi/8); the octant and the signs as C's atan2 (+-0 included; Inf/Inf is the
+ * diagonal) */
+float om_atan2f(float y, float x)
+{
+    float ax = fabs_(x), ay = fabs_(y), t, z, r = 0.0f;
+    int steep = ay > ax;
+    if (ax != ax || ay != ay) {
+        return x + y; /* NaN */
+    }
+    t = steep ? ax / ay : (ax > 0.0f ? ay / ax : 0.0f);
+    if (t != t) {
+        t = 1.0f; /* both infinite */
+    }
+    if (t > 4.14213562e-1f) { /* tan(pi/8) */
+        t = (t - 1.0f) / (t + 1.0f);
+        r = 7.85398163e-1f;
+    }
+    z = t * t;
+    r += (((8.05374449538e-2f * z - 1.38776856032e-1f) * z + 1.99777106478e-1f) * z - 3.33329491539e-1f) * z * t + t;
+    if (steep) {
+        r = 1.57079637f - r;
+    }
+    if (sign_(x)) {
+        r = 3.14159274f - r;
+    }
+    return sign_(y) ? -r : r;
+}
+
+/* asin x = atan2(x, sqrt(1 - x^2)), acos x = atan2(sqrt(1 - x^2), x); (1 - x)(1 + x) keeps
+ * 1 - x^2 accurate near |x| = 1, and is negative (NaN root, NaN result) for |x| > 1 */
+float om_asinf(float x) { return om_atan2f(x, sqrt_((1.0f - x) * (1.0f + x))); }
+float om_acosf(float x) { return om_atan2f(sqrt_((1.0f - x) * (1.0f + x)), x); }
+
+/* exp: x = n ln2 + r, |r| <= ln2/2 (ln 2 = 0.693359375 - 2.12194440e-4, the first part with
+ * 9 significant bits), Cephes' expf polynomial, scaled by 2^n in two steps (each factor a
+ * normal float). Results below FLT_MIN (x < -87.3365) are flushed to 0, above FLT_MAX +Inf. */
+float om_expf(float x)
+{
+    om_fbits b1, b2;
+    float k, fk, r, p;
+    int n, n1;
+    if (!(x < 88.7228394f)) {
+        b1.u = 0x7f800000u; /* +Inf (x - x: NaN stays NaN) */
+        return x - x == 0.0f || x > 0.0f ? b1.f : x;
+    }
+    if (!(x > -87.3365479f)) {
+        return 0.0f;
+    }
+    k = x * 1.44269504f;
+    n = (int)(k + (k >= 0.0f ? 0.5f : -0.5f));
+    fk = (float)n;
+    r = (x - fk * 0.693359375f) + fk * 2.12194440e-4f;
+    p = (((((1.9875691500e-4f * r + 1.3981999507e-3f) * r + 8.3334519073e-3f) * r + 4.1665795894e-2f) * r +
+          1.6666665459e-1f) * r + 5.0000001201e-1f) * (r * r) + r + 1.0f;
+    n1 = n / 2;
+    b1.u = (uint32_t)(n1 + 127) << 23;
+    b2.u = (uint32_t)(n - n1 + 127) << 23;
+    return p * b1.f * b2.f;
+}
+
+/* log: x = m 2^e with m in [sqrt(1/2), sqrt(2)), Cephes' logf polynomial in m - 1 and
+ * e ln 2 in the two parts of exp(); log 0 = -Inf, log of a negative or NaN is NaN */
+float om_logf(float x)
+{
+    om_fbits b;
+    float m, z, y, fe;
+    int e = 0;
+    if (!(x > 0.0f) || !(x < 3.4028235e38f)) {
+        if (x == 0.0f) {
+            b.u = 0xff800000u;
+            return b.f;
+        }
+        return x > 0.0f ? x : (x - x) / (x - x); /* +Inf; NaN for x < 0, -Inf and NaN */
+    }
+    b.f = x;
+    if (b.u < 0x00800000u) { /* subnormal: scale by 2^23 */
+        b.f = x * 8388608.0f;
+        e = -23;
+    }
+    e += (int)(b.u >> 23) - 126;
+    b.u = (b.u & 0x007fffffu) | 0x3f000000u; /* m in [0.5, 1) */
+    m = b.f;
+    if (m < 7.07106781e-1f) {
+        e--;
+        m = m + m - 1.0f;
+    } else {
+        m = m - 1.0f;
+    }
+    z = m * m;
+    y = m * z * ((((((((7.0376836292e-2f * m - 1.1514610310e-1f) * m + 1.1676998740e-1f) * m - 1.2420140846e-1f) * m +
+                     1.4249322787e-1f) * m - 1.6668057665e-1f) * m + 2.0000714765e-1f) * m - 2.4999993993e-1f) * m +
+                 3.3333331174e-1f);
+    fe = (float)e;
+    y -= 2.12194440e-4f * fe;
+    y -= 0.5f * z;
+    return (m + y) + 0.693359375f * fe;
+}
+
+/* floor: |x| >= 2^23 is integral already (and NaN/Inf stay) */
+float om_floorf(float x)
+{
+    float t;
+    if (!(fabs_(x) < 8388608.0f)) {
+        return x;
+    }
+    t = (float)(int32_t)x;
+    return t > x ? t - 1.0f : t;
+}

@@ -3,6 +3,12 @@
 # BROAD trial: build/float/openmotion and build/double/openmotion fuse the same log with the
 # same default parameters; the attitude difference (angle of q_f (x) q_d^-1) must stay small.
 #
+# The same comparison, with the same bounds and reasons, checks the float build against one
+# that takes its float sin/cos/atan2/asin/exp/log from the library's own kernels instead of
+# libm (OM_OWN_FLOAT_MATH=1, build/float-ownmath): `make ownmath-vs-libm` sets
+# OM_CMP_BIN=build/float-ownmath/openmotion OM_CMP_NAME=ownmath_vs_libm. Their errors (<= 3.6
+# ulp) are rounding-level differences exactly like float32 against double.
+#
 # Runs from `make float-vs-double` (in make test, after both variants are built). Inside a
 # variant's `make check` (OM_VARIANT set) it skips: one variant cannot see the other's binary
 # reliably there. Skips cleanly without the shared data.
@@ -29,13 +35,14 @@
 # RMSEs (the difference of two draws has std sqrt(2) s; 3 sigma).
 set -u
 cd "$(dirname "$0")/../.."
-name=float_vs_double
+name=${OM_CMP_NAME:-float_vs_double}
+label=${OM_CMP_NAME:+"libm vs own kernels"}; label=${label:-"float32 vs double"}
 if [ -n "${OM_VARIANT:-}" ]; then
   echo "  SKIP runs in make float-vs-double (after both variants are built)"
   echo "$name: 0 passed, 0 failed, 1 skipped"; exit 0
 fi
-F=build/float/openmotion; D=build/double/openmotion
-trial=${OM_SHARED:-../shared}/data/broad/08_undisturbed_fast_rotation_with_breaks_A.csv
+F=build/float/openmotion; D=${OM_CMP_BIN:-build/double/openmotion}
+trial=${OM_SHARED:-../shared}/data/broad/${OM_CMP_TRIAL:-08_undisturbed_fast_rotation_with_breaks_A}.csv
 if [ ! -f "$trial" ]; then
   echo "  SKIP no shared BROAD data ($trial)"; echo "$name: 0 passed, 0 failed, 1 skipped"; exit 0
 fi
@@ -64,11 +71,11 @@ for f in $filters; do
         v = 0; for (i = 1; i <= n; i++) v += (x[i] - m)^2; sd = sqrt(v / (n - 1))
         bound = 3 * sqrt(2) * sd; if (bound < 0.05) bound = 0.05
         d = a - b; if (d < 0) d = -d
-        printf "RMSE float %.3f deg, double %.3f deg, |diff| %.3f deg <= %.3f (seed spread %.3f)", a, b, d, bound, sd
+        printf "RMSE %.3f deg against %.3f deg, |diff| %.3f deg <= %.3f (seed spread %.3f)", a, b, d, bound, sd
         exit !(d <= bound) }'); then
-      echo "  $f (stochastic): $verdict"; pass=$((pass+1))
+      echo "  $f (stochastic, $label): $verdict"; pass=$((pass+1))
     else
-      echo "  FAIL $f (stochastic): $verdict"; fail=$((fail+1))
+      echo "  FAIL $f (stochastic, $label): $verdict"; fail=$((fail+1))
     fi
     continue
   fi
@@ -91,9 +98,9 @@ for f in $filters; do
     END { if (n == 0) print "nan nan"; else printf "%.6f %.6f\n", s / n, m }')
   mean=${res% *}; max=${res#* }
   if awk -v a="$mean" -v b="$max" 'BEGIN { exit !(a == a && a <= 0.05 && b <= 2.0) }'; then
-    echo "  $f: float32 vs double: mean $mean deg, max $max deg"; pass=$((pass+1))
+    echo "  $f: $label: mean $mean deg, max $max deg"; pass=$((pass+1))
   else
-    echo "  FAIL $f: float32 vs double: mean $mean deg (bound 0.05), max $max deg (bound 2)"; fail=$((fail+1))
+    echo "  FAIL $f: $label: mean $mean deg (bound 0.05), max $max deg (bound 2)"; fail=$((fail+1))
   fi
 done
 echo "$name: $pass passed, $fail failed"

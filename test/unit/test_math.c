@@ -249,6 +249,143 @@ static void test_acc_mag_attitude_whole_sphere_and_corners(void)
     }
 }
 
+/* ---- the library's own float kernels, against double libm ---------------------------- */
+
+/* one unit in the last place of a float of the value d */
+static double ulp_f(double d)
+{
+    int e;
+    if (d == 0.0) {
+        return ldexp(1.0, -149);
+    }
+    (void)frexp(d, &e);
+    return ldexp(1.0, e - 24);
+}
+
+/* largest |got - want| - abs_tol in ulps of want over the sweep */
+#define KN 40000
+
+static void test_own_sin_cos_accuracy(void)
+{
+    double worst = 0.0, excess = 0.0;
+    int i;
+    for (i = 0; i <= KN; i++) {
+        float x = (float)(-8.0 + 16.0 * i / KN);
+        double ds = sin((double)x), dc = cos((double)x);
+        double es = fabs((double)om_sinf(x) - ds) / ulp_f(ds), ec = fabs((double)om_cosf(x) - dc) / ulp_f(dc);
+        worst = es > worst ? es : worst;
+        worst = ec > worst ? ec : worst;
+    }
+    OM_CHECK_LE(worst, 2.0); /* measured 1.55 ulp (2e6 points) */
+    for (i = 0; i <= KN; i++) {
+        /* the reduction's own error: |x| 2^-47 absolute, 1.6e-11 at 6400 (measured) */
+        float x = (float)(-6400.0 + 12800.0 * i / KN) + (float)i * 1e-4f;
+        double ds = sin((double)x), dc = cos((double)x);
+        double es = fabs((double)om_sinf(x) - ds) - 2.0 * ulp_f(ds), ec = fabs((double)om_cosf(x) - dc) - 2.0 * ulp_f(dc);
+        excess = es > excess ? es : excess;
+        excess = ec > excess ? ec : excess;
+    }
+    OM_CHECK_LE(excess, 3e-11);
+    OM_CHECK(om_sinf(0.0f) == 0.0f && om_cosf(0.0f) == 1.0f);
+    OM_CHECK(om_sinf(1e-30f) == 1e-30f);
+    /* up to |x| < 65536 within 1e-6 (the reduction's error grows as |x| 2^-36); beyond, a
+       finite sin/cos pair of one angle (filters turn huge finite rates into finite
+       quaternions); NaN and infinities: NaN */
+    OM_CHECK_NEAR(om_sinf(65535.5f), sin(65535.5), 1.5e-6);
+    OM_CHECK_NEAR(om_cosf(-60001.25f), cos(-60001.25), 1.5e-6);
+    OM_CHECK_NEAR(om_sinf(1e5f), sin(1e5), 0.0078); /* within ulp(1e5) = 2^-7 */
+    {
+        const float big[] = {65536.0f, -1e6f, 5.2e7f, -1e18f, 3.4e38f};
+        unsigned j;
+        for (j = 0; j < sizeof big / sizeof big[0]; j++) {
+            double sn = (double)om_sinf(big[j]), cs = (double)om_cosf(big[j]);
+            OM_CHECK_NEAR(sn * sn + cs * cs, 1.0, 1e-6);
+        }
+    }
+    OM_CHECK(om_sinf((float)NAN) != om_sinf((float)NAN));
+    OM_CHECK(om_cosf((float)INFINITY) != om_cosf((float)INFINITY));
+    OM_CHECK(om_sinf(-(float)INFINITY) != om_sinf(-(float)INFINITY));
+}
+
+static void test_own_atan2_asin_acos_accuracy(void)
+{
+    double worst = 0.0;
+    uint32_t r = 12345u;
+    int i;
+    for (i = 0; i < KN; i++) {
+        /* every octant, magnitudes 1e-30 .. 1e30 */
+        double th, m, d;
+        float y, x;
+        r = r * 1664525u + 1013904223u;
+        th = ((double)(r >> 8) / 16777216.0 * 2.0 - 1.0) * 3.14159265358979323846;
+        r = r * 1664525u + 1013904223u;
+        m = pow(10.0, (double)(r >> 8) / 16777216.0 * 60.0 - 30.0);
+        y = (float)(m * sin(th));
+        x = (float)(m * cos(th));
+        d = atan2((double)y, (double)x);
+        d = fabs((double)om_atan2f(y, x) - d) / ulp_f(d);
+        worst = d > worst ? d : worst;
+    }
+    OM_CHECK_LE(worst, 4.0); /* measured 3.0 ulp (2e6 points) */
+    worst = 0.0;
+    for (i = 0; i <= KN; i++) {
+        float x = (float)(-1.0 + 2.0 * i / KN), xe = 1.0f - (float)i * 5.9604645e-8f; /* 1 - i 2^-24 */
+        double a = asin((double)x), c = acos((double)x), ae = asin((double)xe), ce = acos((double)xe);
+        double e1 = fabs((double)om_asinf(x) - a) / ulp_f(a), e2 = fabs((double)om_acosf(x) - c) / ulp_f(c);
+        double e3 = fabs((double)om_asinf(xe) - ae) / ulp_f(ae);
+        double e4 = ce > 0.0 ? fabs((double)om_acosf(xe) - ce) / ulp_f(ce) : 0.0;
+        worst = e1 > worst ? e1 : worst;
+        worst = e2 > worst ? e2 : worst;
+        worst = e3 > worst ? e3 : worst;
+        worst = e4 > worst ? e4 : worst;
+    }
+    OM_CHECK_LE(worst, 4.0); /* measured 3.6 ulp */
+    /* C's atan2 at the signed zeros and infinities */
+    OM_CHECK(om_atan2f(0.0f, 1.0f) == 0.0f);
+    OM_CHECK_NEAR(om_atan2f(0.0f, -0.0f), OM_PI, 1e-6);
+    OM_CHECK_NEAR(om_atan2f(-0.0f, -1.0f), -OM_PI, 1e-6);
+    OM_CHECK_NEAR(om_atan2f(1.0f, 0.0f), OM_PI / 2, 1e-6);
+    OM_CHECK_NEAR(om_atan2f(-(float)INFINITY, (float)INFINITY), -OM_PI / 4, 1e-6);
+    OM_CHECK_NEAR(om_atan2f(1.0f, -(float)INFINITY), OM_PI, 1e-6);
+    OM_CHECK(om_atan2f((float)NAN, 1.0f) != om_atan2f((float)NAN, 1.0f));
+    OM_CHECK(om_asinf(1.5f) != om_asinf(1.5f));
+    OM_CHECK(om_asinf(1.0f) == 1.57079637f && om_acosf(1.0f) == 0.0f);
+}
+
+static void test_own_exp_log_floor(void)
+{
+    double worst = 0.0;
+    int i;
+    for (i = 0; i <= KN; i++) {
+        float x = (float)(-87.3 + 176.0 * i / KN);
+        double d;
+        if (x > 88.72f) {
+            break;
+        }
+        d = exp((double)x);
+        d = fabs((double)om_expf(x) - d) / ulp_f(d);
+        worst = d > worst ? d : worst;
+    }
+    OM_CHECK_LE(worst, 1.5); /* measured 0.98 ulp */
+    worst = 0.0;
+    for (i = 0; i <= KN; i++) {
+        float x = (float)pow(10.0, -45.0 + 83.5 * i / KN), x1 = 1.0f + (float)(i - KN / 2) * 1.1920929e-7f;
+        double d = log((double)x), d1 = log((double)x1);
+        double e = fabs((double)om_logf(x) - d) / ulp_f(d), e1 = x1 == 1.0f ? 0.0 : fabs((double)om_logf(x1) - d1) / ulp_f(d1);
+        worst = e > worst ? e : worst;
+        worst = e1 > worst ? e1 : worst;
+    }
+    OM_CHECK_LE(worst, 1.5); /* measured 0.78 ulp, subnormals and 1 +- k eps included */
+    OM_CHECK(om_expf(0.0f) == 1.0f && om_logf(1.0f) == 0.0f);
+    OM_CHECK(om_expf(-100.0f) == 0.0f && om_expf(-(float)INFINITY) == 0.0f);
+    OM_CHECK(om_expf(100.0f) == (float)INFINITY && om_expf((float)INFINITY) == (float)INFINITY);
+    OM_CHECK(om_expf((float)NAN) != om_expf((float)NAN));
+    OM_CHECK(om_logf(0.0f) == -(float)INFINITY && om_logf((float)INFINITY) == (float)INFINITY);
+    OM_CHECK(om_logf(-1.0f) != om_logf(-1.0f) && om_logf((float)NAN) != om_logf((float)NAN));
+    OM_CHECK(om_floorf(-0.5f) == -1.0f && om_floorf(2.5f) == 2.0f && om_floorf(-3.0f) == -3.0f);
+    OM_CHECK(om_floorf(1e30f) == 1e30f && om_floorf(-8388609.0f) == -8388609.0f);
+}
+
 int main(void)
 {
     OM_RUN(test_quat_identity_rotates_nothing);
@@ -265,5 +402,8 @@ int main(void)
     OM_RUN(test_frame_ned_enu_round_trip);
     OM_RUN(test_acc_mag_attitude_known_values);
     OM_RUN(test_acc_mag_attitude_whole_sphere_and_corners);
+    OM_RUN(test_own_sin_cos_accuracy);
+    OM_RUN(test_own_atan2_asin_acos_accuracy);
+    OM_RUN(test_own_exp_log_floor);
     OM_TEST_END("test_math");
 }

@@ -39,6 +39,9 @@ FIX_OBJ_ALL := $(FIX_SRC:lib/src/%.c=$(CROSS_DIR)/cortex-m4f/%.o) $(FIX_SRC:lib/
 $(CROSS_DIR)/cortex-m4f/%.o: lib/src/%.c tools/mk/embedded.mk
 	@mkdir -p $(dir $@)
 	$(ARM_CC) $(CROSS_WARN) $(CROSS_M4F) $(CROSS_COMMON) -c $< -o $@
+$(CROSS_DIR)/cortex-m4f-ownmath/%.o: lib/src/%.c tools/mk/embedded.mk
+	@mkdir -p $(dir $@)
+	@$(ARM_CC) $(CROSS_WARN) $(CROSS_M4F) $(CROSS_COMMON) -DOM_OWN_FLOAT_MATH=1 -c $< -o $@
 $(CROSS_DIR)/cortex-m0plus/%.o: lib/src/%.c tools/mk/embedded.mk
 	@mkdir -p $(dir $@)
 	$(ARM_CC) $(CROSS_WARN) $(CROSS_M0P) $(CROSS_COMMON) -c $< -o $@
@@ -48,6 +51,9 @@ $(CROSS_DIR)/rv32imac/%.o: lib/src/%.c tools/mk/embedded.mk
 
 RV_LIB_OBJ := $(sort $(RV_OBJ) $(FIX_SRC:lib/src/%.c=$(CROSS_DIR)/rv32imac/%.o))
 $(CROSS_DIR)/cortex-m4f/libopenmotion.a: $(M4F_OBJ)
+	@rm -f $@ && arm-none-eabi-ar rcs $@ $^
+M4F_OWN_OBJ := $(LIB_SRC:lib/src/%.c=$(CROSS_DIR)/cortex-m4f-ownmath/%.o)
+$(CROSS_DIR)/cortex-m4f-ownmath/libopenmotion.a: $(M4F_OWN_OBJ)
 	@rm -f $@ && arm-none-eabi-ar rcs $@ $^
 $(CROSS_DIR)/cortex-m0plus/libopenmotion.a: $(M0P_OBJ)
 	@rm -f $@ && arm-none-eabi-ar rcs $@ $^
@@ -67,11 +73,14 @@ check-symbols: cross
 	@tools/check_symbols.sh --fixed $(FIX_OBJ_ALL) | tee $(CROSS_DIR)/check-fixed-symbols.log; exit $${PIPESTATUS[0]}
 
 # footprint: readable table + build/size.tsv (see tools/size.py for the method)
-size: cross
+size: cross $(CROSS_DIR)/cortex-m4f-ownmath/libopenmotion.a
 	@python3 tools/size.py --out build/size.tsv \
 	  --target cortex-m4f "$(ARM_CC) $(CROSS_M4F)" $(CROSS_DIR)/cortex-m4f \
 	  --target cortex-m0plus "$(ARM_CC) $(CROSS_M0P)" $(CROSS_DIR)/cortex-m0plus \
 	  --target rv32imac "$(RV_CC) $(CROSS_RV)" $(CROSS_DIR)/rv32imac
+	@echo "with the library's own float kernels instead of libm (-DOM_OWN_FLOAT_MATH=1; not in size.tsv):"
+	@python3 tools/size.py \
+	  --target cortex-m4f "$(ARM_CC) $(CROSS_M4F) -DOM_OWN_FLOAT_MATH=1" $(CROSS_DIR)/cortex-m4f-ownmath
 
 # float32 against double on shared data, every filter (test/e2e/float_vs_double.sh; it skips
 # inside the variants' own `make check`, where it cannot rely on the other build)
@@ -82,10 +91,20 @@ float-vs-double:
 	@OM_SHARED=$${OM_SHARED:-$(CURDIR)/../shared} bash test/e2e/float_vs_double.sh | tee build/float-vs-double.log; \
 	 exit $${PIPESTATUS[0]}
 
+# the float build against one with the library's own float kernels instead of libm
+# (OM_OWN_FLOAT_MATH=1), the same script and bounds
+.PHONY: ownmath-vs-libm
+ownmath-vs-libm:
+	@$(MAKE) --no-print-directory -j2 OM_REAL=float build/float/openmotion >/dev/null
+	@$(MAKE) --no-print-directory -j2 OM_REAL=float OWNMATH=1 build/float-ownmath/openmotion >/dev/null
+	@OM_SHARED=$${OM_SHARED:-$(CURDIR)/../shared} OM_CMP_BIN=build/float-ownmath/openmotion \
+	 OM_CMP_NAME=ownmath_vs_libm OM_CMP_TRIAL=21_undisturbed_fast_combined bash test/e2e/float_vs_double.sh | tee build/ownmath-vs-libm.log; \
+	 exit $${PIPESTATUS[0]}
+
 # test-qemu: ~75 s on this machine (50 s of it test_mekf), deterministic (-icount): in make test
-TEST_EXTRA += cross check-symbols test-qemu float-vs-double
+TEST_EXTRA += cross check-symbols test-qemu float-vs-double ownmath-vs-libm
 TEST_LOGS += $(CROSS_DIR)/check-symbols.log $(CROSS_DIR)/check-fixed-symbols.log $(QEMU_DIR)/test-qemu.log \
-             build/float-vs-double.log
+             build/float-vs-double.log build/ownmath-vs-libm.log
 -include $(wildcard $(CROSS_DIR)/*/*.d)
 
 # ---- emulated runs: make test-qemu ---------------------------------------------------------
@@ -94,11 +113,13 @@ TEST_LOGS += $(CROSS_DIR)/check-symbols.log $(CROSS_DIR)/check-fixed-symbols.log
 # (rdimon.specs) for printf and the exit code, test/qemu/startup.c + mps2.ld; then the
 # instruction counts per update of every filter whose header exists (test/qemu/bench.c,
 # -O2 on Cortex-M4F, samples generated into build/qemu from $OM_SHARED when present).
-QEMU_DIR := build/qemu
+# QEMU_OWNMATH=1: the same with the library's own float kernels (-DOM_OWN_FLOAT_MATH=1), in
+# build/qemu-ownmath
+QEMU_DIR := build/qemu$(if $(QEMU_OWNMATH),-ownmath)
 QEMU_TESTS := $(wildcard test/unit/test_math.c test/unit/test_cgo.c test/unit/test_fix*.c test/unit/test_mekf.c \
                          test/unit/test_cgo_q31.c test/unit/test_calib_q31.c)
 QEMU_CF := -std=c99 -O2 -g -Ilib/include -Ihost -Itest -Itest/qemu -I$(QEMU_DIR) -DOM_BARE_METAL=1 \
-           -ffunction-sections -fdata-sections -Wall -Wextra
+           -ffunction-sections -fdata-sections -Wall -Wextra $(if $(QEMU_OWNMATH),-DOM_OWN_FLOAT_MATH=1)
 QEMU_FLAGS_an386 := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard -ffp-contract=fast
 QEMU_FLAGS_an385 := -mcpu=cortex-m3 -mthumb -mfloat-abi=soft
 QEMU_LD := --specs=rdimon.specs -T test/qemu/mps2.ld -Wl,--gc-sections

@@ -22,6 +22,30 @@
 extern "C" {
 #endif
 
+/* ---- the library's own float kernels ---------------------------------------
+ * sin, cos, atan2, asin, acos, exp, log and floor in float without libm, for firmware that
+ * links no libm or wants the smaller total: Cephes polynomials (Moshier 1989) with Cody-Waite
+ * argument reduction, ~1.1 KB on Cortex-M4F for the lot against ~5 KB of newlib's (its
+ * sinf/cosf reduction alone carries a 792-byte table), and no errno. Errors against double
+ * libm (test_math, dense sweeps): sin/cos 1.6 ulp on [-8, 8], 2 ulp + 3e-11 up to |x| = 6400,
+ * 1e-6 absolute below 65536 and within ulp(x) beyond (10^4 turns: no angle of use); atan2 3.0 ulp
+ * (every octant, magnitudes 1e-30..1e30), asin/acos 3.6 ulp, exp 1.0 ulp (results below
+ * FLT_MIN flushed to 0), log 0.8 ulp. NaN gives NaN; zeros and infinities as C's functions.
+ * OM_OWN_FLOAT_MATH=1 makes them the om_sin ... om_floor of a float build (default 0: libm;
+ * `make size` shows both, `make test` runs the C unit tests with both). */
+float om_sinf(float x);
+float om_cosf(float x);
+float om_atan2f(float y, float x);
+float om_asinf(float x);
+float om_acosf(float x);
+float om_expf(float x);
+float om_logf(float x);
+float om_floorf(float x);
+
+#ifndef OM_OWN_FLOAT_MATH
+#define OM_OWN_FLOAT_MATH 0
+#endif
+
 /* ---- scalar wrappers (float or double by om_real) ------------------------ */
 #if OM_REAL_IS_DOUBLE
 #define om_sqrt sqrt
@@ -51,16 +75,27 @@ static inline float om_sqrt(float x)
 #else
 #define om_sqrt sqrtf
 #endif
+#if OM_OWN_FLOAT_MATH
+#define om_sin om_sinf
+#define om_cos om_cosf
+#define om_atan2 om_atan2f
+#define om_asin om_asinf
+#define om_acos om_acosf
+#define om_exp om_expf
+#define om_log om_logf
+#define om_floor om_floorf
+#else
 #define om_sin sinf
 #define om_cos cosf
-#define om_tan tanf
 #define om_atan2 atan2f
 #define om_asin asinf
 #define om_acos acosf
-#define om_fabs fabsf
 #define om_exp expf
 #define om_log logf
 #define om_floor floorf
+#endif
+#define om_tan tanf
+#define om_fabs fabsf
 #endif
 
 /** Finite test that survives any optimisation level (no -ffast-math here): a - a is 0 for
