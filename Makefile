@@ -8,7 +8,10 @@ SAN ?=
 SIZE ?=
 # OWNMATH=1: float math by the library's own kernels instead of libm (OM_OWN_FLOAT_MATH=1, om_math.h)
 OWNMATH ?=
-V := $(OM_REAL)$(if $(SAN),-san,)$(if $(SIZE),-os,)$(if $(OWNMATH),-ownmath,)
+# FREESTANDING=1: C compiled -ffreestanding (OM_FREESTANDING: no libm, own float kernels and
+# square root, builtin memcpy/memset), the code path of the RV32IMAC build, run on the host
+FREESTANDING ?=
+V := $(OM_REAL)$(if $(SAN),-san,)$(if $(SIZE),-os,)$(if $(OWNMATH),-ownmath,)$(if $(FREESTANDING),-freestanding,)
 B := build/$(V)
 
 CC := gcc
@@ -31,7 +34,7 @@ INC := -Ilib/include -Iport -Ihost -Itest
 EIGEN := -isystem /usr/include/eigen3
 USB_CFLAGS := $(shell pkg-config --cflags libusb-1.0 2>/dev/null)
 USB_LIBS := $(shell pkg-config --libs libusb-1.0 2>/dev/null)
-CFLAGS_ALL := $(WARN_C) $(OPT) $(CDBG) $(DEFS) $(SANFLAGS) $(INC) -MMD -MP
+CFLAGS_ALL := $(WARN_C) $(OPT) $(CDBG) $(DEFS) $(SANFLAGS) $(INC) $(if $(FREESTANDING),-ffreestanding) -MMD -MP
 CXXFLAGS_ALL := $(WARN_CXX) $(OPT) $(CXXDBG) $(DEFS) $(SANFLAGS) $(INC) $(EIGEN) $(USB_CFLAGS) -MMD -MP
 LDLIBS := $(USB_LIBS) -lm -lpthread
 
@@ -127,9 +130,11 @@ test:
 	$(MAKE) check SAN=1
 	$(MAKE) -j2 check-unit SIZE=1
 	$(MAKE) -j2 check-unit OWNMATH=1
+	$(MAKE) -j2 check-unit FREESTANDING=1
 	$(MAKE) $(TEST_EXTRA)
 	@tools/sum_tests.sh build/float/check.log build/double/check.log build/float-san/check.log \
-	 build/float-os/check.log build/float-ownmath/check.log $(TEST_LOGS)
+	 build/float-os/check.log build/float-ownmath/check.log \
+	 build/float-freestanding/check.log $(TEST_LOGS)
 
 demo: build/openmotion
 	@tools/demo.sh

@@ -7,7 +7,8 @@ Method (per target, per module):
 - Modules are the public headers lib/include/openmotion/om_<m>.h (except om.h and
   om_types.h); the name is the filters' CLI name: the stem without "om_", "_q31" -> "-q"
   (om_cgo_q31.h -> cgo-q, om_calib_q31.h -> calib-q). A header whose source is not built
-  for a target (rv32imac has no libm) gives no row there.
+  for a target gives no row there (every module builds for all three now; rv32imac
+  freestanding, its probe providing the memcpy/memset the environment would).
 - Flash (text = .text + .rodata), data and bss: a probe that references every non-inline
   function the header declares is linked against the target's libopenmotion.a with
   --gc-sections (entry = the probe's reference table); the linker map is then read and only
@@ -165,6 +166,15 @@ def measure(target, cc, objdir, modules, tmp):
                      ''.join('    (om_size_fn)%s,\n' % f for f in funcs))
             if st:
                 fh.write('const unsigned char om_size_state[sizeof(%s)] = {0};\n' % st)
+            if is_rv:
+                # freestanding: the environment provides memcpy/memset (GCC requires them of
+                # every freestanding one); the probe stands in, and its sections are not counted
+                fh.write('void *memcpy(void *d, const void *s, unsigned n);\n'
+                         'void *memset(void *d, int c, unsigned n);\n'
+                         'void *memcpy(void *d, const void *s, unsigned n) { char *o = d; const char *i = s; '
+                         'while (n--) *o++ = *i++; return d; }\n'
+                         'void *memset(void *d, int c, unsigned n) { char *o = d; while (n--) *o++ = (char)c; '
+                         'return d; }\n')
         obj = probe[:-2] + '.o'
         elf = probe[:-2] + '.elf'
         mp = probe[:-2] + '.map'

@@ -455,9 +455,59 @@ static float sqrt_(float x)
     float r;
     __asm__("vsqrt.f32 %0, %1" : "=t"(r) : "t"(x));
     return r;
+#elif OM_FREESTANDING
+    return om_sqrtf(x);
 #else
     return sqrtf(x);
 #endif
+}
+
+/* sqrt by the restoring bit-by-bit method on the significand (the algorithm of fdlibm's
+ * e_sqrtf.c): x = m 2^e, e made even, one result bit per step from 2^24 down, then
+ * round-to-nearest-even from the remainder. Exact (correctly rounded) for every float. */
+float om_sqrtf(float x)
+{
+    om_fbits b;
+    uint32_t ix, q = 0u, s = 0u, r = 0x01000000u, t;
+    int e;
+    b.f = x;
+    ix = b.u;
+    if ((ix & 0x7fffffffu) == 0u) {
+        return x; /* +-0 */
+    }
+    if (ix >= 0x7f800000u) {
+        return ix == 0x7f800000u ? x : nan_(); /* +Inf; NaN and every negative */
+    }
+    e = (int)(ix >> 23);
+    if (e == 0) { /* subnormal: normalise */
+        while ((ix & 0x00800000u) == 0u) {
+            ix <<= 1;
+            e--;
+        }
+        e++;
+    }
+    e -= 127;
+    ix = (ix & 0x007fffffu) | 0x00800000u;
+    if (e & 1) {
+        ix += ix;
+    }
+    e = (e - (e & 1)) / 2;
+    ix += ix;
+    while (r != 0u) {
+        t = s + r;
+        if (t <= ix) {
+            s = t + r;
+            ix -= t;
+            q += r;
+        }
+        ix += ix;
+        r >>= 1;
+    }
+    if (ix != 0u) {
+        q += q & 1u; /* round to nearest, ties to even */
+    }
+    b.u = (q >> 1) + 0x3f000000u + ((uint32_t)e << 23);
+    return b.f;
 }
 
 /* atan2: t = min(|x|, |y|) / max(|x|, |y|) in [0, 1], above tan(pi/8) mapped by

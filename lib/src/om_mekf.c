@@ -2,7 +2,6 @@
 #include "openmotion/om_mekf.h"
 
 #include <stddef.h>
-#include <string.h>
 
 #define ST_INIT 0x01u
 #define ST_TIME 0x02u
@@ -386,7 +385,7 @@ void om_mekf_reset(om_mekf *f)
     }
     /* every member after cfg zero (bias, low-passes, timers, field, counters, flags, state)
      * except the few set below */
-    memset(&f->q, 0, sizeof(*f) - offsetof(om_mekf, q));
+    om_memset(&f->q, 0, sizeof(*f) - offsetof(om_mekf, q));
     f->q.w = OM_R(1.0);
     cov_init(f->cfg, f->P);
     f->cos_relevel = om_cos(f->cfg->relevel_rad);
@@ -1030,7 +1029,7 @@ om_mekf_stats om_mekf_get_stats(const om_mekf *f)
 {
     om_mekf_stats z;
     if (f == NULL) {
-        memset(&z, 0, sizeof z);
+        om_memset(&z, 0, sizeof z);
         return z;
     }
     return f->stats;

@@ -5,7 +5,6 @@
 #include "openmotion/om_math.h"
 
 #include <stddef.h>
-#include <string.h>
 
 #define GRP_MAX OM_R(3.9) /* |p| = 4 is 180 deg; 3.9 is 177 deg */
 
@@ -323,7 +322,7 @@ void om_pf_reset(om_pf *f)
         return;
     }
     /* everything after the buffer binding: 0 (0.0 in IEEE 754; counters, flags, field, sums) */
-    memset(&f->rng, 0, sizeof(*f) - offsetof(om_pf, rng));
+    om_memset(&f->rng, 0, sizeof(*f) - offsetof(om_pf, rng));
     om_rng_seed(&f->rng, (uint64_t)f->cfg.seed);
     f->q = om_quat_identity();
     f->pend = f->q;
@@ -678,7 +677,7 @@ static NOINLINE void weigh(om_pf *f, om_vec3 gyro)
     om_real s0 = OM_R(0.0), s2 = OM_R(0.0), lwmax = OM_R(-1e30);
     om_real *sum = w->sum;
     uint32_t i, j;
-    memset(sum, 0, 16u * sizeof(om_real));
+    om_memset(sum, 0, 16u * sizeof(om_real));
     for (i = 0; i < f->n; i++) {
         om_pf_particle *p = &f->part[i];
         om_real *b = p->x + 3;
@@ -867,7 +866,7 @@ om_status om_pf_update(om_pf *f, const om_imu_sample *s)
 
     predict(f, f->last_gyro, dt);
     w->dt = dt;
-    memset(w, 0, offsetof(om_pf_scratch, sg)); /* K, kappas, use flags */
+    om_memset(w, 0, offsetof(om_pf_scratch, sg)); /* K, kappas, use flags */
     for (i = 0; i < 2u; i++) { /* accelerometer, then magnetometer */
         if (i ? has_mag : has_acc) {
             uint32_t fl = i ? observe_mag(f, s, om_attobs_up(w->qp)) : observe_acc(f, s, om_attobs_up(w->qp));

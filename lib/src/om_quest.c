@@ -14,7 +14,6 @@
 
 #include "openmotion/om_math.h"
 
-#include <string.h>
 
 #define NMAX_QUEST 16
 
@@ -228,7 +227,7 @@ static void mv4(om_real a[4][4], om_real v[4])
             t[i] += a[i][l] * v[l];
         }
     }
-    memcpy(v, t, sizeof(t));
+    om_memcpy(v, t, sizeof(t));
 }
 
 /* size build: the same on K(B) in k (scalar-first), which it overwrites (64 bytes of stack
@@ -244,7 +243,7 @@ static OM_NOINLINE om_real top_lambda(const om_mat3 *b, om_real m[4][4])
     for (it = 0; it < 10; it++) {
         tr = OM_R(0.0);
         for (j = 0; j < 4; j++) {
-            memcpy(p[j], m[j], sizeof(p[j]));
+            om_memcpy(p[j], m[j], sizeof(p[j]));
             mv4(m, p[j]);
             tr += p[j][j];
         }
@@ -387,7 +386,7 @@ int om_quest_solve_b(const om_mat3 *b, om_real lam0, int max_iter, om_quat *q_io
     /* p_k = sum_i e_i^T K^k e_i: with u = K e_i (row i, K symmetric) and w = K u,
      * p2 = sum u.u, p3 = sum u.w, p4 = sum w.w */
     for (i = 0; i < 4; i++) {
-        memcpy(v, k[i], sizeof(v));
+        om_memcpy(v, k[i], sizeof(v));
         mv4(k, v);
         for (j = 0; j < 4; j++) {
             p2 += k[i][j] * k[i][j];
@@ -414,7 +413,7 @@ int om_quest_solve_b(const om_mat3 *b, om_real lam0, int max_iter, om_quat *q_io
      * q-method's. The returned lambda stays Newton's (an upper bound, where REQUEST's next
      * Newton starts). */
     if (n2 >= degen2) {
-        memcpy(u, v, sizeof(u));
+        om_memcpy(u, v, sizeof(u));
         mv4(k, u);
         s = OM_R(0.0);
         for (i = 0; i < 4; i++) {
@@ -546,7 +545,7 @@ om_status om_quest_solve(const om_vec3 *b, const om_vec3 *r, const om_real *w, i
         }
         wsum += w[i];
     }
-    memset(&bm, 0, sizeof(bm));
+    om_memset(&bm, 0, sizeof(bm));
     for (i = 0; i < n; i++) {
         /* a_i b_i r_i^T of the unit vectors: one scale w_i / (wsum |b_i| |r_i|); a NaN/Inf
          * component, overflow or a zero vector makes the norm product non-finite or 0 */

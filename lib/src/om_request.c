@@ -12,7 +12,6 @@
 #include "openmotion/om_math.h"
 
 #include <stddef.h>
-#include <string.h>
 
 /* ---- helpers ---------------------------------------------------------------------------- */
 
@@ -154,7 +153,7 @@ void om_request_reset(om_request *f)
         return;
     }
     /* every member after cfg zero (B, m, bias, counters, flags, timing) except the few set below */
-    memset(&f->b, 0, sizeof(*f) - offsetof(om_request, b));
+    om_memset(&f->b, 0, sizeof(*f) - offsetof(om_request, b));
     f->q.w = OM_R(1.0);
     f->lam_ub = OM_R(1.0);
     f->acc_e.z = -OM_GRAVITY_M_S2;

@@ -20,7 +20,6 @@
 #include "openmotion/om_math.h"
 
 #include <stddef.h>
-#include <string.h>
 
 #define N OM_USQUE_N
 #define NS OM_USQUE_NSIG
@@ -107,7 +106,7 @@ void om_usque_reset(om_usque *f)
     /* everything after the configuration is state or scratch whose reset value is zero
      * (0.0 is all-zero bits in IEEE 754; the learned field too, om_attobs_field_reset), except
      * the quaternion and P */
-    memset(&f->q, 0, sizeof *f - offsetof(om_usque, q));
+    om_memset(&f->q, 0, sizeof *f - offsetof(om_usque, q));
     f->q = om_quat_identity();
     set_p0(f, N);
 }
@@ -143,13 +142,13 @@ om_status om_usque_set_covariance(om_usque *f, const om_real p[N * N])
             if (!om_isfinite(v) || v != p[j * N + i] || (i == j && !(v > OM_R(0.0)))) return OM_E_ARG;
         }
     }
-    memcpy(f->P, p, sizeof f->P);
+    om_memcpy(f->P, p, sizeof f->P);
     return OM_OK;
 }
 
 void om_usque_get_covariance(const om_usque *f, om_real p[N * N])
 {
-    if (f && p) memcpy(p, f->P, sizeof f->P);
+    if (f && p) om_memcpy(p, f->P, sizeof f->P);
 }
 
 om_quat om_usque_get_quat(const om_usque *f)
@@ -774,7 +773,7 @@ static NOINLINE int commit(om_usque *f)
     }
     f->q = om_quat_normalize(qn);
     for (i = 0; i < 3; i++) f->bias[i] = f->xp[i + 3];
-    memcpy(f->P, f->Pm, sizeof f->P);
+    om_memcpy(f->P, f->Pm, sizeof f->P);
     return 1;
 }
 

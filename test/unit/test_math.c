@@ -386,6 +386,30 @@ static void test_own_exp_log_floor(void)
     OM_CHECK(om_floorf(1e30f) == 1e30f && om_floorf(-8388609.0f) == -8388609.0f);
 }
 
+/* om_sqrtf (the freestanding build's square root): correctly rounded, so equal to the
+   double square root rounded to float (double rounding is exact for sqrt: 53 >= 2*24 + 2),
+   on every 65537th bit pattern of the positive floats (subnormals included) and the specials */
+static void test_own_sqrt_correctly_rounded(void)
+{
+    uint32_t u;
+    int bad = 0, n = 0;
+    for (u = 1u; u < 0x7f800000u; u += 65537u) {
+        union {
+            uint32_t u;
+            float f;
+        } b;
+        b.u = u;
+        if (om_sqrtf(b.f) != (float)sqrt((double)b.f)) {
+            bad++;
+        }
+        n++;
+    }
+    OM_CHECK(n > 30000 && bad == 0);
+    OM_CHECK(om_sqrtf(4.0f) == 2.0f && om_sqrtf(2.0f) == 1.41421354f && om_sqrtf(1e-45f) == (float)sqrt((double)1e-45f));
+    OM_CHECK(om_sqrtf(0.0f) == 0.0f && om_sqrtf((float)INFINITY) == (float)INFINITY);
+    OM_CHECK(om_sqrtf(-1.0f) != om_sqrtf(-1.0f) && om_sqrtf((float)NAN) != om_sqrtf((float)NAN));
+}
+
 int main(void)
 {
     OM_RUN(test_quat_identity_rotates_nothing);
@@ -405,5 +429,6 @@ int main(void)
     OM_RUN(test_own_sin_cos_accuracy);
     OM_RUN(test_own_atan2_asin_acos_accuracy);
     OM_RUN(test_own_exp_log_floor);
+    OM_RUN(test_own_sqrt_correctly_rounded);
     OM_TEST_END("test_math");
 }

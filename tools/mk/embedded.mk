@@ -8,9 +8,10 @@
 #                  reassociation, no finite-math assumptions (NaN checks stay valid).
 #   cortex-m0plus  arm-none-eabi-gcc -mcpu=cortex-m0plus -mthumb (no FPU: float is soft-float)
 #   rv32imac       riscv64-unknown-elf-gcc -march=rv32imac -mabi=ilp32 -ffreestanding: this
-#                  toolchain has no libc and no libm, so only the modules that do not include
-#                  <math.h> (directly or through om_math.h) are built there: the fixed-point
-#                  path (om_fix, om_cgo_q31, om_calib_q31) and anything else libm-free.
+#                  toolchain has no libc and no libm (no C library headers at all), so the
+#                  library builds there freestanding (OM_FREESTANDING, om_types.h): its own
+#                  float kernels instead of libm, soft float from libgcc, memcpy/memset left
+#                  to the environment as GCC requires of every freestanding one.
 # All at -Os with the project's warnings (-Werror), -ffunction-sections -fdata-sections,
 # -fstack-usage and -fcallgraph-info=su (read by tools/stack.py).
 ARM_CC := arm-none-eabi-gcc
@@ -27,12 +28,7 @@ FIX_SRC := $(filter lib/src/om_fix.c lib/src/%_q31.c,$(LIB_SRC))
 
 M4F_OBJ := $(LIB_SRC:lib/src/%.c=$(CROSS_DIR)/cortex-m4f/%.o)
 M0P_OBJ := $(LIB_SRC:lib/src/%.c=$(CROSS_DIR)/cortex-m0plus/%.o)
-# rv32: the libm-free sources: those whose include closure (host gcc -M) has no math.h;
-# computed only when a cross goal runs
-ifneq ($(filter cross size test check-symbols test-qemu,$(MAKECMDGOALS)),)
-RV_SRC := $(shell for f in $(LIB_SRC); do gcc -M -Ilib/include $$f 2>/dev/null | grep -q '/math\.h' || echo $$f; done)
-endif
-RV_OBJ := $(RV_SRC:lib/src/%.c=$(CROSS_DIR)/rv32imac/%.o)
+RV_OBJ := $(LIB_SRC:lib/src/%.c=$(CROSS_DIR)/rv32imac/%.o)
 FIX_OBJ_ALL := $(FIX_SRC:lib/src/%.c=$(CROSS_DIR)/cortex-m4f/%.o) $(FIX_SRC:lib/src/%.c=$(CROSS_DIR)/cortex-m0plus/%.o) \
                $(FIX_SRC:lib/src/%.c=$(CROSS_DIR)/rv32imac/%.o)
 
@@ -63,7 +59,6 @@ $(CROSS_DIR)/rv32imac/libopenmotion.a: $(RV_LIB_OBJ)
 .PHONY: cross size check-symbols check-fixed-symbols test-qemu
 cross: $(CROSS_DIR)/cortex-m4f/libopenmotion.a $(CROSS_DIR)/cortex-m0plus/libopenmotion.a $(CROSS_DIR)/rv32imac/libopenmotion.a
 	@echo "cross: cortex-m4f $(words $(M4F_OBJ)), cortex-m0plus $(words $(M0P_OBJ)), rv32imac $(words $(RV_LIB_OBJ)) objects, warning-free"
-	@echo "cross: rv32imac (no libc/libm) leaves out: $(notdir $(filter-out $(RV_SRC) $(FIX_SRC),$(LIB_SRC)))"
 
 # No heap and no double-precision math in any library object (M4F: double becomes __aeabi_d*);
 # the fixed-point objects additionally call nothing but the library itself and libgcc's

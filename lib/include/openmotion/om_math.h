@@ -15,8 +15,10 @@
 #ifndef OM_MATH_H
 #define OM_MATH_H
 
-#include <math.h>
 #include "om_types.h"
+#if !OM_FREESTANDING
+#include <math.h>
+#endif
 
 #ifdef __cplusplus
 extern "C" {
@@ -31,8 +33,9 @@ extern "C" {
  * 1e-6 absolute below 65536 and within ulp(x) beyond (10^4 turns: no angle of use); atan2 3.0 ulp
  * (every octant, magnitudes 1e-30..1e30), asin/acos 3.6 ulp, exp 1.0 ulp (results below
  * FLT_MIN flushed to 0), log 0.8 ulp. NaN gives NaN; zeros and infinities as C's functions.
- * OM_OWN_FLOAT_MATH=1 makes them the om_sin ... om_floor of a float build (default 0: libm;
- * `make size` shows both, `make test` runs the C unit tests with both). */
+ * OM_OWN_FLOAT_MATH=1 makes them the om_sin ... om_floor of a float build (default: libm,
+ * except in a freestanding build, which has none; `make size` shows both, `make test` runs
+ * the C unit tests with both and freestanding). */
 float om_sinf(float x);
 float om_cosf(float x);
 float om_atan2f(float y, float x);
@@ -41,9 +44,15 @@ float om_acosf(float x);
 float om_expf(float x);
 float om_logf(float x);
 float om_floorf(float x);
+/** Correctly rounded square root (bit by bit on the significand, as fdlibm's e_sqrtf): the
+ *  om_sqrt of a float build on a core without a single-precision FPU that has no libm. */
+float om_sqrtf(float x);
 
 #ifndef OM_OWN_FLOAT_MATH
-#define OM_OWN_FLOAT_MATH 0
+#define OM_OWN_FLOAT_MATH OM_FREESTANDING /* without libm headers there is no other choice */
+#endif
+#if OM_FREESTANDING && (OM_REAL_IS_DOUBLE || !OM_OWN_FLOAT_MATH)
+#error "a freestanding build (no libm) is float with OM_OWN_FLOAT_MATH=1"
 #endif
 
 /* ---- scalar wrappers (float or double by om_real) ------------------------ */
@@ -72,6 +81,8 @@ static inline float om_sqrt(float x)
     __asm__("vsqrt.f32 %0, %1" : "=t"(r) : "t"(x));
     return r;
 }
+#elif OM_FREESTANDING
+#define om_sqrt om_sqrtf
 #else
 #define om_sqrt sqrtf
 #endif
@@ -94,8 +105,12 @@ static inline float om_sqrt(float x)
 #define om_log logf
 #define om_floor floorf
 #endif
+#if OM_FREESTANDING
+#define om_fabs __builtin_fabsf /* a bit operation, no library call */
+#else
 #define om_tan tanf
 #define om_fabs fabsf
+#endif
 #endif
 
 /** Finite test that survives any optimisation level (no -ffast-math here): a - a is 0 for

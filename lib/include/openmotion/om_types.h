@@ -19,6 +19,22 @@
 #include <stdint.h>
 #include <stddef.h>
 
+/* OM_FREESTANDING: a build without the C library's headers (-ffreestanding: bare metal with no
+ * libc, such as this project's RV32IMAC target). Only the freestanding headers are included
+ * then (stdint.h, stddef.h); memcpy/memset are GCC's builtins, which GCC backs with calls to
+ * memcpy/memset, the two functions it requires of every freestanding environment; the float
+ * math is the library's own (om_math.h). */
+#if defined(__STDC_HOSTED__) && __STDC_HOSTED__ == 0 && (defined(__GNUC__) || defined(__clang__))
+#define OM_FREESTANDING 1
+#define om_memcpy __builtin_memcpy
+#define om_memset __builtin_memset
+#else
+#define OM_FREESTANDING 0
+#include <string.h>
+#define om_memcpy memcpy
+#define om_memset memset
+#endif
+
 #ifdef __cplusplus
 extern "C" {
 #endif
