@@ -27,7 +27,7 @@ extern "C" {
 /* ---- the library's own float kernels ---------------------------------------
  * sin, cos, atan2, asin, acos, exp, log and floor in float without libm, for firmware that
  * links no libm or wants the smaller total: Cephes polynomials (Moshier 1989) with Cody-Waite
- * argument reduction, ~1.1 KB on Cortex-M4F for the lot against ~5 KB of newlib's (its
+ * argument reduction, 1.4 KB on Cortex-M4F for the lot against 3.4-6.2 KB of newlib's (its
  * sinf/cosf reduction alone carries a 792-byte table), and no errno. Errors against double
  * libm (test_math, dense sweeps): sin/cos 1.6 ulp on [-8, 8], 2 ulp + 3e-11 up to |x| = 6400,
  * 1e-6 absolute below 65536 and within ulp(x) beyond (10^4 turns: no angle of use); atan2 3.0 ulp
