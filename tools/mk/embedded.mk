@@ -64,7 +64,7 @@ cross: $(CROSS_DIR)/cortex-m4f/libopenmotion.a $(CROSS_DIR)/cortex-m0plus/libope
 # the fixed-point objects additionally call nothing but the library itself and libgcc's
 # integer helpers, on all three targets (no soft-float, no libm, no libc).
 check-symbols: cross
-	@tools/check_symbols.sh $(M4F_OBJ) | tee $(CROSS_DIR)/check-symbols.log; exit $${PIPESTATUS[0]}
+	@tools/check_symbols.sh $(M4F_OBJ) $(RV_OBJ) | tee $(CROSS_DIR)/check-symbols.log; exit $${PIPESTATUS[0]}
 	@tools/check_symbols.sh --fixed $(FIX_OBJ_ALL) | tee $(CROSS_DIR)/check-fixed-symbols.log; exit $${PIPESTATUS[0]}
 
 # footprint: readable table + build/size.tsv (see tools/size.py for the method)
