@@ -391,6 +391,17 @@ typedef union {
 
 static float fabs_(float x) { return x < 0.0f ? -x : x; }
 
+/* the float of a bit pattern (NaN, infinities, powers of two) */
+static float from_bits(uint32_t u)
+{
+    om_fbits b;
+    b.u = u;
+    return b.f;
+}
+
+/* nearest integer of v (ties away from zero), |v| < 2^31 */
+static int round_(float v) { return (int)(v + (v >= 0.0f ? 0.5f : -0.5f)); }
+
 /* sin(r) and cos(r) for |r| <= pi/4, z = r^2 (Cephes sinf/cosf polynomials) */
 static float k_sin(float r, float z)
 {
@@ -402,12 +413,7 @@ static float k_cos(float z)
 }
 
 /* a quiet NaN */
-static float nan_(void)
-{
-    om_fbits b;
-    b.u = 0x7fc00000u;
-    return b.f;
-}
+static float nan_(void) { return from_bits(0x7fc00000u); }
 
 /* sin (cos_shift 0) or cos (1) of x: x = k pi/2 + r, |r| <= pi/4, with pi/2 in three parts
  * (8 and 11 significant bits, then the rest rounded): k * part is exact for the first two
@@ -418,7 +424,7 @@ static float nan_(void)
  * within ulp(x) of the exact one. NaN and Inf give NaN. */
 static float sin_cos(float x, int cos_shift)
 {
-    float kf, fk, r, z, v;
+    float fk, r, z, v;
     int k;
     if (!(fabs_(x) < 65536.0f)) {
         float t = x * 1.59154943e-1f; /* turns */
@@ -428,8 +434,7 @@ static float sin_cos(float x, int cos_shift)
         /* from 2^23 turns on, float x is a whole number of turns */
         x = fabs_(t) < 8388608.0f ? (t - (float)(int32_t)t) * 6.28318548f : 0.0f;
     }
-    kf = x * 6.36619772e-1f; /* 2/pi */
-    k = (int)(kf + (kf >= 0.0f ? 0.5f : -0.5f));
+    k = round_(x * 6.36619772e-1f); /* 2/pi */
     fk = (float)k;
     r = ((x - fk * 1.5703125f) - fk * 4.837512969970703125e-4f) - fk * 7.549789954891882e-8f;
     z = r * r;
@@ -448,19 +453,13 @@ static uint32_t sign_(float v)
     return b.u >> 31;
 }
 
-/* square root of a float whatever om_real is (the VSQRT instruction where om_sqrt uses it) */
-static float sqrt_(float x)
-{
-#if defined(__GNUC__) && defined(__ARM_FP) && (__ARM_FP & 4)
-    float r;
-    __asm__("vsqrt.f32 %0, %1" : "=t"(r) : "t"(x));
-    return r;
-#elif OM_FREESTANDING
-    return om_sqrtf(x);
+/* square root of a float whatever om_real is: om_sqrt of a float build (VSQRT, om_sqrtf or
+   sqrtf), libm's sqrtf in a double one (always hosted) */
+#if OM_REAL_IS_DOUBLE
+#define sqrt_ sqrtf
 #else
-    return sqrtf(x);
+#define sqrt_ om_sqrt
 #endif
-}
 
 /* sqrt by the restoring bit-by-bit method on the significand (the algorithm of fdlibm's
  * e_sqrtf.c): x = m 2^e, e made even, one result bit per step from 2^24 down, then
@@ -506,8 +505,7 @@ float om_sqrtf(float x)
     if (ix != 0u) {
         q += q & 1u; /* round to nearest, ties to even */
     }
-    b.u = (q >> 1) + 0x3f000000u + ((uint32_t)e << 23);
-    return b.f;
+    return from_bits((q >> 1) + 0x3f000000u + ((uint32_t)e << 23));
 }
 
 /* atan2: t = min(|x|, |y|) / max(|x|, |y|) in [0, 1], above tan(pi/8) mapped by
@@ -550,26 +548,21 @@ float om_acosf(float x) { return om_atan2f(sqrt_((1.0f - x) * (1.0f + x)), x); }
  * normal float). Results below FLT_MIN (x < -87.3365) are flushed to 0, above FLT_MAX +Inf. */
 float om_expf(float x)
 {
-    om_fbits b1, b2;
-    float k, fk, r, p;
+    float fk, r, p;
     int n, n1;
     if (!(x < 88.7228394f)) {
-        b1.u = 0x7f800000u; /* +Inf (x - x: NaN stays NaN) */
-        return x - x == 0.0f || x > 0.0f ? b1.f : x;
+        return x != x ? x : from_bits(0x7f800000u); /* NaN stays NaN, the rest is +Inf */
     }
     if (!(x > -87.3365479f)) {
         return 0.0f;
     }
-    k = x * 1.44269504f;
-    n = (int)(k + (k >= 0.0f ? 0.5f : -0.5f));
+    n = round_(x * 1.44269504f);
     fk = (float)n;
     r = (x - fk * 0.693359375f) + fk * 2.12194440e-4f;
     p = (((((1.9875691500e-4f * r + 1.3981999507e-3f) * r + 8.3334519073e-3f) * r + 4.1665795894e-2f) * r +
           1.6666665459e-1f) * r + 5.0000001201e-1f) * (r * r) + r + 1.0f;
     n1 = n / 2;
-    b1.u = (uint32_t)(n1 + 127) << 23;
-    b2.u = (uint32_t)(n - n1 + 127) << 23;
-    return p * b1.f * b2.f;
+    return p * from_bits((uint32_t)(n1 + 127) << 23) * from_bits((uint32_t)(n - n1 + 127) << 23);
 }
 
 /* log: x = m 2^e with m in [sqrt(1/2), sqrt(2)), Cephes' logf polynomial in m - 1 and
@@ -581,10 +574,9 @@ float om_logf(float x)
     int e = 0;
     if (!(x > 0.0f) || !(x < 3.4028235e38f)) {
         if (x == 0.0f) {
-            b.u = 0xff800000u;
-            return b.f;
+            return from_bits(0xff800000u); /* -Inf */
         }
-        return x > 0.0f ? x : (x - x) / (x - x); /* +Inf; NaN for x < 0, -Inf and NaN */
+        return x > 0.0f ? x : nan_(); /* +Inf; NaN for x < 0, -Inf and NaN */
     }
     b.f = x;
     if (b.u < 0x00800000u) { /* subnormal: scale by 2^23 */

@@ -14,7 +14,6 @@
 
 #include "openmotion/om_math.h"
 
-
 #define NMAX_QUEST 16
 
 /* Size: a -Os build (OM_SMALL) solves on K itself (the one 4x4 mat-vec recursion of

@@ -5,8 +5,8 @@
 #
 # The same comparison, with the same bounds and reasons, checks the float build against one
 # that takes its float sin/cos/atan2/asin/exp/log from the library's own kernels instead of
-# libm (OM_OWN_FLOAT_MATH=1, build/float-ownmath): `make ownmath-vs-libm` sets
-# OM_CMP_BIN=build/float-ownmath/openmotion OM_CMP_NAME=ownmath_vs_libm. Their errors (<= 3.6
+# libm (OM_OWN_FLOAT_MATH=1, build/float-ownmath): `make ownmath-vs-libm` sets OM_CMP_BIN,
+# OM_CMP_NAME, OM_CMP_LABEL and OM_CMP_TRIAL (the trial, default 08). Their errors (<= 3.6
 # ulp) are rounding-level differences exactly like float32 against double.
 #
 # Runs from `make float-vs-double` (in make test, after both variants are built). Inside a
@@ -36,7 +36,7 @@
 set -u
 cd "$(dirname "$0")/../.."
 name=${OM_CMP_NAME:-float_vs_double}
-label=${OM_CMP_NAME:+"libm vs own kernels"}; label=${label:-"float32 vs double"}
+label=${OM_CMP_LABEL:-float32 vs double}
 if [ -n "${OM_VARIANT:-}" ]; then
   echo "  SKIP runs in make float-vs-double (after both variants are built)"
   echo "$name: 0 passed, 0 failed, 1 skipped"; exit 0

@@ -93,7 +93,8 @@ ownmath-vs-libm:
 	@$(MAKE) --no-print-directory -j2 OM_REAL=float build/float/openmotion >/dev/null
 	@$(MAKE) --no-print-directory -j2 OM_REAL=float OWNMATH=1 build/float-ownmath/openmotion >/dev/null
 	@OM_SHARED=$${OM_SHARED:-$(CURDIR)/../shared} OM_CMP_BIN=build/float-ownmath/openmotion \
-	 OM_CMP_NAME=ownmath_vs_libm OM_CMP_TRIAL=21_undisturbed_fast_combined bash test/e2e/float_vs_double.sh | tee build/ownmath-vs-libm.log; \
+	 OM_CMP_NAME=ownmath_vs_libm OM_CMP_LABEL="libm vs own kernels" OM_CMP_TRIAL=21_undisturbed_fast_combined \
+	 bash test/e2e/float_vs_double.sh | tee build/ownmath-vs-libm.log; \
 	 exit $${PIPESTATUS[0]}
 
 # test-qemu: ~75 s on this machine (50 s of it test_mekf), deterministic (-icount): in make test
