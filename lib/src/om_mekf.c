@@ -192,11 +192,73 @@ static void joseph(om_real P[21], const om_real b[6], const om_real k[6], om_rea
 #endif
 }
 
+/* OM_MEKF_SCALAR_ATT: scalar_update() on the attitude block (off = 0: every accelerometer
+ * and magnetometer row) as scalar_update_att(), the same operations in the same order on
+ * named scalars (bit-identical results). With b[off] and loops over arrays GCC keeps b and k
+ * in memory (stored, reloaded, looped over): on Cortex-M4F, with 32 single registers, the
+ * scalar form takes 3 x ~95 instructions fewer per sample (make test-qemu: 2556 -> 2275
+ * insn/update). x86-64 has 16 and spills them instead (+3 % instructions): default on for
+ * ARM cores with an FPU, in speed builds. */
+#ifndef OM_MEKF_SCALAR_ATT
+#if OM_MEKF_UNROLL && defined(__ARM_FP)
+#define OM_MEKF_SCALAR_ATT 1
+#else
+#define OM_MEKF_SCALAR_ATT 0
+#endif
+#endif
+
+#if OM_MEKF_SCALAR_ATT
+static inline int scalar_update_att(om_real P[21], om_vec3 h, om_real r, om_real y, const om_vec3 *proj,
+                                    om_real dx[6])
+{
+    /* b = P h^T on columns 0..2 of P, packed */
+    om_real b0 = P[0] * h.x + P[1] * h.y + P[2] * h.z;
+    om_real b1 = P[1] * h.x + P[6] * h.y + P[7] * h.z;
+    om_real b2 = P[2] * h.x + P[7] * h.y + P[11] * h.z;
+    om_real b3 = P[3] * h.x + P[8] * h.y + P[12] * h.z;
+    om_real b4 = P[4] * h.x + P[9] * h.y + P[13] * h.z;
+    om_real b5 = P[5] * h.x + P[10] * h.y + P[14] * h.z;
+    om_real s = b0 * h.x + b1 * h.y + b2 * h.z + r, is;
+    om_real k0, k1, k2, k3, k4, k5, c0, c1, c2, c3, c4, c5;
+    if (!(s >= r) || !om_isfinite(s)) {
+        return 0;
+    }
+    is = OM_R(1.0) / s;
+    k0 = b0 * is; k1 = b1 * is; k2 = b2 * is;
+    k3 = b3 * is; k4 = b4 * is; k5 = b5 * is;
+    if (proj != NULL) {
+        om_real ka = k0 * proj->x + k1 * proj->y + k2 * proj->z;
+        om_real kb = k3 * proj->x + k4 * proj->y + k5 * proj->z;
+        k0 = ka * proj->x; k1 = ka * proj->y; k2 = ka * proj->z;
+        k3 = kb * proj->x; k4 = kb * proj->y; k5 = kb * proj->z;
+    }
+    /* joseph(), written on the scalars */
+    c0 = s * k0 - b0; c1 = s * k1 - b1; c2 = s * k2 - b2;
+    c3 = s * k3 - b3; c4 = s * k4 - b4; c5 = s * k5 - b5;
+#define JS(n, i, j) P[n] += c##i * k##j - k##i * b##j
+    JS(0, 0, 0); JS(1, 0, 1); JS(2, 0, 2); JS(3, 0, 3); JS(4, 0, 4); JS(5, 0, 5);
+    JS(6, 1, 1); JS(7, 1, 2); JS(8, 1, 3); JS(9, 1, 4); JS(10, 1, 5);
+    JS(11, 2, 2); JS(12, 2, 3); JS(13, 2, 4); JS(14, 2, 5);
+    JS(15, 3, 3); JS(16, 3, 4); JS(17, 3, 5);
+    JS(18, 4, 4); JS(19, 4, 5);
+    JS(20, 5, 5);
+#undef JS
+    dx[0] += k0 * y; dx[1] += k1 * y; dx[2] += k2 * y;
+    dx[3] += k3 * y; dx[4] += k4 * y; dx[5] += k5 * y;
+    return 1;
+}
+#endif
+
 static int scalar_update(om_real P[21], int off, om_vec3 h, om_real r, om_real y, const om_vec3 *proj,
                          om_real dx[6])
 {
     om_real b[6], k[6], s, is;
     int i;
+#if OM_MEKF_SCALAR_ATT
+    if (off == 0) {
+        return scalar_update_att(P, h, r, y, proj, dx);
+    }
+#endif
     if (OM_MEKF_UNROLL && off == 0) {
         /* attitude block: columns 0..2 of P, packed */
         b[0] = P[0] * h.x + P[1] * h.y + P[2] * h.z;
