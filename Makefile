@@ -68,6 +68,7 @@ help:
 	@echo "make mc         paper section 5.2 Monte-Carlo scores (s1, s2) and Figure 3 PNG"
 	@echo "make cross      Cortex-M / RISC-V builds;  make size  footprint table + build/size.tsv"
 	@echo "make test-qemu  unit tests on emulated Cortex-M4F/M3 and insn/update of every filter"
+	@echo "make qemu-trials  the insn/update benchmark on every shared BROAD trial, and the max"
 	@echo "variants        OM_REAL=double, SAN=1, SIZE=1 (-Os), OWNMATH=1 (own float kernels, no libm),"
 	@echo "                FREESTANDING=1 (-ffreestanding); e.g. make check-unit FREESTANDING=1"
 

@@ -2,7 +2,8 @@
 """gen_samples.py OUT.c N : samples for the emulated benchmark (bench.c), as C arrays.
 
 From $OM_SHARED/data/broad (default ../shared) when present: N consecutive rows of the
-fast combined rotation+translation trial from t = 30 s (moving, gates active), as in the
+fast combined rotation+translation trial from t = 30 s (moving, gates active), or of the
+trial whose file name starts with $OM_BENCH_TRIAL (make qemu-trials: every trial), as in the
 log format (t, gyro rad/s, acc m/s^2, mag uT). Otherwise a synthetic, physically consistent
 trajectory (smooth rotation about all axes; NED gravity and a 50 uT field with 60 deg dip).
 The data are generated into the build directory only, never committed. Also writes the
@@ -15,7 +16,12 @@ import sys
 
 out, n = sys.argv[1], int(sys.argv[2])
 shared = os.environ.get('OM_SHARED') or os.path.join(os.path.dirname(__file__), '..', '..', '..', 'shared')
-path = os.path.join(shared, 'data', 'broad', '21_undisturbed_fast_combined.csv')
+broad = os.path.join(shared, 'data', 'broad')
+trial = os.environ.get('OM_BENCH_TRIAL') or '21_undisturbed_fast_combined'
+names = sorted(f for f in os.listdir(broad) if f.startswith(trial) and f.endswith('.csv')) if os.path.isdir(broad) else []
+if os.environ.get('OM_BENCH_TRIAL') and len(names) != 1:
+    sys.exit('gen_samples.py: OM_BENCH_TRIAL=%s matches %d trials in %s' % (trial, len(names), broad))
+path = os.path.join(broad, names[0] if names else trial + '.csv')
 rows, source = [], ''
 if os.path.exists(path):
     with open(path) as fh:
@@ -29,7 +35,9 @@ if os.path.exists(path):
             rows.append(v)
             if len(rows) == n:
                 break
-    source = 'BROAD 21_undisturbed_fast_combined.csv from t = 30 s'
+    source = 'BROAD %s from t = 30 s' % os.path.basename(path)
+if len(rows) < n and os.environ.get('OM_BENCH_TRIAL'):
+    sys.exit('gen_samples.py: %s has %d usable rows from t = 30 s, %d asked' % (path, len(rows), n))
 if len(rows) < n:
     rows, source = [], 'synthetic (no shared BROAD data)'
     q = [1.0, 0.0, 0.0, 0.0]

@@ -142,6 +142,14 @@ $(QEMU_DIR)/bench.elf: test/qemu/bench.c $(QEMU_DIR)/bench_samples.c $(QEMU_DIR)
 	$(ARM_CC) $(QEMU_FLAGS_an386) $(QEMU_CF) $(QEMU_BENCH_DEFS) test/qemu/bench.c $(QEMU_DIR)/bench_samples.c \
 	  test/qemu/startup.c $(QEMU_DIR)/an386/libom.a $(QEMU_LD) -lm -o $@
 
+# make qemu-trials: the same benchmark on 3000 samples of every shared BROAD trial (the counts
+# depend on the data), a table and the largest count per filter; ~80 s, not part of make test
+.PHONY: qemu-trials
+qemu-trials: $(QEMU_DIR)/an386/obj/lib.stamp test/qemu/bench.c test/qemu/gen_samples.py test/qemu/startup.c
+	ARM_CC="$(ARM_CC)" OUT=$(QEMU_DIR)/trials \
+	  QEMU_BENCH_FLAGS="$(QEMU_FLAGS_an386) $(QEMU_CF) $(QEMU_BENCH_DEFS) test/qemu/bench.c test/qemu/startup.c $(QEMU_DIR)/an386/libom.a $(QEMU_LD) -lm" \
+	  tools/qemu_trials.sh
+
 # test_mekf takes ~50 s emulated on the M4F and > 5 min on the soft-float M3 (it does not
 # shorten its loops under OM_TEST_QUICK): the M3 run of it only with `make test-qemu QEMU_FULL=1`.
 QEMU_SLOW_an385 := $(if $(QEMU_FULL),,test_mekf)
