@@ -166,6 +166,15 @@ static void cov_reset(om_mekf *f)
  * valid for any gain k (also the projected one), evaluated on the packed upper triangle
  * (exactly symmetric by construction). Returns 0 when s < r (P lost PSD): nothing changed.
  */
+/* E(n, i, j) for the 21 packed entries n = PIDX(i, j), i <= j, in storage order */
+#define JOSEPH_PACKED(E)                                                                  \
+    E(0, 0, 0); E(1, 0, 1); E(2, 0, 2); E(3, 0, 3); E(4, 0, 4); E(5, 0, 5);              \
+    E(6, 1, 1); E(7, 1, 2); E(8, 1, 3); E(9, 1, 4); E(10, 1, 5);                         \
+    E(11, 2, 2); E(12, 2, 3); E(13, 2, 4); E(14, 2, 5);                                  \
+    E(15, 3, 3); E(16, 3, 4); E(17, 3, 5);                                               \
+    E(18, 4, 4); E(19, 4, 5);                                                            \
+    E(20, 5, 5)
+
 static void joseph(om_real P[21], const om_real b[6], const om_real k[6], om_real s)
 {
     /* s k_i k_j - k_i b_j - b_i k_j = c_i k_j - k_i b_j, c_i = s k_i - b_i, over the 21
@@ -182,12 +191,7 @@ static void joseph(om_real P[21], const om_real b[6], const om_real k[6], om_rea
     om_real c0 = s * k[0] - b[0], c1 = s * k[1] - b[1], c2 = s * k[2] - b[2];
     om_real c3 = s * k[3] - b[3], c4 = s * k[4] - b[4], c5 = s * k[5] - b[5];
 #define JU(n, i, j) P[n] += c##i * k[j] - k[i] * b[j]
-    JU(0, 0, 0); JU(1, 0, 1); JU(2, 0, 2); JU(3, 0, 3); JU(4, 0, 4); JU(5, 0, 5);
-    JU(6, 1, 1); JU(7, 1, 2); JU(8, 1, 3); JU(9, 1, 4); JU(10, 1, 5);
-    JU(11, 2, 2); JU(12, 2, 3); JU(13, 2, 4); JU(14, 2, 5);
-    JU(15, 3, 3); JU(16, 3, 4); JU(17, 3, 5);
-    JU(18, 4, 4); JU(19, 4, 5);
-    JU(20, 5, 5);
+    JOSEPH_PACKED(JU);
 #undef JU
 #endif
 }
@@ -236,12 +240,7 @@ static inline int scalar_update_att(om_real P[21], om_vec3 h, om_real r, om_real
     c0 = s * k0 - b0; c1 = s * k1 - b1; c2 = s * k2 - b2;
     c3 = s * k3 - b3; c4 = s * k4 - b4; c5 = s * k5 - b5;
 #define JS(n, i, j) P[n] += c##i * k##j - k##i * b##j
-    JS(0, 0, 0); JS(1, 0, 1); JS(2, 0, 2); JS(3, 0, 3); JS(4, 0, 4); JS(5, 0, 5);
-    JS(6, 1, 1); JS(7, 1, 2); JS(8, 1, 3); JS(9, 1, 4); JS(10, 1, 5);
-    JS(11, 2, 2); JS(12, 2, 3); JS(13, 2, 4); JS(14, 2, 5);
-    JS(15, 3, 3); JS(16, 3, 4); JS(17, 3, 5);
-    JS(18, 4, 4); JS(19, 4, 5);
-    JS(20, 5, 5);
+    JOSEPH_PACKED(JS);
 #undef JS
     dx[0] += k0 * y; dx[1] += k1 * y; dx[2] += k2 * y;
     dx[3] += k3 * y; dx[4] += k4 * y; dx[5] += k5 * y;
