@@ -6,7 +6,9 @@ OM_REAL ?= float
 SAN ?=
 # SIZE=1: the library at -Os, as `make size` measures it (size-build code paths, __OPTIMIZE_SIZE__)
 SIZE ?=
-# OWNMATH=1: float math by the library's own kernels instead of libm (OM_OWN_FLOAT_MATH=1, om_math.h)
+# OWNMATH=1: float math by the library's own kernels instead of libm (OM_OWN_FLOAT_MATH=1, om_math.h),
+# and the MEKF's Cortex-M FPU path for its attitude rows (OM_MEKF_SCALAR_ATT=1, om_mekf.c), so
+# that the host's unit tests run both forms
 OWNMATH ?=
 # FREESTANDING=1: C compiled -ffreestanding (OM_FREESTANDING: no libm, own float kernels and
 # square root, builtin memcpy/memset), the code path of the RV32IMAC build, run on the host
@@ -20,7 +22,7 @@ WARN_C := -std=c99 -Wall -Wextra -Wpedantic -Wconversion -Wdouble-promotion -Wsh
           -Wstrict-prototypes -Wmissing-prototypes -Wundef -Wvla -Werror
 WARN_CXX := -std=c++17 -Wall -Wextra -Wpedantic -Wconversion -Wdouble-promotion -Wshadow \
             -Wundef -Wvla -Werror
-DEFS := $(if $(filter double,$(OM_REAL)),-DOM_REAL_DOUBLE=1,)$(if $(OWNMATH), -DOM_OWN_FLOAT_MATH=1,)
+DEFS := $(if $(filter double,$(OM_REAL)),-DOM_REAL_DOUBLE=1,)$(if $(OWNMATH), -DOM_OWN_FLOAT_MATH=1 -DOM_MEKF_SCALAR_ATT=1,)
 OPT := $(if $(SIZE),-Os,-O2)
 # Debug info: full for the C library and port code (small), line tables only for the C++ host
 # side. Full -g on the Eigen references made every test program ~100 MB and a `make test` tree

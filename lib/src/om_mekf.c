@@ -155,6 +155,15 @@ static void cov_reset(om_mekf *f)
     f->flags |= OM_MEKF_COV_RESET;
 }
 
+/* E(n, i, j) for the 21 packed entries n = PIDX(i, j), i <= j, in storage order */
+#define JOSEPH_PACKED(E)                                                                  \
+    E(0, 0, 0); E(1, 0, 1); E(2, 0, 2); E(3, 0, 3); E(4, 0, 4); E(5, 0, 5);              \
+    E(6, 1, 1); E(7, 1, 2); E(8, 1, 3); E(9, 1, 4); E(10, 1, 5);                         \
+    E(11, 2, 2); E(12, 2, 3); E(13, 2, 4); E(14, 2, 5);                                  \
+    E(15, 3, 3); E(16, 3, 4); E(17, 3, 5);                                               \
+    E(18, 4, 4); E(19, 4, 5);                                                            \
+    E(20, 5, 5)
+
 /*
  * One scalar update z = h . x[off..off+2] + v, var r, innovation y (already corrected by
  * the error estimated earlier in this step: sequential processing, Crassidis & Junkins
@@ -166,15 +175,6 @@ static void cov_reset(om_mekf *f)
  * valid for any gain k (also the projected one), evaluated on the packed upper triangle
  * (exactly symmetric by construction). Returns 0 when s < r (P lost PSD): nothing changed.
  */
-/* E(n, i, j) for the 21 packed entries n = PIDX(i, j), i <= j, in storage order */
-#define JOSEPH_PACKED(E)                                                                  \
-    E(0, 0, 0); E(1, 0, 1); E(2, 0, 2); E(3, 0, 3); E(4, 0, 4); E(5, 0, 5);              \
-    E(6, 1, 1); E(7, 1, 2); E(8, 1, 3); E(9, 1, 4); E(10, 1, 5);                         \
-    E(11, 2, 2); E(12, 2, 3); E(13, 2, 4); E(14, 2, 5);                                  \
-    E(15, 3, 3); E(16, 3, 4); E(17, 3, 5);                                               \
-    E(18, 4, 4); E(19, 4, 5);                                                            \
-    E(20, 5, 5)
-
 static void joseph(om_real P[21], const om_real b[6], const om_real k[6], om_real s)
 {
     /* s k_i k_j - k_i b_j - b_i k_j = c_i k_j - k_i b_j, c_i = s k_i - b_i, over the 21
