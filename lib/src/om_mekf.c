@@ -201,8 +201,8 @@ static void joseph(om_real P[21], const om_real b[6], const om_real k[6], om_rea
  * named scalars (bit-identical results). With b[off] and loops over arrays GCC keeps b and k
  * in memory (stored, reloaded, looped over): on Cortex-M4F, with 32 single registers, the
  * scalar form takes 3 x ~95 instructions fewer per sample (make test-qemu: 2556 -> 2275
- * insn/update). x86-64 has 16 and spills them instead (+3 % instructions): default on for
- * ARM cores with an FPU, in speed builds. */
+ * insn/update). x86-64 has 16 and spills them instead (callgrind: +4.5 % instructions per
+ * update): default on for ARM cores with an FPU, in speed builds. */
 #ifndef OM_MEKF_SCALAR_ATT
 #if OM_MEKF_UNROLL && defined(__ARM_FP)
 #define OM_MEKF_SCALAR_ATT 1
