@@ -143,7 +143,7 @@ $(QEMU_DIR)/bench.elf: test/qemu/bench.c $(QEMU_DIR)/bench_samples.c $(QEMU_DIR)
 	  test/qemu/startup.c $(QEMU_DIR)/an386/libom.a $(QEMU_LD) -lm -o $@
 
 # make qemu-trials: the same benchmark on 3000 samples of every shared BROAD trial (the counts
-# depend on the data), a table and the largest count per filter; ~80 s, not part of make test
+# depend on the data), a table and the largest count per filter; ~20 s, not part of make test
 .PHONY: qemu-trials
 qemu-trials: $(QEMU_DIR)/an386/obj/lib.stamp test/qemu/bench.c test/qemu/gen_samples.py test/qemu/startup.c
 	ARM_CC="$(ARM_CC)" OUT=$(QEMU_DIR)/trials \
