@@ -71,6 +71,7 @@ help:
 	@echo "make cross      Cortex-M / RISC-V builds;  make size  footprint table + build/size.tsv"
 	@echo "make test-qemu  unit tests on emulated Cortex-M4F/M3 and insn/update of every filter"
 	@echo "make qemu-trials  the insn/update benchmark on every shared BROAD trial, and the max"
+	@echo "make qemu-profile FILTER=mekf  that filter's emulated insn/update by function"
 	@echo "variants        OM_REAL=double, SAN=1, SIZE=1 (-Os), OWNMATH=1 (own float kernels, no libm),"
 	@echo "                FREESTANDING=1 (-ffreestanding); e.g. make check-unit FREESTANDING=1"
 

@@ -150,6 +150,15 @@ qemu-trials: $(QEMU_DIR)/an386/obj/lib.stamp test/qemu/bench.c test/qemu/gen_sam
 	  QEMU_BENCH_FLAGS="$(QEMU_FLAGS_an386) $(QEMU_CF) $(QEMU_BENCH_DEFS) test/qemu/bench.c test/qemu/startup.c $(QEMU_DIR)/an386/libom.a $(QEMU_LD) -lm" \
 	  tools/qemu_trials.sh
 
+# make qemu-profile FILTER=mekf: that filter's instructions per update by function on the
+# emulated Cortex-M4F (a single-step trace of the benchmark, streamed, never stored); not in
+# make test. QEMU_PROFILE_N=600 samples (the trace is ~10^3 lines per update: pf takes minutes)
+.PHONY: qemu-profile
+qemu-profile: $(QEMU_DIR)/an386/obj/lib.stamp test/qemu/bench.c test/qemu/gen_samples.py test/qemu/startup.c
+	@ARM_CC="$(ARM_CC)" OUT=$(QEMU_DIR)/profile \
+	  QEMU_PROFILE_FLAGS="$(QEMU_FLAGS_an386) $(QEMU_CF) test/qemu/bench.c test/qemu/startup.c $(QEMU_DIR)/an386/libom.a $(QEMU_LD) -lm" \
+	  tools/qemu_profile.sh $(or $(FILTER),$(error make qemu-profile needs FILTER=cgo|cgo-q|mekf|usque|request|pf|maglag))
+
 # test_mekf takes ~50 s emulated on the M4F and > 5 min on the soft-float M3 (it does not
 # shorten its loops under OM_TEST_QUICK): the M3 run of it only with `make test-qemu QEMU_FULL=1`.
 QEMU_SLOW_an385 := $(if $(QEMU_FULL),,test_mekf)
