@@ -12,7 +12,7 @@ set -u
 mode=plain
 if [ "${1:-}" = --fixed ]; then mode=fixed; shift; fi
 bad=0
-forbidden='^(malloc|calloc|realloc|free|__[a-z]*df[a-z0-9]*|__aeabi_d[a-z0-9]*|__aeabi_[fil]2d|__aeabi_d2[a-z]*|__extendsfdf2|__truncdfsf2|__adddf3|__subdf3|__muldf3|__divdf3|sin|cos|tan|asin|acos|atan|atan2|sqrt|exp|log|pow|floor|ceil|fabs|fmod|hypot)$'
+forbidden='^(malloc|calloc|realloc|free|__[a-z]*df[a-z0-9]*|__aeabi_d[a-z0-9]*|__aeabi_[fil]2d|sin|cos|tan|asin|acos|atan|atan2|sqrt|exp|log|pow|floor|ceil|fabs|fmod|hypot)$'
 allowed='^(om_[A-Za-z0-9_]+|__aeabi_(lmul|llsl|llsr|lasr|idiv|uidiv|idivmod|uidivmod|ldivmod|uldivmod|lcmp|ulcmp)|__(ashl|ashr|lshr|mul|div|udiv|mod|umod|clz|ctz|ffs|popcount|cmp|ucmp|bswap)[sd]i[23]|__(clz|ctz)si2)$'
 for o in "$@"; do
   case "$o" in *rv32*) nm=riscv64-unknown-elf-nm ;; *) nm=arm-none-eabi-nm ;; esac

@@ -17,9 +17,10 @@ import sys
 out, n = sys.argv[1], int(sys.argv[2])
 shared = os.environ.get('OM_SHARED') or os.path.join(os.path.dirname(__file__), '..', '..', '..', 'shared')
 broad = os.path.join(shared, 'data', 'broad')
-trial = os.environ.get('OM_BENCH_TRIAL') or '21_undisturbed_fast_combined'
+asked = os.environ.get('OM_BENCH_TRIAL')  # a trial asked for must exist and be long enough
+trial = asked or '21_undisturbed_fast_combined'
 names = sorted(f for f in os.listdir(broad) if f.startswith(trial) and f.endswith('.csv')) if os.path.isdir(broad) else []
-if os.environ.get('OM_BENCH_TRIAL') and len(names) != 1:
+if asked and len(names) != 1:
     sys.exit('gen_samples.py: OM_BENCH_TRIAL=%s matches %d trials in %s' % (trial, len(names), broad))
 path = os.path.join(broad, names[0] if names else trial + '.csv')
 rows, source = [], ''
@@ -36,7 +37,7 @@ if os.path.exists(path):
             if len(rows) == n:
                 break
     source = 'BROAD %s from t = 30 s' % os.path.basename(path)
-if len(rows) < n and os.environ.get('OM_BENCH_TRIAL'):
+if len(rows) < n and asked:
     sys.exit('gen_samples.py: %s has %d usable rows from t = 30 s, %d asked' % (path, len(rows), n))
 if len(rows) < n:
     rows, source = [], 'synthetic (no shared BROAD data)'

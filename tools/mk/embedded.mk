@@ -138,16 +138,19 @@ $(QEMU_DIR)/an385/%.elf: test/unit/%.c $(QEMU_DIR)/an385/obj/lib.stamp test/qemu
 $(QEMU_DIR)/bench_samples.c: test/qemu/gen_samples.py
 	@mkdir -p $(dir $@)
 	OM_SHARED=$${OM_SHARED:-$(CURDIR)/../shared} python3 test/qemu/gen_samples.py $@ $(QEMU_BENCH_N)
+# the benchmark image's compile + link line but its samples and filter defines (shared by
+# test-qemu's bench.elf, qemu-trials and qemu-profile)
+QEMU_BENCH_BUILD = $(QEMU_FLAGS_an386) $(QEMU_CF) test/qemu/bench.c test/qemu/startup.c \
+  $(QEMU_DIR)/an386/libom.a $(QEMU_LD) -lm
 $(QEMU_DIR)/bench.elf: test/qemu/bench.c $(QEMU_DIR)/bench_samples.c $(QEMU_DIR)/an386/obj/lib.stamp test/qemu/startup.c
-	$(ARM_CC) $(QEMU_FLAGS_an386) $(QEMU_CF) $(QEMU_BENCH_DEFS) test/qemu/bench.c $(QEMU_DIR)/bench_samples.c \
-	  test/qemu/startup.c $(QEMU_DIR)/an386/libom.a $(QEMU_LD) -lm -o $@
+	$(ARM_CC) $(QEMU_BENCH_BUILD) $(QEMU_BENCH_DEFS) $(QEMU_DIR)/bench_samples.c -o $@
 
 # make qemu-trials: the same benchmark on 3000 samples of every shared BROAD trial (the counts
 # depend on the data), a table and the largest count per filter; ~20 s, not part of make test
 .PHONY: qemu-trials
 qemu-trials: $(QEMU_DIR)/an386/obj/lib.stamp test/qemu/bench.c test/qemu/gen_samples.py test/qemu/startup.c
 	ARM_CC="$(ARM_CC)" OUT=$(QEMU_DIR)/trials \
-	  QEMU_BENCH_FLAGS="$(QEMU_FLAGS_an386) $(QEMU_CF) $(QEMU_BENCH_DEFS) test/qemu/bench.c test/qemu/startup.c $(QEMU_DIR)/an386/libom.a $(QEMU_LD) -lm" \
+	  QEMU_BENCH_FLAGS="$(QEMU_BENCH_BUILD) $(QEMU_BENCH_DEFS)" \
 	  tools/qemu_trials.sh
 
 # make qemu-profile FILTER=mekf: that filter's instructions per update by function on the
@@ -156,7 +159,7 @@ qemu-trials: $(QEMU_DIR)/an386/obj/lib.stamp test/qemu/bench.c test/qemu/gen_sam
 .PHONY: qemu-profile
 qemu-profile: $(QEMU_DIR)/an386/obj/lib.stamp test/qemu/bench.c test/qemu/gen_samples.py test/qemu/startup.c
 	@ARM_CC="$(ARM_CC)" OUT=$(QEMU_DIR)/profile \
-	  QEMU_PROFILE_FLAGS="$(QEMU_FLAGS_an386) $(QEMU_CF) test/qemu/bench.c test/qemu/startup.c $(QEMU_DIR)/an386/libom.a $(QEMU_LD) -lm" \
+	  QEMU_PROFILE_FLAGS="$(QEMU_BENCH_BUILD)" \
 	  tools/qemu_profile.sh $(or $(FILTER),$(error make qemu-profile needs FILTER=cgo|cgo-q|mekf|usque|request|pf|maglag))
 
 # test_mekf takes ~50 s emulated on the M4F and > 5 min on the soft-float M3 (it does not
