@@ -171,15 +171,16 @@ om_status om_request_init(om_request *f, const om_request_config *cfg)
     return OM_OK;
 }
 
-/* B of an attitude alone: the three earth axes observed exactly, weight 1 in total.
+/* B of the attitude f->q alone: the three earth axes observed exactly, weight 1 in total.
  * r: rows = the earth axes (north, east, down) in the sensor frame; b_i = r row i, r_i = e_i,
  * a_i = 1/3: B = R^T / 3. */
-static void seed_b(om_request *f, const om_mat3 *r)
+static void seed_b(om_request *f)
 {
+    om_mat3 r = mat_of_unit(f->q);
     int i, j;
     for (i = 0; i < 3; i++) {
         for (j = 0; j < 3; j++) {
-            f->b.m[i][j] = r->m[j][i] * (OM_R(1.0) / OM_R(3.0));
+            f->b.m[i][j] = r.m[j][i] * (OM_R(1.0) / OM_R(3.0));
         }
     }
     f->m = OM_R(1.0);
@@ -192,16 +193,13 @@ static void seed_b(om_request *f, const om_mat3 *r)
 
 om_status om_request_set_quat(om_request *f, om_quat q)
 {
-    om_mat3 r;
     /* |q| > 0.5; any NaN/Inf component makes |q|^2 non-finite */
     om_real n2 = om_quat_dot(q, q);
     if (f == NULL || !(n2 > OM_R(0.25)) || !om_isfinite(n2)) {
         return OM_E_ARG;
     }
-    q = om_quat_to_ned(unit_q(q), f->cfg.frame);
-    r = mat_of_unit(q);
-    seed_b(f, &r);
-    f->q = q;
+    f->q = om_quat_to_ned(unit_q(q), f->cfg.frame);
+    seed_b(f);
     return OM_OK;
 }
 
@@ -243,7 +241,8 @@ static void period_coefficients(om_request *f, uint32_t dus, om_real dt)
      * the memory is tau seconds whatever the sample rate */
     f->k_rho = c->memory_s / (c->memory_s + dt);
     f->k_new = dt / c->memory_s;
-    f->k_lp = dt / (c->acc_lp_tau_s + dt);
+    /* 1 without the low-pass (tau = 0), also at dt = 0 (the first step after set_quat) */
+    f->k_lp = c->acc_lp_tau_s > OM_R(0.0) ? dt / (c->acc_lp_tau_s + dt) : OM_R(1.0);
     f->k_field = dt / (c->field_tau_s + dt);
     f->k_bias = dt / (c->bias_tau_s + dt);
 }
@@ -343,13 +342,10 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
         if (an == OM_R(0.0)) {
             drop(&flags, OM_REQUEST_REJECT_ACC, &f->stats.acc_rejected);
         } else {
+            /* the gate applies to the earth-frame low-passed vector below, which is this
+             * reading itself when acc_lp_tau_s = 0 (k_lp = 1) */
             acc_valid = 1;
-            /* with the earth-frame low-pass the gate applies to the low-passed vector below */
-            if (c->acc_lp_tau_s <= OM_R(0.0) && om_fabs(an - OM_GRAVITY_M_S2) > c->acc_gate_m_s2) {
-                drop(&flags, OM_REQUEST_GATE_ACC, &f->stats.acc_gated);
-            } else {
-                acc_ok = 1;
-            }
+            acc_ok = 1;
         }
     }
     if (c->use_mag && (s->has & OM_HAS_MAG) != 0u) {
@@ -375,7 +371,6 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
         if (!acc_valid) {
             return OM_E_NODATA;
         }
-        acc_ok = 1;
         dt = OM_R(0.0);
         f->q = om_quat_identity();
     }
@@ -407,18 +402,19 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
     rq = mat_of_unit(f->q);
     down_est = row(&rq, 2);
 
-    /* ---- gravity: raw, or the low-pass of R a in the earth frame, where the linear
-     * acceleration of a device that does not travel far averages out and gravity stays
-     * (as VQF does) */
+    /* ---- gravity: the low-pass of R a in the earth frame, where the linear acceleration
+     * of a device that does not travel far averages out and gravity stays (as VQF does);
+     * acc_lp_tau_s = 0 makes it the raw reading (k_lp = 1), gated the same way. The first
+     * sample takes the raw reading ungated: any finite tilt starts the filter */
     down_b = down_est;
     if (acc_valid) {
         om_vec3 v = s->acc_m_s2;
         t = an;
-        if (c->acc_lp_tau_s > OM_R(0.0) && !init) {
+        if (!init) {
             f->acc_e = axpy(f->acc_e, f->k_lp,
                            om_v3_sub(mat_v(&rq, v), f->acc_e));
             ne = norm_above(f->acc_e, OM_R(0.0));
-            if (acc_ok && om_fabs(ne - OM_GRAVITY_M_S2) > c->acc_gate_m_s2) {
+            if (om_fabs(ne - OM_GRAVITY_M_S2) > c->acc_gate_m_s2) {
                 /* sustained acceleration survives the low-pass: do not take it for gravity */
                 acc_ok = 0;
                 drop(&flags, OM_REQUEST_GATE_ACC, &f->stats.acc_gated);
@@ -531,8 +527,7 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
             }
         } else if (init) {
             /* the memory starts as the attitude alone (three axes, weight 1), as set_quat does */
-            rq = mat_of_unit(f->q);
-            seed_b(f, &rq);
+            seed_b(f);
         }
     }
     f->flags = flags;
