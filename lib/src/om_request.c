@@ -171,38 +171,6 @@ om_status om_request_init(om_request *f, const om_request_config *cfg)
     return OM_OK;
 }
 
-/* B of the attitude f->q alone: the three earth axes observed exactly, weight 1 in total.
- * r: rows = the earth axes (north, east, down) in the sensor frame; b_i = r row i, r_i = e_i,
- * a_i = 1/3: B = R^T / 3. */
-static void seed_b(om_request *f)
-{
-    om_mat3 r = mat_of_unit(f->q);
-    int i, j;
-    for (i = 0; i < 3; i++) {
-        for (j = 0; j < 3; j++) {
-            f->b.m[i][j] = r.m[j][i] * (OM_R(1.0) / OM_R(3.0));
-        }
-    }
-    f->m = OM_R(1.0);
-    f->lam_ub = OM_R(1.0);
-    f->since = OM_R(0.0);
-    f->acc_e = om_v3(OM_R(0.0), OM_R(0.0), -OM_GRAVITY_M_S2);
-    f->run_s = OM_R(0.0);
-    f->initialised = 1u;
-}
-
-om_status om_request_set_quat(om_request *f, om_quat q)
-{
-    /* |q| > 0.5; any NaN/Inf component makes |q|^2 non-finite */
-    om_real n2 = om_quat_dot(q, q);
-    if (f == NULL || !(n2 > OM_R(0.25)) || !om_isfinite(n2)) {
-        return OM_E_ARG;
-    }
-    f->q = om_quat_to_ned(unit_q(q), f->cfg.frame);
-    seed_b(f);
-    return OM_OK;
-}
-
 static void count(uint32_t *c)
 {
     if (*c != 0xffffffffu) {
@@ -230,6 +198,35 @@ static OM_NOINLINE void rotate_scale_b(om_mat3 *b, om_quat dq, om_real k)
         b->m[2][j] = k * c.z;
 #endif
     }
+}
+
+/* B of the attitude f->q alone: the three earth axes observed exactly, weight 1 in total.
+ * b_i = the earth axis e_i seen in the sensor frame = R^T e_i, r_i = e_i, a_i = 1/3:
+ * B = R^T / 3, i.e. B = I rotated and scaled as a propagation step does (rotate_scale_b;
+ * the products with the zeros of I are exact, so this is R^T / 3 to the last bit) */
+static void seed_b(om_request *f)
+{
+    om_memset(&f->b, 0, sizeof(f->b));
+    f->b.m[0][0] = f->b.m[1][1] = f->b.m[2][2] = OM_R(1.0);
+    rotate_scale_b(&f->b, f->q, OM_R(1.0) / OM_R(3.0));
+    f->m = OM_R(1.0);
+    f->lam_ub = OM_R(1.0);
+    f->since = OM_R(0.0);
+    f->acc_e = om_v3(OM_R(0.0), OM_R(0.0), -OM_GRAVITY_M_S2);
+    f->run_s = OM_R(0.0);
+    f->initialised = 1u;
+}
+
+om_status om_request_set_quat(om_request *f, om_quat q)
+{
+    /* |q| > 0.5; any NaN/Inf component makes |q|^2 non-finite */
+    om_real n2 = om_quat_dot(q, q);
+    if (f == NULL || !(n2 > OM_R(0.25)) || !om_isfinite(n2)) {
+        return OM_E_ARG;
+    }
+    f->q = om_quat_to_ned(unit_q(q), f->cfg.frame);
+    seed_b(f);
+    return OM_OK;
 }
 
 /* the sample-period-dependent coefficients, recomputed only when the period changes */
