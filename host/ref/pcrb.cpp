@@ -177,6 +177,7 @@ bool mekf_vs_pcrb_runs(const std::vector<om::sim::Output> &runs, const PcrbModel
         fc.obs.acc_adapt = 0;
         fc.obs.sigma_acc_m_s2 = om_real(m.sigma_acc);
         fc.obs.sigma_mag_ut = om_real(m.sigma_mag);
+        fc.obs.mag_noise_dt_s = 0; // the simulated white noise, per reading at the run's rate
         fc.obs.acc_gate_m_s2 = om_real(1e3);
         fc.obs.mag_norm_gate = om_real(1e3);
         fc.obs.mag_dip_gate_rad = om_real(10.0);

@@ -114,7 +114,10 @@ void Mekf::update(double dt, const V3 &gyro, const V3 &acc, const V3 &mag)
         M3 Paa = P_.topLeftCorner<3, 3>();
         double ph = d.dot(Paa * d);
         double tilt = std::max(0.0, 0.5 * Paa.trace() - 0.5 * ph);
-        double r = p_.sigma_mag * p_.sigma_mag / mh2 + (m.z() * m.z() / mh2) * tilt;
+        // noise density: a reading dt after the previous one (every step here) has variance
+        // sigma^2 mag_noise_dt / dt
+        double scale = p_.mag_noise_dt > 0 && dt > 0 ? p_.mag_noise_dt / dt : 1.0;
+        double r = scale * p_.sigma_mag * p_.sigma_mag / mh2 + (m.z() * m.z() / mh2) * tilt;
         double s = ph + r;
         Eigen::Matrix<double, 6, 1> K = P_ * H.transpose() / s;
         // heading only: attitude and bias gains restricted to the vertical d

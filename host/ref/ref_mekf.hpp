@@ -20,6 +20,7 @@ struct MekfParams {
     double acc_tau = 0.0;       // accelerometer low-pass time constant, s (0: raw readings)
     double gravity = 9.80665;
     double sigma_mag = 1.0;     // magnetometer noise std, uT
+    double mag_noise_dt = 0.0;  // interval sigma_mag refers to, s (variance x mag_noise_dt/dt); 0 = per reading
     bool use_mag = true;
 };
 

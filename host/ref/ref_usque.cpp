@@ -35,6 +35,7 @@ static Quaterniond expmap(const Vector3d &rv)
 bool Usque::step(double dt, const Vector3d &w, const Vector3d *acc, const Vector3d *mag)
 {
     constexpr int n = 6, ns = 13;
+    mag_dt_ += dt;
     const double sv2 = p_.sigma_v * p_.sigma_v + p_.sigma_rel * p_.sigma_rel * w.squaredNorm(), su2 = p_.sigma_u * p_.sigma_u;
     // discrete noise of the step (Farrenkopf), split in two halves: C&M's Q-bar = Q/2 is added
     // before the sigma points are drawn and again after the propagation
@@ -128,7 +129,10 @@ bool Usque::step(double dt, const Vector3d &w, const Vector3d *acc, const Vector
         const Matrix3d Pa = Pm.topLeftCorner<3, 3>();
         const double tilt = std::max(0.0, 0.5 * (Pa.trace() - down.dot(Pa * down)));
         const double y = -std::atan2(me.y(), me.x());
-        const double r = p_.sigma_mag * p_.sigma_mag / mh2 + me.z() * me.z() / mh2 * tilt;
+        // noise density: variance x mag_noise_dt / (time since the previous magnetometer reading)
+        const double scale = p_.mag_noise_dt > 0 && mag_dt_ > 0 ? p_.mag_noise_dt / mag_dt_ : 1.0;
+        mag_dt_ = 0;
+        const double r = scale * p_.sigma_mag * p_.sigma_mag / mh2 + me.z() * me.z() / mh2 * tilt;
         Vec6 h = Vec6::Zero();
         h.head<3>() = down;
         const Vec6 b = Pm * h;

@@ -24,6 +24,7 @@ struct UsqueParams {
     double acc_adapt = 1.0;      // adaptive R factor on (|a| - g)^2
     double gravity = 9.80665;    // m/s^2
     double sigma_mag = 1.0;      // uT
+    double mag_noise_dt = 0.0;   // interval sigma_mag refers to, s (variance x mag_noise_dt/dt); 0 = per reading
     double a = 1.0, f = 4.0;     // GRP parameters
     double lambda = 1.0;
 };
@@ -46,6 +47,7 @@ public:
 
 private:
     UsqueParams p_;
+    double mag_dt_ = 0;  // time since the previous magnetometer reading, s
     Eigen::Quaterniond grp2q(const Eigen::Vector3d &dp) const;
     Eigen::Vector3d q2grp(const Eigen::Quaterniond &dq) const;
 };

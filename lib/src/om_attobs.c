@@ -5,11 +5,12 @@
 
 #define HUGE_NIS OM_R(1e30)
 
-/* every member: finite and > 0, except acc_adapt (>= 0) */
+/* every member: finite and > 0, except the last two, acc_adapt and mag_noise_dt_s (>= 0) */
 #define OBS_OFF(m) (uint8_t) offsetof(om_attobs_config, m)
 static const uint8_t obs_off[] = {OBS_OFF(gravity_m_s2),  OBS_OFF(sigma_acc_m_s2), OBS_OFF(acc_gate_m_s2),
                                   OBS_OFF(sigma_mag_ut),  OBS_OFF(mag_norm_gate),  OBS_OFF(mag_dip_gate_rad),
-                                  OBS_OFF(field_tau_s),   OBS_OFF(heading_min_ut), OBS_OFF(acc_adapt)};
+                                  OBS_OFF(field_tau_s),   OBS_OFF(heading_min_ut), OBS_OFF(acc_adapt),
+                                  OBS_OFF(mag_noise_dt_s)};
 
 om_status om_attobs_config_check(const om_attobs_config *c)
 {
@@ -19,7 +20,7 @@ om_status om_attobs_config_check(const om_attobs_config *c)
     }
     for (k = 0; k < sizeof obs_off; k++) {
         om_real v = *(const om_real *)(const void *)((const char *)c + obs_off[k]);
-        if (!om_isfinite(v) || !(v > OM_R(0.0) || (k + 1u == sizeof obs_off && v == OM_R(0.0)))) {
+        if (!om_isfinite(v) || !(v > OM_R(0.0) || (k + 2u >= sizeof obs_off && v == OM_R(0.0)))) {
             return OM_E_ARG;
         }
     }
@@ -268,7 +269,7 @@ static om_real atan2_small(om_real y, om_real x)
 }
 
 om_status om_attobs_mag_heading(const om_attobs_config *cfg, om_quat q, om_vec3 mag, om_real tilt_var_rad2,
-                                om_attobs_heading *out)
+                                om_real noise_scale, om_attobs_heading *out)
 {
     om_vec3 m;
     om_real mh2, tn;
@@ -287,7 +288,7 @@ om_status om_attobs_mag_heading(const om_attobs_config *cfg, om_quat q, om_vec3 
     }
     out->y_rad = -atan2_small(m.y, m.x);
     out->h = om_v3_scale(om_attobs_up(q), OM_R(-1.0)); /* d = R^T (0,0,1) = -up */
-    out->var_rad2 = cfg->sigma_mag_ut * cfg->sigma_mag_ut / mh2 + tn * tilt_var_rad2;
+    out->var_rad2 = noise_scale * cfg->sigma_mag_ut * cfg->sigma_mag_ut / mh2 + tn * tilt_var_rad2;
     return OM_OK;
 }
 

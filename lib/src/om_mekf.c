@@ -808,7 +808,7 @@ NOINL static int mag_update(om_mekf *f, om_vec3 mag, uint32_t *fl, om_real dx[6]
     om_attobs_heading hd;
     om_real *P = f->P;
     om_vec3 up = om_attobs_up(f->q);
-    om_real dip, dtm = f->mag_dt_s, tilt, ph, y;
+    om_real dip, dtm = f->mag_dt_s, tilt, ph, y, ns;
     uint32_t g = om_attobs_mag(&f->cfg->obs, &f->field, mag, up, &mv, &dip);
     if (g & OM_ATTOBS_INVALID) {
         /* exactly as if the reading had not been there (mag_dt_s keeps running) */
@@ -838,7 +838,10 @@ NOINL static int mag_update(om_mekf *f, om_vec3 mag, uint32_t *fl, om_real dx[6]
     ph = om_v3_dot(up, paa_mul(P, up)); /* d^T Paa d, d = -up */
 #endif
     tilt = pos(OM_R(0.5) * (P[0] + P[6] + P[11]) - OM_R(0.5) * ph);
-    if (om_attobs_mag_heading(&f->cfg->obs, f->q, mag, tilt, &hd) != OM_OK) {
+    /* the reading's noise for its interval (a density, om_attobs_mag_var_scale): the heading
+     * time constant does not depend on the magnetometer's rate */
+    ns = om_attobs_mag_var_scale(&f->cfg->obs, dtm < f->cfg->max_dt_s ? dtm : f->cfg->max_dt_s);
+    if (om_attobs_mag_heading(&f->cfg->obs, f->q, mag, tilt, ns, &hd) != OM_OK) {
         count(&f->stats.obs, 1, OM_ATTOBS_DEGEN);
         *fl |= OM_MEKF_MAG_DEGEN;
         return 0;
@@ -851,6 +854,7 @@ NOINL static int mag_update(om_mekf *f, om_vec3 mag, uint32_t *fl, om_real dx[6]
         return 0;
     }
     if (f->cfg->mag_vector) {
+        mv.var *= ns;
         return mag_vector_update(f, &mv, fl, dx);
     }
     /* the heading predicted after this step's accelerometer correction (not folded yet):

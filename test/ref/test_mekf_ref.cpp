@@ -72,6 +72,7 @@ static double run_case(const char *traj, bool use_mag, bool lowpass, long steps,
     p.acc_tau = double(c.acc_tau_s);
     p.gravity = double(c.obs.gravity_m_s2);
     p.sigma_mag = double(c.obs.sigma_mag_ut);
+    p.mag_noise_dt = double(c.obs.mag_noise_dt_s);
     p.use_mag = use_mag;
     om::ref::Mekf r(p);
     // both start from the truth turned by 5 deg, P0 from the config

@@ -47,6 +47,7 @@ om::ref::UsqueParams ref_params(const om_usque_config &c)
     p.acc_adapt = static_cast<double>(c.obs.acc_adapt);
     p.gravity = static_cast<double>(c.obs.gravity_m_s2);
     p.sigma_mag = static_cast<double>(c.obs.sigma_mag_ut);
+    p.mag_noise_dt = static_cast<double>(c.obs.mag_noise_dt_s);
     p.a = static_cast<double>(c.grp_a);
     p.f = 2.0 * (p.a + 1.0);
     p.lambda = static_cast<double>(c.lambda);

@@ -26,6 +26,40 @@ static void test_attobs_default_config_is_valid_and_bad_values_refused(void)
     c = cfg0();
     c.mag_dip_gate_rad = (om_real)NAN;
     OM_CHECK(om_attobs_config_check(&c) == OM_E_ARG);
+    /* mag_noise_dt_s: 0 (per reading) or a finite positive interval */
+    c = cfg0();
+    OM_CHECK(c.mag_noise_dt_s == OM_R(0.0));
+    c.mag_noise_dt_s = OM_R(0.0035);
+    OM_CHECK(om_attobs_config_check(&c) == OM_OK);
+    c.mag_noise_dt_s = OM_R(-0.001);
+    OM_CHECK(om_attobs_config_check(&c) == OM_E_ARG);
+    c.mag_noise_dt_s = (om_real)NAN;
+    OM_CHECK(om_attobs_config_check(&c) == OM_E_ARG);
+    c.mag_noise_dt_s = (om_real)INFINITY;
+    OM_CHECK(om_attobs_config_check(&c) == OM_E_ARG);
+}
+
+static void test_attobs_mag_noise_is_a_density(void)
+{
+    /* variance x mag_noise_dt_s / dt: half the interval, twice the variance per reading (the
+     * same information per second); no interval known, or per-reading noise: x 1 */
+    om_attobs_config c = cfg0();
+    om_attobs_heading h1, h2;
+    om_quat q = om_quat_from_euler(OM_R(0.2), OM_R(0.1), OM_R(0.5));
+    om_vec3 m = om_quat_rotate_inv(q, om_v3(OM_R(20.0), OM_R(0.0), OM_R(35.0)));
+    OM_CHECK(om_attobs_mag_var_scale(&c, OM_R(0.01)) == OM_R(1.0));
+    c.mag_noise_dt_s = OM_R(0.004);
+    OM_CHECK_NEAR(om_attobs_mag_var_scale(&c, OM_R(0.002)), 2.0, 1e-6);
+    OM_CHECK_NEAR(om_attobs_mag_var_scale(&c, OM_R(0.04)), 0.1, 1e-6);
+    OM_CHECK(om_attobs_mag_var_scale(&c, OM_R(0.0)) == OM_R(1.0));
+    /* the scale multiplies the noise part only, not the tilt leakage */
+    OM_CHECK(om_attobs_mag_heading(&c, q, m, OM_R(1e-3), OM_R(1.0), &h1) == OM_OK);
+    OM_CHECK(om_attobs_mag_heading(&c, q, m, OM_R(1e-3), OM_R(3.0), &h2) == OM_OK);
+    {
+        double tn = 35.0 * 35.0 / (20.0 * 20.0), s2 = 1.0 / (20.0 * 20.0); /* sigma 1 uT, |m_h| 20 */
+        OM_CHECK_NEAR(h1.var_rad2, s2 + tn * 1e-3, 1e-6);
+        OM_CHECK_NEAR(h2.var_rad2, 3.0 * s2 + tn * 1e-3, 1e-6);
+    }
 }
 
 static void test_attobs_up_is_rt_of_minus_z(void)
@@ -70,7 +104,7 @@ static void test_attobs_heading_innovation_is_yaw_error(void)
     om_quat qt = om_quat_mul(om_quat_from_euler(OM_R(0.0), OM_R(0.0), OM_R(0.2)), qe);
     om_vec3 m = om_quat_rotate_inv(qt, b);
     om_attobs_heading h;
-    OM_CHECK(om_attobs_mag_heading(&c, qe, m, OM_R(0.0), &h) == OM_OK);
+    OM_CHECK(om_attobs_mag_heading(&c, qe, m, OM_R(0.0), OM_R(1.0), &h) == OM_OK);
     OM_CHECK_NEAR(h.y_rad, 0.2, 1e-5);
     /* h = R^T e_z: a body-frame rotation dtheta = h * a is a yaw of a about earth z */
     {
@@ -78,13 +112,13 @@ static void test_attobs_heading_innovation_is_yaw_error(void)
         OM_CHECK_LE(om_quat_angle(q2, qt), 1e-5);
     }
     /* variance = sigma^2/|m_h|^2 + tan^2(dip) tilt_var */
-    OM_CHECK(om_attobs_mag_heading(&c, qe, m, OM_R(1e-4), &h) == OM_OK);
+    OM_CHECK(om_attobs_mag_heading(&c, qe, m, OM_R(1e-4), OM_R(1.0), &h) == OM_OK);
     {
         double mh = 40.0 * cos(1.1), t = tan(1.1);
         OM_CHECK_NEAR(h.var_rad2, 1.0 / (mh * mh) + t * t * 1e-4, 1e-6);
     }
     /* vertical field: no heading */
-    OM_CHECK(om_attobs_mag_heading(&c, om_quat_identity(), om_v3(OM_R(0.1), OM_R(0.0), OM_R(40.0)), OM_R(0.0), &h) ==
+    OM_CHECK(om_attobs_mag_heading(&c, om_quat_identity(), om_v3(OM_R(0.1), OM_R(0.0), OM_R(40.0)), OM_R(0.0), OM_R(1.0), &h) ==
              OM_E_DEGENERATE);
 }
 
@@ -297,6 +331,7 @@ static void test_attobs_counters_count_each_flag(void)
 int main(void)
 {
     OM_RUN(test_attobs_default_config_is_valid_and_bad_values_refused);
+    OM_RUN(test_attobs_mag_noise_is_a_density);
     OM_RUN(test_attobs_up_is_rt_of_minus_z);
     OM_RUN(test_attobs_acc_rejects_nan_zero_and_gates_linear_acc);
     OM_RUN(test_attobs_heading_innovation_is_yaw_error);

@@ -537,6 +537,70 @@ static void test_mekf_reset_and_set_quat(void)
     OM_CHECK(om_mekf_update(NULL, NULL) == OM_E_ARG);
 }
 
+/* Time (s) for the heading to cover 63 % of a 10 deg step of the field's direction (the
+ * earth field turns about the vertical: same norm and dip, so no gate acts) on a static
+ * device sampled every dt_us, with the magnetometer noise referred to noise_dt_s. */
+static om_real heading_step_t63(uint32_t dt_us, om_real noise_dt_s)
+{
+    om_mekf f;
+    om_mekf_config c = cfg_default();
+    const om_quat qt = om_quat_from_euler(OM_R(0.1), OM_R(-0.05), OM_R(0.3));
+    const om_real turn = OM_R(10.0) * OM_DEG2RAD;
+    /* the field turned by +turn about down reads as the attitude turned by -turn */
+    const om_quat qz = om_quat_from_rotvec(om_v3(OM_R(0.0), OM_R(0.0), turn));
+    const om_quat q_new = om_quat_mul(om_quat_conj(qz), qt);
+    const om_vec3 field2 = om_quat_rotate(qz, FIELD);
+    om_real dt = (om_real)dt_us * OM_R(1e-6), t63 = OM_R(-1.0), e0 = OM_R(0.0);
+    uint32_t t = 1000u;
+    int k, n_conv = (int)(OM_R(20.0) / dt), n_step = (int)(OM_R(15.0) / dt);
+    c.sigma_v_rad_s = OM_R(0.01); /* a heading time constant of seconds, not minutes */
+    c.obs.sigma_mag_ut = OM_R(5.0);
+    c.obs.mag_noise_dt_s = noise_dt_s;
+    c.rest_gyro_rad_s = OM_R(0.0); /* no rest updates: the same model at every rate */
+    OM_CHECK(om_mekf_init(&f, &c) == OM_OK);
+    for (k = 0; k < n_conv + n_step; k++) {
+        om_imu_sample s = make_sample(t, qt, om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0)));
+        if (k >= n_conv) {
+            om_real e;
+            s.mag_ut = om_quat_rotate_inv(qt, field2);
+            step(&f, &s);
+            e = om_quat_angle(om_mekf_get_quat(&f), q_new);
+            if (k == n_conv) {
+                e0 = e;
+            } else if (t63 < OM_R(0.0) && e < e0 * OM_R(0.3679)) {
+                t63 = (om_real)(k - n_conv) * dt;
+            }
+        } else {
+            step(&f, &s);
+        }
+        t += dt_us;
+    }
+    OM_CHECK(e0 > OM_R(9.0) * OM_DEG2RAD); /* the step was seen whole */
+    OM_CHECK(t63 > OM_R(0.0));
+    return t63;
+}
+
+/* The heading time constant does not depend on the magnetometer's rate: with the noise as a
+ * density (mag_noise_dt_s, the default) the variance of each reading grows with the rate as
+ * the number of readings does, so 50 Hz and 400 Hz respond alike (continuous limit: tau =
+ * sqrt(r / q); measured 1.66 and 1.59 s). With sigma_mag per reading (mag_noise_dt_s = 0) the
+ * same filter is 2.2 times faster at 400 Hz (3.02 s against 1.38 s; sqrt(8) in the continuous
+ * limit): the contrast this test exists to catch, and it
+ * was the MEKF's behaviour on BROAD decimated to 95/48 Hz (heading RMSE 1.0 -> 1.8 -> 2.4 deg
+ * on trial 01, 1.0 -> 1.3 with the density). */
+static void test_mekf_heading_time_constant_independent_of_rate(void)
+{
+    om_real ref = OM_R(0.0035);
+    om_real a = heading_step_t63(20000u, ref), b = heading_step_t63(2500u, ref);
+    om_real pa = heading_step_t63(20000u, OM_R(0.0)), pb = heading_step_t63(2500u, OM_R(0.0));
+    if (getenv("OM_MEKF_PRINT") != NULL) {
+        printf("t63 density: 50 Hz %.3f s, 400 Hz %.3f s; per reading: %.3f s, %.3f s\n", (double)a, (double)b,
+               (double)pa, (double)pb);
+    }
+    OM_CHECK_LE(om_fabs(a / b - OM_R(1.0)), 0.15);
+    OM_CHECK(pa / pb > OM_R(1.7));
+}
+
 /* One fixed run through every measurement path: initialisation from acc + mag, rest (zero-
  * rate bias updates), rotation with accelerometer and heading updates, one 0.25 s gap
  * (a 0.25 rad propagation step, beyond any series branch), a re-level after a gross tilt
@@ -611,12 +675,14 @@ static void recorded_run(int vector, om_quat *q_out, om_vec3 *b_out, om_real pd[
 
 static void test_mekf_recorded_run_reproduced_by_every_build(void)
 {
-    /* recorded from build/float (-O2): q (w x y z), bias, diag P, per run (heading, vector) */
+    /* recorded from build/float (-O2): q (w x y z), bias, diag P, per run (heading, vector);
+     * re-recorded when the magnetometer noise became a density (om_attobs_mag_var_scale):
+     * the reading after the 0.25 s gap now counts for its interval */
     static const double REC[2][13] = {
-        {0.334037989, 0.568437219, 0.678986132, 0.322917461, 0.0100876559, -0.0200909041, 0.00488981372,
-         0.000212950661, 0.00366571895, 0.00189248682, 4.04294005e-05, 5.44776849e-05, 5.56596933e-05},
-        {0.334077418, 0.568484008, 0.678923309, 0.322926193, 0.0101247504, -0.020100683, 0.00488251401,
-         0.000207422228, 0.0040982021, 0.00183776789, 3.77180149e-05, 5.23018243e-05, 5.50491059e-05}};
+        {0.33409214, 0.568548858, 0.678891957, 0.322862744, 0.0100889374, -0.0200915318, 0.00488877064,
+         0.000211942635, 0.00356890284, 0.00184760301, 4.04232051e-05, 5.44756185e-05, 5.56564191e-05},
+        {0.334138781, 0.568597257, 0.67882967, 0.322860479, 0.0101367915, -0.0201003086, 0.00488352403,
+         0.000206184472, 0.00399293704, 0.00179288571, 3.76609314e-05, 5.22262308e-05, 5.50408877e-05}};
     int v, i;
     for (v = 0; v < 2; v++) {
         om_quat q;
@@ -663,6 +729,7 @@ int main(void)
     OM_RUN(test_mekf_linear_acceleration_gated_and_counted);
     OM_RUN(test_mekf_soak_keeps_unit_quaternion_and_pd_covariance);
     OM_RUN(test_mekf_reset_and_set_quat);
+    OM_RUN(test_mekf_heading_time_constant_independent_of_rate);
     OM_RUN(test_mekf_recorded_run_reproduced_by_every_build);
     OM_TEST_END("test_mekf");
 }

@@ -1,4 +1,5 @@
 /* test_usque.c - USQUE (om_usque.h): input contract, fault handling, convergence. */
+#include <stdlib.h>
 #include <string.h>
 
 #include "om_test.h"
@@ -437,12 +438,14 @@ static void test_usque_enu_frame_is_ned_rotated(void)
 #define REC_REL_TOL 1e-4
 static void test_usque_matches_recorded_run(void)
 {
-    /* recorded: float and double -O2 builds, this scenario */
+    /* recorded: float and double -O2 builds, this scenario (OM_USQUE_PRINT=1 prints the values);
+     * re-recorded when the magnetometer noise became a density at 100 Hz (the default
+     * mag_noise_dt_s of 3.5 ms: each reading's variance x 0.35) */
     static const double rec[2][13] = {
-        {-0.102427483, -0.108441807, 0.711930335, 0.68622458, 0.0101733701, -0.0198255181, 0.00486962497,
-         2.43875929e-05, 1.76929836e-06, 2.49755758e-05, 6.9563324e-09, 6.80919277e-09, 6.94689239e-09},
-        {-0.102384593, -0.108379943, 0.711947886, 0.686222552, 0.01017359, -0.019823938, 0.00486780464,
-         2.43859206e-05, 1.76931092e-06, 2.49712648e-05, 6.96519386e-09, 6.81789899e-09, 6.95585126e-09}};
+        {-0.0988870487, -0.108223319, 0.712181985, 0.686517239, 0.0101816952, -0.0196189899, 0.00484030973,
+         2.43823251e-05, 9.17542479e-07, 2.50164248e-05, 6.95277613e-09, 6.6769168e-09, 6.9393562e-09},
+        {-0.0988491326, -0.108156914, 0.712199958, 0.686514494, 0.010181979, -0.0196182423, 0.0048384911,
+         2.43817163e-05, 9.17578235e-07, 2.50121468e-05, 6.96162567e-09, 6.68540124e-09, 6.94823034e-09}};
     const double *q_rec = rec[sizeof(om_real) == sizeof(double)], *b_rec = q_rec + 4, *pd_rec = q_rec + 7;
     om_usque f;
     om_usque_config c = OM_USQUE_CONFIG_DEFAULT;
@@ -484,6 +487,12 @@ static void test_usque_matches_recorded_run(void)
     for (k = 0; k < 6; k++) {
         double rel = ((double)p[k * 7] - pd_rec[k]) / pd_rec[k];
         if ((rel < 0 ? -rel : rel) > prel) prel = rel < 0 ? -rel : rel;
+    }
+    if (getenv("OM_USQUE_PRINT") != NULL) {
+        printf("{%.9g, %.9g, %.9g, %.9g, %.9g, %.9g, %.9g", (double)q.w, (double)q.x, (double)q.y, (double)q.z,
+               (double)b.x, (double)b.y, (double)b.z);
+        for (k = 0; k < 6; k++) printf(", %.9g", (double)p[k * 7]);
+        printf("}\n");
     }
     printf("  vs recorded: attitude %.3g rad, bias %.3g %.3g %.3g rad/s, P diagonal %.3g relative (%u rest updates)\n",
            (double)om_quat_angle(q, qr), (double)b.x - b_rec[0], (double)b.y - b_rec[1], (double)b.z - b_rec[2], prel,

@@ -94,6 +94,10 @@ typedef struct om_attobs_config {
     om_real mag_dip_gate_rad;  /**< gate on |dip - learned dip|, rad (> 0) */
     om_real field_tau_s;       /**< time constant of the field learning, s (> 0) */
     om_real heading_min_ut;    /**< smallest usable horizontal field, uT (> 0) */
+    om_real mag_noise_dt_s;    /**< reading interval sigma_mag_ut refers to, s (>= 0; 0 = sigma_mag_ut
+                                    per reading at any rate): a reading dt after the previous one
+                                    has variance sigma_mag^2 mag_noise_dt_s / dt, a noise density
+                                    (om_attobs_mag_var_scale) */
 } om_attobs_config;
 
 /** Defaults: a consumer MEMS IMU (about 0.02 m/s^2 and 0.3 uT per sample) with gates
@@ -101,7 +105,7 @@ typedef struct om_attobs_config {
 #define OM_ATTOBS_CONFIG_DEFAULT                                                      \
     {                                                                                 \
         OM_GRAVITY_M_S2, OM_R(0.5), OM_R(1.0), OM_R(2.0), OM_R(1.0), OM_R(0.10),    \
-            OM_R(0.07), OM_R(20.0), OM_R(2.0)                                          \
+            OM_R(0.07), OM_R(20.0), OM_R(2.0), OM_R(0.0)                               \
     }
 
 /** Validate a measurement configuration: OM_OK or OM_E_ARG (NULL, non-finite, out of range). */
@@ -188,12 +192,27 @@ typedef struct om_attobs_heading {
 } om_attobs_heading;
 
 /** Heading observation of a (checked) magnetometer reading at attitude q_ned.
- *  var = sigma_mag^2/|m_h|^2 + tan(dip)^2 tilt_var_rad2 (tilt uncertainty leaks into the
- *  levelled heading through the vertical field; pass 0 to ignore).
+ *  var = noise_scale sigma_mag^2/|m_h|^2 + tan(dip)^2 tilt_var_rad2 (tilt uncertainty leaks
+ *  into the levelled heading through the vertical field; pass 0 to ignore). noise_scale:
+ *  om_attobs_mag_var_scale() of the reading's interval, or 1 (sigma_mag per reading).
  *  @return OM_OK, OM_E_ARG (NULL), OM_E_DEGENERATE (|m_h| < heading_min_ut or non-finite;
  *          *out untouched). */
 om_status om_attobs_mag_heading(const om_attobs_config *cfg, om_quat q_ned, om_vec3 mag_ut,
-                                om_real tilt_var_rad2, om_attobs_heading *out) OM_WARN_UNUSED;
+                                om_real tilt_var_rad2, om_real noise_scale, om_attobs_heading *out) OM_WARN_UNUSED;
+
+/** Scale of the magnetometer noise variance for a reading dt_s after the previous one:
+ *  mag_noise_dt_s / dt_s (1 when either is 0: no interval known, or per-reading noise).
+ *  Why: the filters treat readings as independent, so with a per-reading sigma the heading
+ *  information per second, and with it the heading time constant, would grow with the
+ *  magnetometer's rate; the effective noise of a real magnetometer (calibration residuals,
+ *  disturbances, latency) is correlated over far longer than a sample, so its information
+ *  per second does not grow with the rate. sigma^2 mag_noise_dt_s is then a density, and a
+ *  filter tuned at one rate behaves the same at any other. Callers cap dt_s at their largest
+ *  accepted time step (a reading after a gap is not worth more than one after max_dt). */
+static inline om_real om_attobs_mag_var_scale(const om_attobs_config *cfg, om_real dt_s)
+{
+    return cfg->mag_noise_dt_s > OM_R(0.0) && dt_s > OM_R(0.0) ? cfg->mag_noise_dt_s / dt_s : OM_R(1.0);
+}
 
 /** Keep only the part of a body-frame attitude correction dtheta that rotates about the
  *  earth vertical: d (d . dtheta), d = R^T (0,0,1). Used on magnetometer gains so a

@@ -133,11 +133,14 @@ typedef struct om_mekf_config {
 
 /** Defaults tuned once for a consumer MEMS IMU (the BROAD trials, 286 Hz); the noise
  *  figures are effective ones: sigma_acc is the per-sample noise of the low-passed reading,
- *  sigma_mag includes the residual calibration error of the field seen as heading noise. */
+ *  sigma_mag includes the residual calibration error of the field seen as heading noise,
+ *  per reading at 3.5 ms intervals (mag_noise_dt_s, the rate it was tuned at): at any other
+ *  magnetometer rate the variance scales with the interval, so the heading time constant
+ *  stays what it is at 286 Hz (om_attobs_mag_var_scale). */
 #define OM_MEKF_OBS_DEFAULT                                                                  \
     {                                                                                        \
         OM_GRAVITY_M_S2, OM_R(0.1), OM_R(0.0), OM_R(2.0), OM_R(50.0), OM_R(0.07), OM_R(0.25), \
-            OM_R(20.0), OM_R(2.0)                                                            \
+            OM_R(20.0), OM_R(2.0), OM_R(0.0035)                                              \
     }
 #define OM_MEKF_CONFIG_DEFAULT                                                            \
     {                                                                                     \

@@ -156,7 +156,7 @@ typedef struct om_pf_config {
             OM_R(0.54),                                                                            \
         {                                                                                          \
             OM_GRAVITY_M_S2, OM_R(1.5), OM_R(1.0), OM_R(2.0), OM_R(5.0), OM_R(0.10), OM_R(0.15),     \
-                OM_R(20.0), OM_R(2.0)                                                              \
+                OM_R(20.0), OM_R(2.0), OM_R(0.0)                                                   \
         }                                                                                          \
     }
 

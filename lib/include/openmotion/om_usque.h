@@ -99,11 +99,12 @@ typedef struct om_usque_config {
 /** Defaults: the same measurement model and noise figures as the MEKF (om_mekf.h, tuned once
  *  for a consumer MEMS IMU, the BROAD trials at 286 Hz; sigma_acc is the per-sample noise of the
  *  low-passed reading, sigma_mag includes residual field calibration error seen as heading
- *  noise), the paper's GRP a = 1, f = 2(a + 1) and lambda = 1. */
+ *  noise, per reading at 3.5 ms intervals and scaled with the interval at other rates), the
+ *  paper's GRP a = 1, f = 2(a + 1) and lambda = 1. */
 #define OM_USQUE_OBS_DEFAULT                                                                 \
     {                                                                                        \
         OM_GRAVITY_M_S2, OM_R(0.1), OM_R(0.0), OM_R(2.0), OM_R(50.0), OM_R(0.07), OM_R(0.25), \
-            OM_R(20.0), OM_R(2.0)                                                            \
+            OM_R(20.0), OM_R(2.0), OM_R(0.0035)                                              \
     }
 #define OM_USQUE_CONFIG_DEFAULT                                                                \
     {                                                                                          \
