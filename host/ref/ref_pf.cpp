@@ -1,6 +1,7 @@
 // ref_pf.cpp - see ref_pf.hpp.
 #include "ref/ref_pf.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 namespace om {
@@ -79,7 +80,13 @@ void RefPf::update(const Eigen::Vector3d &gyro, const Eigen::Vector3d &acc, bool
     Eigen::Quaterniond da = exp_rv((gyro - b_) * dt);
     Eigen::Quaterniond qp = (q_ * da).normalized();
     Eigen::Quaterniond L = da.conjugate() * pend_.conjugate();
-    double sg = par_.gyro_noise * std::sqrt(dt), sb = 0;
+    // process noise: the gyro's white noise plus the integration error of holding the rate
+    // over dt while it moves by dw (|dw|^2 dt^2 / 12 per axis, less the noise's own 6 g^2 / dt)
+    double dw2 = have_gyro_ ? (gyro - prev_gyro_).squaredNorm() : 0.0;
+    prev_gyro_ = gyro;
+    have_gyro_ = true;
+    double g2 = par_.gyro_noise * par_.gyro_noise, ex = std::max(0.0, dw2 * dt - 6.0 * g2);
+    double sg = std::sqrt(g2 * dt + ex * dt / 12.0), sb = 0;
     brw_s_ += dt;
     if (brw_s_ >= static_cast<double>(OM_R(0.1))) {
         sb = par_.bias_rw * std::sqrt(brw_s_);

@@ -52,6 +52,8 @@ private:
     Eigen::Quaterniond q_, pend_;
     Eigen::Vector3d b_;
     double off_ = 0, neff_ = 0, brw_s_ = 0;
+    Eigen::Vector3d prev_gyro_ = Eigen::Vector3d::Zero();
+    bool have_gyro_ = false;
 };
 
 }  // namespace ref

@@ -528,8 +528,9 @@ static NOINLINE om_status first_sample(om_pf *f, const om_imu_sample *s, int has
 }
 
 /* Nominal propagation q- = q (x) exp((omega - b) dt / 2); the particles' chart change
-   L = exp(-a/2) (x) pend^*; this step's noise levels. */
-static NOINLINE void predict(om_pf *f, om_vec3 gyro, om_real dt)
+   L = exp(-a/2) (x) pend^*; this step's noise levels. dw2 = |gyro - previous gyro|^2
+   (0 without a previous reading). */
+static NOINLINE void predict(om_pf *f, om_vec3 gyro, om_real dt, om_real dw2)
 {
     const om_pf_config *cfg = &f->cfg;
     om_pf_scratch *w = &f->scr;
@@ -537,7 +538,17 @@ static NOINLINE void predict(om_pf *f, om_vec3 gyro, om_real dt)
     om_real wn = cfg->gyro_scale_noise_rthz * om_v3_norm(gyro), qn;
     w->qp = om_quat_normalize(om_quat_mul(f->q, da));
     w->lq = om_quat_mul(om_quat_conj(da), om_quat_conj(f->pend));
-    w->sg = om_sqrt((cfg->gyro_noise_rad_s_rthz * cfg->gyro_noise_rad_s_rthz + wn * wn) * dt);
+    {
+        /* + the integration error of the held rate: the rate moves by dw over the step, so
+         * holding one reading for dt misses a rotation of about dw dt / 2, i.e. a variance
+         * |dw|^2 dt^2 / 12 per axis, of which the gyro's own white noise (|dw|^2 = 6 g^2 / dt
+         * on average for density g) is already in g^2 dt. It vanishes as dt -> 0 (|dw| ~ dt)
+         * and is what a lower sample rate adds: BROAD decimated to 95 / 48 Hz, mean 3.72 /
+         * 5.37 deg without it, 2.46 / 3.23 with; at the native 286 Hz 2.79 -> 2.27 */
+        om_real g2 = cfg->gyro_noise_rad_s_rthz * cfg->gyro_noise_rad_s_rthz;
+        om_real ex = dw2 * dt - OM_R(6.0) * g2;
+        w->sg = om_sqrt((g2 + wn * wn) * dt + (ex > OM_R(0.0) ? ex : OM_R(0.0)) * dt * (OM_R(1.0) / OM_R(12.0)));
+    }
     f->brw_s += dt;
     w->sb = OM_R(0.0);
     if (f->brw_s >= BRW_BLOCK_S) {
@@ -827,7 +838,7 @@ om_status om_pf_update(om_pf *f, const om_imu_sample *s)
 {
     const om_pf_config *cfg;
     om_pf_scratch *w;
-    om_real dt = OM_R(0.0);
+    om_real dt = OM_R(0.0), dw2 = OM_R(0.0);
     uint32_t afl = 0u, i;
     int has_acc, has_mag, bad;
     om_status ret = OM_OK;
@@ -862,11 +873,15 @@ om_status om_pf_update(om_pf *f, const om_imu_sample *s)
     f->t_prev = s->t_us;
     f->have_t = 1u;
     if ((s->has & OM_HAS_GYRO) != 0u) {
+        if (f->have_gyro) {
+            om_vec3 d = om_v3_sub(s->gyro_rad_s, f->last_gyro);
+            dw2 = om_v3_dot(d, d);
+        }
         f->last_gyro = s->gyro_rad_s;
         f->have_gyro = 1u;
     }
 
-    predict(f, f->last_gyro, dt);
+    predict(f, f->last_gyro, dt, dw2);
     w->dt = dt;
     om_memset(w, 0, offsetof(om_pf_scratch, sg)); /* K, kappas, use flags */
     for (i = 0; i < 2u; i++) { /* accelerometer, then magnetometer */
