@@ -544,7 +544,7 @@ static NOINLINE void predict(om_pf *f, om_vec3 gyro, om_real dt, om_real dw2)
          * |dw|^2 dt^2 / 12 per axis, of which the gyro's own white noise (|dw|^2 = 6 g^2 / dt
          * on average for density g) is already in g^2 dt. It vanishes as dt -> 0 (|dw| ~ dt)
          * and is what a lower sample rate adds: BROAD decimated to 95 / 48 Hz, mean 3.72 /
-         * 5.37 deg without it, 2.46 / 3.23 with; at the native 286 Hz 2.79 -> 2.27 */
+         * 5.37 deg without it, 2.48 / 3.24 with; at the native 286 Hz 2.79 -> 2.30 */
         om_real g2 = cfg->gyro_noise_rad_s_rthz * cfg->gyro_noise_rad_s_rthz;
         om_real ex = dw2 * dt - OM_R(6.0) * g2;
         w->sg = om_sqrt((g2 + wn * wn) * dt + (ex > OM_R(0.0) ? ex : OM_R(0.0)) * dt * (OM_R(1.0) / OM_R(12.0)));
