@@ -840,7 +840,7 @@ NOINL static int mag_update(om_mekf *f, om_vec3 mag, uint32_t *fl, om_real dx[6]
     tilt = pos(OM_R(0.5) * (P[0] + P[6] + P[11]) - OM_R(0.5) * ph);
     /* the reading's noise for its interval (a density, om_attobs_mag_var_scale): the heading
      * time constant does not depend on the magnetometer's rate */
-    ns = om_attobs_mag_var_scale(&f->cfg->obs, dtm < f->cfg->max_dt_s ? dtm : f->cfg->max_dt_s);
+    ns = om_attobs_mag_var_scale(&f->cfg->obs, dtm, f->cfg->max_dt_s);
     if (om_attobs_mag_heading(&f->cfg->obs, f->q, mag, tilt, ns, &hd) != OM_OK) {
         count(&f->stats.obs, 1, OM_ATTOBS_DEGEN);
         *fl |= OM_MEKF_MAG_DEGEN;

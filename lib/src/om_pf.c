@@ -644,9 +644,8 @@ static NOINLINE uint32_t observe_mag(om_pf *f, const om_imu_sample *s, om_vec3 u
         const om_real *P = f->patt;
         om_real pdd = quad3(P, down, down);
         om_real tilt = OM_R(0.5) * (P[0] + P[3] + P[5] - pdd);
-        om_real gap = f->mag_gap_s < cfg->max_dt_s ? f->mag_gap_s : cfg->max_dt_s;
-        if (om_attobs_mag_heading(&cfg->obs, w->qp, s->mag_ut, tilt, om_attobs_mag_var_scale(&cfg->obs, gap), &hd) !=
-            OM_OK) {
+        om_real ns = om_attobs_mag_var_scale(&cfg->obs, f->mag_gap_s, cfg->max_dt_s);
+        if (om_attobs_mag_heading(&cfg->obs, w->qp, s->mag_ut, tilt, ns, &hd) != OM_OK) {
             mfl = OM_ATTOBS_DEGEN;
         } else if (cfg->mag_nis_gate > OM_R(0.0)) {
             mfl = lockout(f, om_attobs_nis_gate(om_attobs_nis_scalar(hd.y_rad, pdd + hd.var_rad2), cfg->mag_nis_gate),

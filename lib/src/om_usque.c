@@ -649,7 +649,7 @@ static NOINLINE long mag_stage(om_usque *f, om_vec3 mag, int *used)
 {
     const om_usque_config *c = &f->cfg;
     om_quat q1 = om_quat_normalize(fold(f));
-    om_real h[N], tv, ph = OM_R(0.0), dtm = f->mag_dt_s < c->max_dt_s ? f->mag_dt_s : c->max_dt_s;
+    om_real h[N], tv, ph = OM_R(0.0), dtm = f->mag_dt_s; /* reset below, before the heading */
     om_attobs_vec mv;
     om_attobs_heading hd;
     uint32_t mfl;
@@ -681,7 +681,8 @@ static NOINLINE long mag_stage(om_usque *f, om_vec3 mag, int *used)
         return (long)mfl;
     }
     /* the reading's noise for its interval (a density, om_attobs_mag_var_scale) */
-    if (om_attobs_mag_heading(&c->obs, q1, mag, tv, om_attobs_mag_var_scale(&c->obs, dtm), &hd) != OM_OK) {
+    if (om_attobs_mag_heading(&c->obs, q1, mag, tv, om_attobs_mag_var_scale(&c->obs, dtm, c->max_dt_s), &hd) !=
+        OM_OK) {
         flag(f, OM_USQUE_MAG_DEGEN);
         return (long)OM_ATTOBS_DEGEN;
     }

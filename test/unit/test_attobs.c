@@ -47,11 +47,13 @@ static void test_attobs_mag_noise_is_a_density(void)
     om_attobs_heading h1, h2;
     om_quat q = om_quat_from_euler(OM_R(0.2), OM_R(0.1), OM_R(0.5));
     om_vec3 m = om_quat_rotate_inv(q, om_v3(OM_R(20.0), OM_R(0.0), OM_R(35.0)));
-    OM_CHECK(om_attobs_mag_var_scale(&c, OM_R(0.01)) == OM_R(1.0));
+    OM_CHECK(om_attobs_mag_var_scale(&c, OM_R(0.01), OM_R(0.5)) == OM_R(1.0));
     c.mag_noise_dt_s = OM_R(0.004);
-    OM_CHECK_NEAR(om_attobs_mag_var_scale(&c, OM_R(0.002)), 2.0, 1e-6);
-    OM_CHECK_NEAR(om_attobs_mag_var_scale(&c, OM_R(0.04)), 0.1, 1e-6);
-    OM_CHECK(om_attobs_mag_var_scale(&c, OM_R(0.0)) == OM_R(1.0));
+    OM_CHECK_NEAR(om_attobs_mag_var_scale(&c, OM_R(0.002), OM_R(0.5)), 2.0, 1e-6);
+    OM_CHECK_NEAR(om_attobs_mag_var_scale(&c, OM_R(0.04), OM_R(0.5)), 0.1, 1e-6);
+    OM_CHECK(om_attobs_mag_var_scale(&c, OM_R(0.0), OM_R(0.5)) == OM_R(1.0));
+    /* an interval beyond the largest time step counts as that step */
+    OM_CHECK_NEAR(om_attobs_mag_var_scale(&c, OM_R(3.0), OM_R(0.5)), 0.008, 1e-8);
     /* the scale multiplies the noise part only, not the tilt leakage */
     OM_CHECK(om_attobs_mag_heading(&c, q, m, OM_R(1e-3), OM_R(1.0), &h1) == OM_OK);
     OM_CHECK(om_attobs_mag_heading(&c, q, m, OM_R(1e-3), OM_R(3.0), &h2) == OM_OK);

@@ -201,17 +201,19 @@ om_status om_attobs_mag_heading(const om_attobs_config *cfg, om_quat q_ned, om_v
                                 om_real tilt_var_rad2, om_real noise_scale, om_attobs_heading *out) OM_WARN_UNUSED;
 
 /** Scale of the magnetometer noise variance for a reading dt_s after the previous one:
- *  mag_noise_dt_s / dt_s (1 when either is 0: no interval known, or per-reading noise).
+ *  mag_noise_dt_s / min(dt_s, max_dt_s) (1 when mag_noise_dt_s or dt_s is 0: per-reading
+ *  noise, or no interval known). max_dt_s: the filter's largest accepted time step, so a
+ *  reading after a gap is not worth more than one after max_dt.
  *  Why: the filters treat readings as independent, so with a per-reading sigma the heading
  *  information per second, and with it the heading time constant, would grow with the
  *  magnetometer's rate; the effective noise of a real magnetometer (calibration residuals,
  *  disturbances, latency) is correlated over far longer than a sample, so its information
  *  per second does not grow with the rate. sigma^2 mag_noise_dt_s is then a density, and a
- *  filter tuned at one rate behaves the same at any other. Callers cap dt_s at their largest
- *  accepted time step (a reading after a gap is not worth more than one after max_dt). */
-static inline om_real om_attobs_mag_var_scale(const om_attobs_config *cfg, om_real dt_s)
+ *  filter tuned at one rate behaves the same at any other. */
+static inline om_real om_attobs_mag_var_scale(const om_attobs_config *cfg, om_real dt_s, om_real max_dt_s)
 {
-    return cfg->mag_noise_dt_s > OM_R(0.0) && dt_s > OM_R(0.0) ? cfg->mag_noise_dt_s / dt_s : OM_R(1.0);
+    om_real dt = dt_s < max_dt_s ? dt_s : max_dt_s;
+    return cfg->mag_noise_dt_s > OM_R(0.0) && dt > OM_R(0.0) ? cfg->mag_noise_dt_s / dt : OM_R(1.0);
 }
 
 /** Keep only the part of a body-frame attitude correction dtheta that rotates about the
