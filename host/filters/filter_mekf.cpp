@@ -26,6 +26,8 @@ std::vector<om::ParamDef> mekf_params(om_mekf_config &c)
         om::param_real("mag_norm_gate", &c.obs.mag_norm_gate, "gate on ||m|-B|/B"),
         om::param_real("mag_dip_gate", &c.obs.mag_dip_gate_rad, "gate on |dip - learned dip|, rad"),
         om::param_real("field_tau", &c.obs.field_tau_s, "field learning time constant, s"),
+        om::param_real("field_confirm", &c.obs.field_confirm_s,
+                       "a young field contradicted in dip alone this long is learned again, s (0 = never)"),
         om::param_real("heading_min", &c.obs.heading_min_ut, "smallest usable horizontal field, uT"),
         om::param_real("nis_acc", &c.nis_acc, "chi-square (2 dof) gate of the acc innovation, 0 = off"),
         om::param_real("nis_mag", &c.nis_mag, "chi-square (1 dof) gate of the heading innovation, 0 = off"),

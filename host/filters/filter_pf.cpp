@@ -49,6 +49,8 @@ std::vector<om::ParamDef> params(PfParams &p)
         om::param_real("mag_norm_gate", &c.obs.mag_norm_gate, "field used while ||m|-B|/B <= gate"),
         om::param_real("mag_dip_gate", &c.obs.mag_dip_gate_rad, "... and |dip - learned dip| <= gate, rad"),
         om::param_real("field_tau_s", &c.obs.field_tau_s, "time constant learning |B| and dip, s"),
+        om::param_real("field_confirm", &c.obs.field_confirm_s,
+                       "a young field contradicted in dip alone this long is learned again, s (0 = never)"),
         om::param_real("gravity", &c.obs.gravity_m_s2, "local gravity, m/s^2"),
     };
 }

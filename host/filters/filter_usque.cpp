@@ -25,6 +25,8 @@ std::vector<om::ParamDef> usque_params(om_usque_config &c)
         om::param_real("mag_norm_gate", &c.obs.mag_norm_gate, "reject mag when ||m|/|B| - 1| exceeds this"),
         om::param_real("mag_dip_gate", &c.obs.mag_dip_gate_rad, "reject mag when |dip - dip_ref| exceeds this, rad"),
         om::param_real("field_tau", &c.obs.field_tau_s, "time constant of the field learning, s"),
+        om::param_real("field_confirm", &c.obs.field_confirm_s,
+                       "a young field contradicted in dip alone this long is learned again, s (0 = never)"),
         om::param_real("heading_min", &c.obs.heading_min_ut, "smallest usable horizontal field, uT"),
         om::param_real("nis_acc", &c.nis_acc, "gravity innovation chi-square threshold (2 dof)"),
         om::param_real("nis_mag", &c.nis_mag, "heading innovation chi-square threshold (1 dof)"),

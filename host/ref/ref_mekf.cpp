@@ -75,9 +75,17 @@ void Mekf::update(double dt, const V3 &gyro, const V3 &acc, const V3 &mag)
     // filter): the heading innovation is corrected by the accelerometer's pending dx.
     Eigen::Matrix<double, 6, 1> dx = Eigen::Matrix<double, 6, 1>::Zero();
     {
-        // low-pass l += dt/(tau + dt) (a - l), the first reading taken whole; successive
-        // outputs share their noise over ~2 tau/dt samples, so the variance is inflated by it
-        double al = (have_lp_ && p_.acc_tau > 0) ? dt / (p_.acc_tau + dt) : 1.0;
+        // low-pass l += dt/(tau + dt) (a - l), the first reading taken whole, tau its age
+        // (a running mean) until it reaches acc_tau; successive outputs share their noise
+        // over ~2 acc_tau/dt samples, so the variance is inflated by it
+        double al = 1.0;
+        if (!have_lp_) {
+            lp_age_ = 0;
+        } else {
+            double tau = std::min(lp_age_ > 0 ? lp_age_ : dt, p_.acc_tau);
+            if (tau > 0) al = dt / (tau + dt);
+            lp_age_ = tau + dt;
+        }
         lp_ += al * (acc - lp_);
         have_lp_ = true;
         double an = lp_.norm();
@@ -92,6 +100,9 @@ void Mekf::update(double dt, const V3 &gyro, const V3 &acc, const V3 &mag)
         Eigen::MatrixXd R = r * Eigen::Matrix3d::Identity();
         Eigen::Matrix3d S = H * P_ * H.transpose() + R;
         Eigen::Matrix<double, 6, 3> K = P_ * H.transpose() * S.inverse();
+        // bias hold-off while the low-pass is younger than acc_tau (om_mekf.c warming()):
+        // the bias gain zero, the Joseph form exact for that gain
+        if (lp_age_ < p_.acc_tau) K.bottomRows<3>().setZero();
         dx = K * (u - v);
         joseph(K, H, R);
         // half of a small (not gross: 1e-4 rad^2) correction carried into the low-pass
@@ -123,6 +134,7 @@ void Mekf::update(double dt, const V3 &gyro, const V3 &acc, const V3 &mag)
         // heading only: attitude and bias gains restricted to the vertical d
         K.head<3>() = d * d.dot(K.head<3>());
         K.tail<3>() = d * d.dot(K.tail<3>());
+        if (lp_age_ < p_.acc_tau) K.tail<3>().setZero();  // bias hold-off (as above)
         Eigen::MatrixXd R(1, 1);
         R(0, 0) = r;
         dx += K * (y - (H * dx)(0));

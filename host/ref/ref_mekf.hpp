@@ -45,6 +45,7 @@ private:
     Eigen::Matrix<double, 6, 6> P_ = Eigen::Matrix<double, 6, 6>::Identity();
     Eigen::Vector3d lp_ = Eigen::Vector3d::Zero();  // low-passed accelerometer, sensor frame
     bool have_lp_ = false;
+    double lp_age_ = 0; // seconds the low-pass has averaged (0: one reading)
 };
 
 }  // namespace ref

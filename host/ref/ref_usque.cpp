@@ -84,13 +84,22 @@ bool Usque::step(double dt, const Vector3d &w, const Vector3d *acc, const Vector
     const Vector3d up = R0.transpose() * Vector3d(0, 0, -1);
     Vec6 xp = xm;
     Vector3d lp = acc_lp;
+    double new_age = lp_age;
     if (acc) {
         // low-pass of the accelerometer in the sensor frame, its state turned with the
         // mean's gyro increment (a vector fixed in inertial space)
         const Quaterniond e0 = expmap((w - bias) * dt);
         lp = e0.conjugate() * acc_lp;
-        const double al = (have_lp && p_.acc_tau > 0) ? dt / (p_.acc_tau + dt) : 1.0;
+        // the first reading taken whole, then a running mean (tau = the low-pass' age) until
+        // the age reaches acc_tau, the first-order low-pass after that
+        double al = 1.0, age = 0;
+        if (have_lp) {
+            const double tau = std::min(lp_age > 0 ? lp_age : dt, p_.acc_tau);
+            if (tau > 0) al = dt / (tau + dt);
+            age = tau + dt;
+        }
         lp += al * (*acc - lp);
+        new_age = age;
         // any orthonormal basis of the plane orthogonal to up gives the same update
         Vector3d e1 = up.unitOrthogonal(), e2 = up.cross(e1);
         Eigen::Matrix<double, 2, ns> Y;
@@ -146,6 +155,7 @@ bool Usque::step(double dt, const Vector3d &w, const Vector3d *acc, const Vector
     }
     if (acc) {
         acc_lp = lp;
+        lp_age = new_age;
         have_lp = true;
     } else {
         acc_lp = expmap((w - bias) * dt).conjugate() * acc_lp;

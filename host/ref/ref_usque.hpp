@@ -44,6 +44,7 @@ public:
     Mat6 P;
     Eigen::Vector3d acc_lp = Eigen::Vector3d::Zero();
     bool have_lp = false;
+    double lp_age = 0;  // seconds the low-pass has averaged (0: one reading)
 
 private:
     UsqueParams p_;

@@ -5,12 +5,13 @@
 
 #define HUGE_NIS OM_R(1e30)
 
-/* every member: finite and > 0, except the last two, acc_adapt and mag_noise_dt_s (>= 0) */
+/* every member: finite and > 0, except the last three, acc_adapt, mag_noise_dt_s and
+   field_confirm_s (>= 0) */
 #define OBS_OFF(m) (uint8_t) offsetof(om_attobs_config, m)
 static const uint8_t obs_off[] = {OBS_OFF(gravity_m_s2),  OBS_OFF(sigma_acc_m_s2), OBS_OFF(acc_gate_m_s2),
                                   OBS_OFF(sigma_mag_ut),  OBS_OFF(mag_norm_gate),  OBS_OFF(mag_dip_gate_rad),
                                   OBS_OFF(field_tau_s),   OBS_OFF(heading_min_ut), OBS_OFF(acc_adapt),
-                                  OBS_OFF(mag_noise_dt_s)};
+                                  OBS_OFF(mag_noise_dt_s), OBS_OFF(field_confirm_s)};
 
 om_status om_attobs_config_check(const om_attobs_config *c)
 {
@@ -20,7 +21,7 @@ om_status om_attobs_config_check(const om_attobs_config *c)
     }
     for (k = 0; k < sizeof obs_off; k++) {
         om_real v = *(const om_real *)(const void *)((const char *)c + obs_off[k]);
-        if (!om_isfinite(v) || !(v > OM_R(0.0) || (k + 2u >= sizeof obs_off && v == OM_R(0.0)))) {
+        if (!om_isfinite(v) || !(v > OM_R(0.0) || (k + 3u >= sizeof obs_off && v == OM_R(0.0)))) {
             return OM_E_ARG;
         }
     }
@@ -182,13 +183,14 @@ uint32_t om_attobs_mag(const om_attobs_config *cfg, const om_attobs_field *fld, 
     return fl;
 }
 
-void om_attobs_field_learn(om_attobs_field *fld, const om_attobs_config *cfg, uint32_t flags, om_real norm_ut,
-                           om_real dip_rad, om_real dt_s, om_real relearn_s)
+uint32_t om_attobs_field_learn(om_attobs_field *fld, const om_attobs_config *cfg, uint32_t flags,
+                               om_real norm_ut, om_real dip_rad, om_real dt_s, om_real relearn_s)
 {
     om_real a, tau, last = norm_ut;
+    uint32_t ret = 0u;
     if (fld == NULL || cfg == NULL || (flags & OM_ATTOBS_INVALID) != 0u || !om_isfinite(norm_ut) ||
         !om_isfinite(dip_rad) || !(norm_ut > OM_R(0.0))) {
-        return;
+        return 0u;
     }
     if (!om_isfinite(dt_s) || dt_s < OM_R(0.0)) {
         dt_s = OM_R(0.0);
@@ -223,10 +225,15 @@ void om_attobs_field_learn(om_attobs_field *fld, const om_attobs_config *cfg, ui
     fld->last_ut = last;
     if ((flags & (OM_ATTOBS_MAG_NORM | OM_ATTOBS_MAG_DIP)) != 0u) {
         fld->dist_s += dt_s;
+        if (cfg->field_confirm_s > OM_R(0.0) && fld->age_s < cfg->field_tau_s && fld->dist_s > cfg->field_confirm_s &&
+            (flags & (OM_ATTOBS_MAG_NORM | OM_ATTOBS_MAG_DIP)) == OM_ATTOBS_MAG_DIP) {
+            ret = OM_ATTOBS_FIELD_RESTART; /* a young field referred to a wrong vertical */
+            goto start;
+        }
         if (relearn_s > OM_R(0.0) && fld->dist_s > relearn_s) {
             goto start; /* a "disturbance" this long is the new field: start learning again */
         }
-        return;
+        return 0u;
     }
     fld->dist_s = OM_R(0.0);
     if (!(fld->n_learned > OM_R(0.0))) { /* no field yet */
@@ -237,7 +244,7 @@ void om_attobs_field_learn(om_attobs_field *fld, const om_attobs_config *cfg, ui
         fld->dist_s = OM_R(0.0);
         fld->avg[0] = fld->avg[1] = OM_R(0.0);
         fld->n_learned = OM_R(1.0);
-        return;
+        return ret;
     }
     fld->n_learned += OM_R(1.0); /* stops growing at 2^24 in float: still "many" */
     /* running mean while young (time constant = age), exponential forgetting afterwards */
@@ -249,6 +256,7 @@ void om_attobs_field_learn(om_attobs_field *fld, const om_attobs_config *cfg, ui
     if (fld->age_s > OM_R(1e6)) {
         fld->age_s = OM_R(1e6); /* keep float resolution for the increments */
     }
+    return 0u;
 }
 
 /* atan2(y, x) for x > 0 and |y| <= x/8 by the odd series of atan(y/x) to the 9th power

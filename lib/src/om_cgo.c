@@ -37,8 +37,10 @@
  *     part |ref_h|, which the gate keeps within mag_gate of it: the same direction, a gain
  *     within +-mag_gate of k_mag, and 1/|ref_h| is known before the reading arrives.
  *     Gate: (|m_h|, m_d) must lie within mag_gate |ref| of the learned reference field
- *     (ref_h, ref_v); the reference is learned with time constant mag_tau_s from readings
- *     used while the accelerometer is also trusted (the field's dip needs a good vertical).
+ *     (ref_h, ref_v); the reference is first taken at a rest (rest_min_s still: the
+ *     vertical is then the accelerometer's own, also after a start in motion; ungated until
+ *     then), and learned with time constant mag_tau_s from readings used while the
+ *     accelerometer is also trusted (the field's dip needs a good vertical).
  *  5. omega_mes = k_acc e1 + k_mag e2; bias integrator db = -k_I omega_mes dt (eq. 32),
  *     k_I = ki until a rest has measured the bias, ki_rest afterwards (only drift is left),
  *     fed only by trusted readings (not while converging, nor from samples whose implied
@@ -491,7 +493,12 @@ static OM_NOINLINE om_status step(om_cgo *restrict f, const om_imu_sample *restr
                     om_real rh = f->mag_ref_h, rv = f->mag_ref_v;
                     om_real dh = mh - rh, dv = md - rv, gt = c->mag_gate;
                     ok = dh * dh + dv * dv <= (gt * gt) * (rh * rh + rv * rv);
-                } else {
+                } else if (f->rest_s >= c->rest_min_s) {
+                    /* the first reference is taken at rest, where the vertical the field is
+                       levelled with is the accelerometer's own: a filter started in motion
+                       (its first vertical off by the linear acceleration) would learn a
+                       reference that gates out every later reading. Until then every
+                       usable reading corrects, ungated (as while converging) */
                     f->mag_ref_h = mh;
                     f->mag_ref_v = md;
                     mode = (uint8_t)(mode | M_MAGREF);

@@ -351,9 +351,12 @@ om_status om_cgo_q31_update(om_cgo_q31 *f, const om_imu_sample_q31 *s)
                 }
                 if (!(mode & M_CONV)) {
                     if (!(mode & M_MAGREF)) {
-                        f->mag_ref_h = mh;
-                        f->mag_ref_v = md;
-                        mode = (uint8_t)(mode | M_MAGREF);
+                        /* the first reference at rest only, as the float CGO */
+                        if (f->rest_us >= c->rest_min_us) {
+                            f->mag_ref_h = mh;
+                            f->mag_ref_v = md;
+                            mode = (uint8_t)(mode | M_MAGREF);
+                        }
                     } else {
                         /* |(dh, dv)|^2 <= gate^2 |ref|^2, in Q8 units (values < 2^22) */
                         int64_t dh = ((int64_t)mh - f->mag_ref_h) / 256, dv = ((int64_t)md - f->mag_ref_v) / 256;

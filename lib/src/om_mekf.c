@@ -212,7 +212,7 @@ static void joseph(om_real P[21], const om_real b[6], const om_real k[6], om_rea
 #endif
 
 #if OM_MEKF_SCALAR_ATT
-static inline int scalar_update_att(om_real P[21], om_vec3 h, om_real r, om_real y, const om_vec3 *proj,
+static inline int scalar_update_att(om_real P[21], om_vec3 h, om_real r, om_real y, const om_vec3 *proj, int nb,
                                     om_real dx[6])
 {
     /* b = P h^T on columns 0..2 of P, packed */
@@ -236,6 +236,9 @@ static inline int scalar_update_att(om_real P[21], om_vec3 h, om_real r, om_real
         k0 = ka * proj->x; k1 = ka * proj->y; k2 = ka * proj->z;
         k3 = kb * proj->x; k4 = kb * proj->y; k5 = kb * proj->z;
     }
+    if (nb) {
+        k3 = k4 = k5 = OM_R(0.0);
+    }
     /* joseph(), written on the scalars */
     c0 = s * k0 - b0; c1 = s * k1 - b1; c2 = s * k2 - b2;
     c3 = s * k3 - b3; c4 = s * k4 - b4; c5 = s * k5 - b5;
@@ -248,14 +251,14 @@ static inline int scalar_update_att(om_real P[21], om_vec3 h, om_real r, om_real
 }
 #endif
 
-static int scalar_update(om_real P[21], int off, om_vec3 h, om_real r, om_real y, const om_vec3 *proj,
+static int scalar_update(om_real P[21], int off, om_vec3 h, om_real r, om_real y, const om_vec3 *proj, int nb,
                          om_real dx[6])
 {
     om_real b[6], k[6], s, is;
     int i;
 #if OM_MEKF_SCALAR_ATT
     if (off == 0) {
-        return scalar_update_att(P, h, r, y, proj, dx);
+        return scalar_update_att(P, h, r, y, proj, nb, dx);
     }
 #endif
     if (OM_MEKF_UNROLL && off == 0) {
@@ -302,6 +305,9 @@ static int scalar_update(om_real P[21], int off, om_vec3 h, om_real r, om_real y
         k[5] = kb * proj->z;
     }
 #endif
+    if (nb) {
+        k[3] = k[4] = k[5] = OM_R(0.0);
+    }
     joseph(P, b, k, s);
     for (i = 0; i < 6; i++) {
         dx[i] += k[i] * y;
@@ -317,6 +323,16 @@ static void clear(om_real dx[6])
     }
 }
 
+/* Bias hold-off: until the accelerometer low-pass has averaged over a whole acc_tau_s after
+ * initialisation (lp_age_s), the vertical rests on the first readings, which a start in motion
+ * leaves wrong by up to tens of degrees; a persistent innovation then is the tilt's error, not
+ * a bias, and a bias learning from it (the cross-covariance winds up) would hold the tilt
+ * wrong after the device is still (measured without the hold-off, on a 0.6 s push at power-up:
+ * 5.7 deg/s of false bias, the tilt 18 deg off 6 s later). Meanwhile the attitude rows keep the bias out of their
+ * gain (a Schmidt "consider" update, exact for that gain in the Joseph form); rest updates
+ * still measure it. */
+static int warming(const om_mekf *f) { return f->lp_age_s < f->cfg->acc_tau_s; }
+
 /* n sequential scalar updates of rows h[j] on the error block at off, one linearisation
  * point per sample: innovation y[j] minus the part h[j] . dx already estimated in this step.
  * A failed update (P no longer PSD) resets P, drops this step's error and returns 0. */
@@ -326,7 +342,7 @@ static int rows(om_mekf *f, int off, const om_vec3 *h, const om_real *y, int n, 
     int j;
     for (j = 0; j < n; j++) {
         if (!scalar_update(f->P, off, h[j], r, y[j] - om_v3_dot(h[j], om_v3(dx[off], dx[off + 1], dx[off + 2])), proj,
-                           dx)) {
+                           off == 0 && warming(f), dx)) {
             cov_reset(f);
             clear(dx);
             return 0;
@@ -667,10 +683,24 @@ NOINL static int acc_update(om_mekf *f, om_vec3 acc, om_real dt, uint32_t *fl, o
     om_real *P = f->P;
     uint32_t g = om_attobs_valid(acc) ? 0u : OM_ATTOBS_INVALID;
     if (g == 0u) {
-        om_real al = f->cfg->acc_tau_s > OM_R(0.0) ? dt / (f->cfg->acc_tau_s + dt) : OM_R(1.0);
+        /* a running mean while the low-pass is younger than acc_tau_s (its time constant is
+         * its age, as the field learning's), then the first-order low-pass: started from one
+         * reading, the exponential one would keep e^(-t/tau) of that reading's weight (67 %
+         * after 1 s at 2.5 s), and a first reading taken while the device accelerates (a
+         * start or re-start in motion) would hold the tilt wrong for seconds */
+        om_real tau, al = OM_R(1.0);
         if (!(f->state & ST_LP)) {
-            al = OM_R(1.0);
             f->state |= ST_LP;
+            f->lp_age_s = OM_R(0.0); /* 0: the low-pass holds one reading */
+        } else {
+            tau = f->lp_age_s > OM_R(0.0) ? f->lp_age_s : dt; /* one reading: one interval */
+            if (tau > f->cfg->acc_tau_s) {
+                tau = f->cfg->acc_tau_s;
+            }
+            if (tau > OM_R(0.0)) {
+                al = dt / (tau + dt);
+            }
+            f->lp_age_s = tau + dt;
         }
         f->acc_lp = om_v3_add(f->acc_lp, om_v3_scale(om_v3_sub(acc, f->acc_lp), al));
         g = om_attobs_acc(&f->cfg->obs, f->acc_lp, &u);
@@ -752,9 +782,10 @@ NOINL static int acc_update(om_mekf *f, om_vec3 acc, om_real dt, uint32_t *fl, o
         }
     }
 #else
-    if (!scalar_update(P, 0, h1, u.var, z1, NULL, dx)) {
+    if (!scalar_update(P, 0, h1, u.var, z1, NULL, warming(f), dx)) {
         bad = 1;
-    } else if (!scalar_update(P, 0, h2, u.var, z2 - (h2.x * dx[0] + h2.y * dx[1] + h2.z * dx[2]), NULL, dx)) {
+    } else if (!scalar_update(P, 0, h2, u.var, z2 - (h2.x * dx[0] + h2.y * dx[1] + h2.z * dx[2]), NULL, warming(f),
+                              dx)) {
         bad = 1;
     }
     if (bad) {
@@ -771,6 +802,18 @@ NOINL static int acc_update(om_mekf *f, om_vec3 acc, om_real dt, uint32_t *fl, o
     }
     *fl |= OM_MEKF_ACC_USED;
     return 1;
+}
+
+/* Paa <- Paa + e h h^T: variance e added about the (unit) axis h */
+static void widen(om_real P[21], om_vec3 h, om_real e)
+{
+    const om_real hv[3] = {h.x, h.y, h.z};
+    int i, j;
+    for (i = 0; i < 3; i++) {
+        for (j = i; j < 3; j++) {
+            PE(P, i, j) += e * hv[i] * hv[j];
+        }
+    }
 }
 
 /* yaw rotation about the earth vertical applied on the earth side: q <- qz(y) (x) q */
@@ -817,7 +860,12 @@ NOINL static int mag_update(om_mekf *f, om_vec3 mag, uint32_t *fl, om_real dx[6]
         return 0;
     }
     f->mag_dt_s = OM_R(0.0);
-    om_attobs_field_learn(&f->field, &f->cfg->obs, g, mv.norm, dip, dtm, f->cfg->field_relearn_s);
+    if (om_attobs_field_learn(&f->field, &f->cfg->obs, g, mv.norm, dip, dtm, f->cfg->field_relearn_s) != 0u) {
+        /* the field was learned again, referred to the vertical of now: so was the heading
+         * taken at initialisation, set it afresh from the next clean reading */
+        f->state &= (uint8_t)~ST_HEAD;
+        g = 0u;
+    }
     if (g != 0u) {
         count(&f->stats.obs, 1, g);
         f->mag_clean_s = OM_R(0.0);
@@ -847,10 +895,17 @@ NOINL static int mag_update(om_mekf *f, om_vec3 mag, uint32_t *fl, om_real dx[6]
         return 0;
     }
     if (!(f->state & ST_HEAD)) {
-        /* first heading: set it directly (an earth-frame yaw), no filtering */
+        /* first heading: set it directly (an earth-frame yaw), no filtering. Its error is the
+         * tilt error seen through the field's dip, tan(dip) times it: the heading variance
+         * grows by tan^2(dip) tilt (a re-alignment after a start in motion must not be held
+         * to the variance of the heading it replaces) */
+        om_real c = om_v3_dot(mv.u, up), s2 = OM_R(1.0) - c * c;
         f->q = yaw_turn(f->q, hd.y_rad);
         f->state |= ST_HEAD;
         *fl |= OM_MEKF_MAG_USED;
+        if (s2 > OM_R(1e-3)) {
+            widen(P, hd.h, c * c / s2 * tilt);
+        }
         return 0;
     }
     if (f->cfg->mag_vector) {
@@ -867,14 +922,7 @@ NOINL static int mag_update(om_mekf *f, om_vec3 mag, uint32_t *fl, om_real dx[6]
         f->big_mag_s += dtm;
         if (f->big_mag_s > f->cfg->relevel_time_s) {
             /* a clean field that keeps disagreeing: widen the heading variance by it */
-            om_real e = y * y;
-            int i, j;
-            const om_real hv[3] = {hd.h.x, hd.h.y, hd.h.z};
-            for (i = 0; i < 3; i++) {
-                for (j = i; j < 3; j++) {
-                    PE(P, i, j) += e * hv[i] * hv[j];
-                }
-            }
+            widen(P, hd.h, y * y);
             f->big_mag_s = OM_R(0.0);
             inc(&f->stats.relevels);
             *fl |= OM_MEKF_RELEVEL;
@@ -882,7 +930,7 @@ NOINL static int mag_update(om_mekf *f, om_vec3 mag, uint32_t *fl, om_real dx[6]
         return 0;
     }
     f->big_mag_s = OM_R(0.0);
-    if (!scalar_update(P, 0, hd.h, hd.var_rad2, y, &hd.h, dx)) {
+    if (!scalar_update(P, 0, hd.h, hd.var_rad2, y, &hd.h, warming(f), dx)) {
         cov_reset(f);
         clear(dx);
         return 0;
@@ -975,10 +1023,18 @@ COLD static int try_init(om_mekf *f, const om_imu_sample *s, uint32_t *fl)
     f->q = q;
     f->state |= ST_INIT;
     if (head) {
+        /* the heading of one reading carries its tilt's error through the dip: tan(dip)
+         * times it, so its variance is p0^2 + tan^2(dip) p0^2 (a reading taken while the
+         * device accelerates is off in tilt by up to p0 and more) */
+        om_real sd = om_v3_dot(mv.u, u), c2 = OM_R(1.0) - sd * sd; /* -sin(dip) */
+        if (c2 > OM_R(1e-3)) {
+            widen(f->P, u, sd * sd / c2 * f->cfg->p0_att_rad * f->cfg->p0_att_rad); /* u: up, sensor frame */
+        }
         f->state |= ST_HEAD;
         om_attobs_field_learn(&f->field, &f->cfg->obs, 0u, mv.norm, dip, OM_R(0.0), OM_R(0.0));
     }
     f->acc_lp = s->acc_m_s2;
+    f->lp_age_s = OM_R(0.0);
     f->state |= ST_LP;
     *fl |= OM_MEKF_INIT;
     return 1;

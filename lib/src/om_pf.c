@@ -521,6 +521,7 @@ static NOINLINE om_status first_sample(om_pf *f, const om_imu_sample *s, int has
     f->acc_dt_s = OM_R(0.0);
     f->acc_lp = rotate(f->q, s->acc_m_s2);
     f->have_lp = 1u;
+    f->lp_age_s = OM_R(0.0);
     f->acc_rest_lp = s->acc_m_s2;
     f->rest_s = OM_R(0.0);
     f->flags = OM_PF_INITIALISED;
@@ -593,8 +594,18 @@ static NOINLINE uint32_t observe_acc(om_pf *f, const om_imu_sample *s, om_vec3 u
         if (!f->have_lp) {
             f->acc_lp = ae;
             f->have_lp = 1u;
+            f->lp_age_s = OM_R(0.0);
         } else {
-            om_real al = f->acc_dt_s / (cfg->acc_lp_tau_s + f->acc_dt_s);
+            /* a running mean while the low-pass is younger than acc_lp_tau_s (its time
+             * constant its age; lp_age_s 0: it holds one reading, one interval's worth), then
+             * the first-order low-pass: one started from a reading taken while the device
+             * accelerates (a start in motion) would keep e^(-t/tau) of it (om_mekf.c) */
+            om_real tau = f->lp_age_s > OM_R(0.0) ? f->lp_age_s : f->acc_dt_s, al;
+            if (tau > cfg->acc_lp_tau_s) {
+                tau = cfg->acc_lp_tau_s;
+            }
+            al = f->acc_dt_s / (tau + f->acc_dt_s);
+            f->lp_age_s = tau + f->acc_dt_s;
             f->acc_lp = om_v3_add(f->acc_lp, om_v3_scale(om_v3_sub(ae, f->acc_lp), al));
         }
         f->acc_dt_s = OM_R(0.0);

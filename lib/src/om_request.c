@@ -465,9 +465,15 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
             dm += w_mag;
             heading_added = 1;
             if (!f->have_field) {
-                f->field_ut = mn;
-                f->dip_sin = sd;
-                f->have_field = 1u;
+                /* the first field at a rest (with rest detection on): its dip is levelled
+                 * with the accelerometer's own vertical then, also after a start in motion,
+                 * whose first vertical is off by the linear acceleration and would give a
+                 * field that gates out every later reading (ungated until then) */
+                if (f->rest_s >= c->rest_time_s || !c->estimate_bias) {
+                    f->field_ut = mn;
+                    f->dip_sin = sd;
+                    f->have_field = 1u;
+                }
             } else if (acc_ok) {
                 f->field_ut += (mn - f->field_ut) * f->k_field;
                 f->dip_sin += (sd - f->dip_sin) * f->k_field;

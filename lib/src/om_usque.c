@@ -128,6 +128,7 @@ om_status om_usque_set_quat(om_usque *f, om_quat q)
     f->q = om_quat_normalize(om_quat_to_ned(q, f->cfg.frame));
     set_p0(f, 3); /* attitude block back to its initial value, its correlations dropped; bias kept */
     f->inited = 1;
+    f->head_ok = 1u; /* the caller's heading: kept */
     om_attobs_field_reset(&f->field); /* the dip is re-learned in the new attitude */
     return OM_OK;
 }
@@ -334,14 +335,20 @@ static int vec_ok(om_vec3 v) { return v3_finite(v) && om_v3_dot(v, v) > OM_R(1e-
 /* check a valid magnetometer reading at attitude q against the learned field (om_attobs gates)
  * and learn from it. The first field is only learned once the tilt is known well enough for
  * its dip to mean something (tilt sigma below a third of the dip gate): a dip learned with a
- * wrong tilt would gate out every later reading. */
+ * wrong tilt would gate out every later reading. A young field learned again
+ * (om_attobs_field_learn: its dip contradicted by every reading, the signature of a start in
+ * motion) marks the heading, taken with the same wrong vertical, for re-alignment
+ * (head_ok = 0, mag_stage). */
 static uint32_t mag_check_learn(om_usque *f, om_quat q, om_vec3 mag, om_real dt_mag, om_real tilt_var,
                                 om_attobs_vec *mv)
 {
     om_real dip = OM_R(0.0), g3 = f->cfg.obs.mag_dip_gate_rad / OM_R(3.0);
     uint32_t fl = om_attobs_mag(&f->cfg.obs, &f->field, mag, om_attobs_up(q), mv, &dip);
-    if (om_attobs_field_valid(&f->field) || tilt_var < g3 * g3)
-        om_attobs_field_learn(&f->field, &f->cfg.obs, fl, mv->norm, dip, dt_mag, f->cfg.field_relearn_s);
+    if ((om_attobs_field_valid(&f->field) || tilt_var < g3 * g3) &&
+        om_attobs_field_learn(&f->field, &f->cfg.obs, fl, mv->norm, dip, dt_mag, f->cfg.field_relearn_s) != 0u) {
+        fl = 0u; /* this reading is the field now */
+        f->head_ok = 0u;
+    }
     return fl;
 }
 
@@ -370,7 +377,9 @@ static NOINLINE om_status start(om_usque *f, const om_imu_sample *s, int have_ac
         f->bias[0] = f->bias[1] = f->bias[2] = OM_R(0.0);
 #endif
         f->acc_lp = s->acc_m_s2;
+        f->lp_age_s = OM_R(0.0);
         f->have_lp = 1;
+        f->head_ok = 1u; /* om_quat_from_acc_mag's heading */
         f->inited = 1;
         flag(f, OM_USQUE_INIT);
     } /* else: the first sample after set_quat only starts the clock */
@@ -528,8 +537,18 @@ static NOINLINE long acc_stage(om_usque *f, const om_imu_sample *s, int have_acc
     f->acc_lp = rot_inv(f->e0, f->acc_lp);
     if (!have_acc) return 0;
     {
-        om_real al = c->acc_tau_s > OM_R(0.0) ? dt / (c->acc_tau_s + dt) : OM_R(1.0);
-        if (!f->have_lp) al = OM_R(1.0);
+        /* a running mean while the low-pass is younger than acc_tau_s, then the first-order
+         * one (as om_mekf): started from one reading, the exponential low-pass would keep
+         * e^(-t/tau) of its weight, and a first reading taken while the device accelerates
+         * (a start in motion) would hold the tilt wrong for seconds */
+        om_real tau = f->lp_age_s > OM_R(0.0) ? f->lp_age_s : dt, al = OM_R(1.0); /* 0: one reading */
+        if (tau > c->acc_tau_s) tau = c->acc_tau_s;
+        if (tau > OM_R(0.0)) al = dt / (tau + dt);
+        f->lp_age_s = tau + dt;
+        if (!f->have_lp) {
+            al = OM_R(1.0);
+            f->lp_age_s = OM_R(0.0);
+        }
         lp = om_v3_add(f->acc_lp, om_v3_scale(om_v3_sub(s->acc_m_s2, f->acc_lp), al));
     }
     /* an invalid low-pass (overflowed) restarts from this reading. Size builds: the same as
@@ -641,6 +660,14 @@ static OM_SIZE_NOINLINE void earth_down(om_quat q, om_real h[N])
     h[3] = h[4] = h[5] = OM_R(0.0);
 }
 
+/* the attitude block of m += e h h^T (variance e added about the axis h) */
+static OM_SIZE_NOINLINE void widen(om_real (*m)[N], const om_real h[N], om_real e)
+{
+    int i, j;
+    for (i = 0; i < 3; i++)
+        for (j = 0; j < 3; j++) m[i][j] += e * h[i] * h[j];
+}
+
 /* ---- magnetometer, after the gravity update (sequential, as the MEKF): the field gates and
  * the levelled heading use the tilt the accelerometer has just corrected, q1 = q0+ (x) dq(dp+),
  * and the tilt variance left after that update. Returns the om_attobs flags (0 with *used set
@@ -653,6 +680,7 @@ static NOINLINE long mag_stage(om_usque *f, om_vec3 mag, int *used)
     om_attobs_vec mv;
     om_attobs_heading hd;
     uint32_t mfl;
+    int realign;
 #ifndef __OPTIMIZE_SIZE__
     int i, j;
 #endif
@@ -680,9 +708,11 @@ static NOINLINE long mag_stage(om_usque *f, om_vec3 mag, int *used)
         flag(f, OM_USQUE_GATE_MAG);
         return (long)mfl;
     }
-    /* the reading's noise for its interval (a density, om_attobs_mag_var_scale) */
-    if (om_attobs_mag_heading(&c->obs, q1, mag, tv, om_attobs_mag_var_scale(&c->obs, dtm, c->max_dt_s), &hd) !=
-        OM_OK) {
+    /* the reading's noise for its interval (a density, om_attobs_mag_var_scale); none for a
+     * re-alignment (below) */
+    realign = !f->head_ok && om_attobs_field_valid(&f->field);
+    if (om_attobs_mag_heading(&c->obs, q1, mag, tv, realign ? OM_R(0.0) : om_attobs_mag_var_scale(&c->obs, dtm, c->max_dt_s),
+                              &hd) != OM_OK) {
         flag(f, OM_USQUE_MAG_DEGEN);
         return (long)OM_ATTOBS_DEGEN;
     }
@@ -697,6 +727,18 @@ static NOINLINE long mag_stage(om_usque *f, om_vec3 mag, int *used)
 #else
     mfl = om_attobs_nis_gate(om_attobs_nis_scalar(hd.y_rad, ph + hd.var_rad2), c->nis_mag);
 #endif
+    if (realign) {
+        /* heading re-alignment, once the field is learned again with the vertical of now
+         * (a young field learned again, mag_check_learn, or a re-levelling, recover): the
+         * heading made unknown (1 rad^2 more about the vertical) and then measured with only
+         * the error this reading's heading has, the tilt seen through the dip (no reading
+         * noise): the update takes the measured heading, and its variance is what that
+         * leaves */
+        widen(f->Pm, h, OM_R(1.0));
+        hd.var_rad2 += OM_R(1e-6);
+        mfl = 0u;
+        f->head_ok = 1u;
+    }
     if (mfl) {
         flag(f, OM_USQUE_GATE_MAG_NIS);
         return (long)mfl;
@@ -784,7 +826,7 @@ static NOINLINE int commit(om_usque *f)
 static NOINLINE void recover(om_usque *f)
 {
     om_real r2 = f->cfg.recover_att_rad * f->cfg.recover_att_rad, v[N];
-    int i, j, n = 0;
+    int i, n = 0;
     if (f->acc_nis_s > f->cfg.recover_s) {
         ROLLED for (i = 0; i < 3; i++)
             if (f->P[i][i] < r2) f->P[i][i] = r2;
@@ -792,12 +834,12 @@ static NOINLINE void recover(om_usque *f)
         /* the field's dip was learned with the wrong tilt: learn it again once the tilt has
          * had time to converge (the field is forgotten for the next 2 recover_s) */
         f->relearn_s = OM_R(2.0) * f->cfg.recover_s;
+        f->head_ok = 0u; /* and so was the heading: re-aligned with the new field */
         n++;
     }
     if (f->mag_nis_s > f->cfg.recover_s) { /* heading only: P += r^2 nb nb^T, nb = earth down */
         earth_down(f->qp, v);
-        for (i = 0; i < 3; i++)
-            for (j = 0; j < 3; j++) f->P[i][j] += r2 * v[i] * v[j];
+        widen(f->P, v, r2);
         f->mag_nis_s = OM_R(0.0);
         n++;
     }

@@ -2,7 +2,7 @@
 // data is absent): default parameters, behind the CLI's default magnetometer-latency stage
 // (om_maglag, what `openmotion fuse` runs), 9D total RMSE mean, no trial worse than VQF's by
 // more than 1 deg (PEERS.md), 6D inclination mean. Bounds sit just above the measured values
-// (2026-12-13: 9D mean 1.99 deg, 6D inclination mean 0.79 deg) so a regression fails. A
+// (2026-12-14: 9D mean 2.00 deg, 6D inclination mean 0.79 deg) so a regression fails. A
 // second test pins what the stage buys on the fast combined-motion trial.
 // Under OM_TEST_QUICK (double and sanitizer variants) only the first three trials run,
 // with the per-trial bounds.

@@ -2,7 +2,7 @@
 // RMSE and 6D inclination (BROAD metrics), and what the optional rest-based gyro bias buys.
 // Skipped when $OM_SHARED/data/broad is absent.
 //
-// Measured (float, 2026-12-13; 9D behind the CLI's default magnetometer-latency stage,
+// Measured (float, 2026-12-13, unchanged 2026-12-14 by the first field taken at a rest; 9D behind the CLI's default magnetometer-latency stage,
 // om_maglag): 9D mean total 2.00 deg (2.14 without the stage; bias estimate off: 3.94 deg), 6D
 // mean inclination 0.83 deg; per trial in MEASURED. Bounds: mean <= measured + 0.15 deg (tuning
 // changes that mattered moved the mean by >= 0.1 deg); per trial <= 1.25 x measured + 0.3 deg.

@@ -37,6 +37,15 @@ static void test_attobs_default_config_is_valid_and_bad_values_refused(void)
     OM_CHECK(om_attobs_config_check(&c) == OM_E_ARG);
     c.mag_noise_dt_s = (om_real)INFINITY;
     OM_CHECK(om_attobs_config_check(&c) == OM_E_ARG);
+    /* field_confirm_s: 0 (never) or a finite positive time */
+    c = cfg0();
+    OM_CHECK(c.field_confirm_s == OM_R(3.0));
+    c.field_confirm_s = OM_R(0.0);
+    OM_CHECK(om_attobs_config_check(&c) == OM_OK);
+    c.field_confirm_s = OM_R(-1.0);
+    OM_CHECK(om_attobs_config_check(&c) == OM_E_ARG);
+    c.field_confirm_s = (om_real)NAN;
+    OM_CHECK(om_attobs_config_check(&c) == OM_E_ARG);
 }
 
 static void test_attobs_mag_noise_is_a_density(void)
@@ -180,6 +189,43 @@ static void test_attobs_mag_gates_on_norm_and_dip_after_learning(void)
         OM_CHECK_NEAR(f.dip_rad, 1.1, 1e-5);
     }
     OM_CHECK(om_attobs_mag(&c, &f, om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0)), up, &v, &dip) == OM_ATTOBS_INVALID);
+}
+
+/* A field learned while the vertical was wrong (a start in motion) disagrees with every later
+ * reading in dip, not in magnitude: while young (age < field_tau_s) it is learned again after
+ * field_confirm_s of that, and the result says so (the filter then re-aligns its heading). A
+ * disagreement in magnitude too is a disturbance, and a mature field is kept; both only move
+ * through relearn_s. */
+static void test_attobs_young_field_contradicted_in_dip_alone_is_learned_again(void)
+{
+    om_attobs_config c = cfg0();
+    const om_real n = OM_R(50.0), d1 = OM_R(1.3);
+    int k, i;
+    OM_CHECK_NEAR(c.field_confirm_s, 3.0, 0.0); /* the default this test is written for */
+    for (k = 0; k < 4; k++) {
+        /* k = 0: young, dip alone (restart at 3.5 s); 1: young, magnitude too; 2: mature;
+         * 3: young, dip alone, field_confirm_s = 0 */
+        om_attobs_field f;
+        om_real dt_learn = k == 2 ? OM_R(0.25) : OM_R(0.01); /* 100 readings: 1 s or 25 s */
+        uint32_t g = k == 1 ? (OM_ATTOBS_MAG_NORM | OM_ATTOBS_MAG_DIP) : OM_ATTOBS_MAG_DIP;
+        c.field_confirm_s = k == 3 ? OM_R(0.0) : OM_R(3.0);
+        om_attobs_field_reset(&f);
+        for (i = 0; i < 100; i++) {
+            OM_CHECK(om_attobs_field_learn(&f, &c, 0u, n, OM_R(1.0), dt_learn, OM_R(0.0)) == 0u);
+        }
+        OM_CHECK((f.age_s < c.field_tau_s) == (k != 2));
+        for (i = 1; i <= 20; i++) { /* 0.5 s apart: 10 s of contradicting readings */
+            uint32_t r = om_attobs_field_learn(&f, &c, g, k == 1 ? OM_R(60.0) : n, d1, OM_R(0.5), OM_R(0.0));
+            if (k == 0 && i == 7) {
+                OM_CHECK(r == OM_ATTOBS_FIELD_RESTART); /* 3.5 s > 3 s */
+                OM_CHECK_NEAR(f.dip_rad, d1, 1e-6);
+                OM_CHECK_NEAR(f.norm_ut, n, 1e-4);
+                break;
+            }
+            OM_CHECK(r == 0u);
+            OM_CHECK_NEAR(f.dip_rad, 1.0, 1e-6);
+        }
+    }
 }
 
 /* one reading of the field (B, dip) seen level, scaled by gain, dip shifted by ddip, with white
@@ -345,5 +391,6 @@ int main(void)
     OM_RUN(test_attobs_nis_matches_direct_inverse);
     OM_RUN(test_attobs_basis_is_orthonormal);
     OM_RUN(test_attobs_counters_count_each_flag);
+    OM_RUN(test_attobs_young_field_contradicted_in_dip_alone_is_learned_again);
     OM_TEST_END("test_attobs");
 }

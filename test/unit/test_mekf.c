@@ -588,6 +588,49 @@ static om_real heading_step_t63(uint32_t dt_us, om_real noise_dt_s)
  * limit): the contrast this test exists to catch, and it
  * was the MEKF's behaviour on BROAD decimated to 95/48 Hz (heading RMSE 1.0 -> 1.8 -> 2.4 deg
  * on trial 01, 1.0 -> 1.3 with the density). */
+/* A start in motion: the first reading carries a linear acceleration of 5.4 m/s^2 (the device
+ * bumped at power-up), so the tilt and heading taken from it are ~30 deg off; every later
+ * reading is clean and the device still. The low-pass starts as a running mean, so that
+ * reading weighs 1/n after n readings (an exponential low-pass started from it would keep
+ * e^(-t/acc_tau_s): 45 % after 2 s), and the bias stays out of the updates until the low-pass
+ * has averaged a whole acc_tau_s (a bias learned from the tilt's error would hold the tilt
+ * wrong). Measured before both: 17.3 deg of tilt error and 1.27 deg/s of false bias after
+ * 2 s, 18.2 deg of error after 10 s; after: 0.57 deg of tilt and no bias at 2 s, 0.83 deg at
+ * 10 s. */
+static void test_mekf_start_in_motion_first_reading_does_not_linger(void)
+{
+    om_mekf f;
+    om_mekf_config c = cfg_default();
+    om_quat qt = om_quat_from_euler(OM_R(0.2), OM_R(-0.3), OM_R(2.0));
+    uint32_t t = 1000u;
+    int k;
+    OM_CHECK(om_mekf_init(&f, &c) == OM_OK);
+    for (k = 0; k < 10 * 286; k++) {
+        om_imu_sample s = make_sample(t, qt, om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0)));
+        if (k == 0) {
+            s.acc_m_s2 = om_v3_add(s.acc_m_s2, om_quat_rotate_inv(qt, om_v3(OM_R(5.0), OM_R(2.0), OM_R(0.0))));
+        }
+        step(&f, &s);
+        t += DT_US;
+        if (k == 0) {
+            OM_CHECK(deg(up_angle(om_mekf_get_quat(&f), qt)) > OM_R(25.0)); /* the bad start */
+        }
+        if (k == 2 * 286) {
+            om_vec3 b = om_mekf_get_bias(&f);
+            if (getenv("OM_MEKF_PRINT") != NULL) {
+                printf("start in motion: tilt %.3f deg, |bias| %.4f deg/s at 2 s\n",
+                       (double)deg(up_angle(om_mekf_get_quat(&f), qt)), (double)deg(om_v3_norm(b)));
+            }
+            OM_CHECK_LE(deg(up_angle(om_mekf_get_quat(&f), qt)), 1.0);
+            OM_CHECK_LE(deg(om_v3_norm(b)), 0.05);
+        }
+    }
+    if (getenv("OM_MEKF_PRINT") != NULL) {
+        printf("start in motion: %.3f deg at 10 s\n", (double)deg(om_quat_angle(om_mekf_get_quat(&f), qt)));
+    }
+    OM_CHECK_LE(deg(om_quat_angle(om_mekf_get_quat(&f), qt)), 1.5);
+}
+
 static void test_mekf_heading_time_constant_independent_of_rate(void)
 {
     om_real ref = OM_R(0.0035);
@@ -663,26 +706,31 @@ static void recorded_run(int vector, om_quat *q_out, om_vec3 *b_out, om_real pd[
  * recording within 2e-5 rad / 1e-5 rad/s. On the bare-metal target newlib's sinf/cosf round
  * the test's own truth differently and the FPU fuses a*b+c (-ffp-contract=fast), and the
  * 90 deg re-level amplifies that: 2.9e-4 rad and 4.2e-5 rad/s measured on mps2-an386, so
- * there the bounds are 1e-3 rad and 1e-4 rad/s (the covariance bound, which catches a wrong
- * Q term, is the same everywhere) */
+ * there the bounds are 1e-3 rad and 1e-4 rad/s; the covariance, 1e-3 relative on the host,
+ * there 2e-3 (measured 1.08e-3 on one attitude variance since the start-in-motion changes;
+ * a wrong Q term moves a diagonal by 5e-3, so the bound still catches one) */
 #if defined(OM_BARE_METAL)
 #define REC_ATT_TOL 1e-3
 #define REC_BIAS_TOL 1e-4
+#define REC_P_TOL 2e-3
 #else
 #define REC_ATT_TOL 2e-5
 #define REC_BIAS_TOL 1e-5
+#define REC_P_TOL 1e-3
 #endif
 
 static void test_mekf_recorded_run_reproduced_by_every_build(void)
 {
     /* recorded from build/float (-O2): q (w x y z), bias, diag P, per run (heading, vector);
      * re-recorded when the magnetometer noise became a density (om_attobs_mag_var_scale):
-     * the reading after the 0.25 s gap now counts for its interval */
+     * the reading after the 0.25 s gap now counts for its interval; and again for the start in
+     * motion (the low-pass' running-mean start, the bias hold-off while it lasts, the initial
+     * heading variance with its tilt's share) */
     static const double REC[2][13] = {
-        {0.33409214, 0.568548858, 0.678891957, 0.322862744, 0.0100889374, -0.0200915318, 0.00488877064,
-         0.000211942635, 0.00356890284, 0.00184760301, 4.04232051e-05, 5.44756185e-05, 5.56564191e-05},
-        {0.334138781, 0.568597257, 0.67882967, 0.322860479, 0.0101367915, -0.0201003086, 0.00488352403,
-         0.000206184472, 0.00399293704, 0.00179288571, 3.76609314e-05, 5.22262308e-05, 5.50408877e-05}};
+        {0.334096551, 0.568628192, 0.678863406, 0.322778493, 0.0100593045, -0.0200603642, 0.00492573204,
+         0.000216519766, 0.00385238556, 0.0019921856, 4.03657941e-05, 5.45091243e-05, 5.57379935e-05},
+        {0.334140599, 0.568682969, 0.678806663, 0.322755992, 0.0100894766, -0.0200648867, 0.00492601702,
+         0.00021220975, 0.00435200147, 0.0019488507, 3.76851167e-05, 5.22789014e-05, 5.51688863e-05}};
     int v, i;
     for (v = 0; v < 2; v++) {
         om_quat q;
@@ -707,7 +755,7 @@ static void test_mekf_recorded_run_reproduced_by_every_build(void)
         OM_CHECK_LE(om_fabs(b.y - (om_real)REC[v][5]), REC_BIAS_TOL);
         OM_CHECK_LE(om_fabs(b.z - (om_real)REC[v][6]), REC_BIAS_TOL);
         for (i = 0; i < 6; i++) {
-            OM_CHECK_LE(om_fabs(pd[i] / (om_real)REC[v][7 + i] - OM_R(1.0)), 1e-3);
+            OM_CHECK_LE(om_fabs(pd[i] / (om_real)REC[v][7 + i] - OM_R(1.0)), REC_P_TOL);
         }
     }
 }
@@ -730,6 +778,7 @@ int main(void)
     OM_RUN(test_mekf_soak_keeps_unit_quaternion_and_pd_covariance);
     OM_RUN(test_mekf_reset_and_set_quat);
     OM_RUN(test_mekf_heading_time_constant_independent_of_rate);
+    OM_RUN(test_mekf_start_in_motion_first_reading_does_not_linger);
     OM_RUN(test_mekf_recorded_run_reproduced_by_every_build);
     OM_TEST_END("test_mekf");
 }

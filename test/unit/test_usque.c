@@ -440,12 +440,13 @@ static void test_usque_matches_recorded_run(void)
 {
     /* recorded: float and double -O2 builds, this scenario (OM_USQUE_PRINT=1 prints the values);
      * re-recorded when the magnetometer noise became a density at 100 Hz (the default
-     * mag_noise_dt_s of 3.5 ms: each reading's variance x 0.35) */
+     * mag_noise_dt_s of 3.5 ms: each reading's variance x 0.35); again when the accelerometer
+     * low-pass started as a running mean (the first 2.5 s, and the restart at k = 2500) */
     static const double rec[2][13] = {
-        {-0.0988870487, -0.108223319, 0.712181985, 0.686517239, 0.0101816952, -0.0196189899, 0.00484030973,
-         2.43823251e-05, 9.17542479e-07, 2.50164248e-05, 6.95277613e-09, 6.6769168e-09, 6.9393562e-09},
-        {-0.0988491326, -0.108156914, 0.712199958, 0.686514494, 0.010181979, -0.0196182423, 0.0048384911,
-         2.43817163e-05, 9.17578235e-07, 2.50121468e-05, 6.96162567e-09, 6.68540124e-09, 6.94823034e-09}};
+        {-0.0986287743, -0.106999204, 0.712081909, 0.686850011, 0.0101489574, -0.0196953844, 0.00487574935,
+         2.4396817e-05, 9.15923181e-07, 2.49757722e-05, 6.95270952e-09, 6.67601174e-09, 6.93959423e-09},
+        {-0.0985963561, -0.106942985, 0.712097166, 0.686847569, 0.0101492157, -0.0196944592, 0.00487392781,
+         2.43965377e-05, 9.15965233e-07, 2.49716916e-05, 6.9615551e-09, 6.68452024e-09, 6.94849007e-09}};
     const double *q_rec = rec[sizeof(om_real) == sizeof(double)], *b_rec = q_rec + 4, *pd_rec = q_rec + 7;
     om_usque f;
     om_usque_config c = OM_USQUE_CONFIG_DEFAULT;
@@ -504,6 +505,43 @@ static void test_usque_matches_recorded_run(void)
     OM_CHECK_LE(prel, REC_REL_TOL);
 }
 
+/* A start in motion (as test_mekf): the first reading carries a linear acceleration of
+ * 5.4 m/s^2, so the attitude taken from it is ~30 deg off; the device is still and every later
+ * reading clean. The low-pass starts as a running mean, so that reading weighs 1/n after n
+ * readings instead of e^(-t/acc_tau_s) (45 % after 2 s). Measured before: 17.1 deg of tilt error
+ * after 2 s, 16.7 deg of error after 10 s; after: 0.34 and 0.42 deg. */
+#define USQUE_START_TILT_2S_DEG 1.0
+static void test_usque_start_in_motion_first_reading_does_not_linger(void)
+{
+    om_usque f;
+    om_usque_config c = OM_USQUE_CONFIG_DEFAULT;
+    gen g;
+    int k;
+    gen_init(&g, om_quat_from_euler(OM_R(0.2), OM_R(-0.3), OM_R(2.0)), om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0)));
+    g.still = 1;
+    OM_CHECK(om_usque_init(&f, &c) == OM_OK);
+    for (k = 0; k < 1000; k++) {
+        om_imu_sample s = gen_next(&g);
+        if (k == 0) {
+            s.acc_m_s2 = om_v3_add(s.acc_m_s2, om_quat_rotate_inv(g.q, om_v3(OM_R(5.0), OM_R(2.0), OM_R(0.0))));
+        }
+        OM_CHECK(om_usque_update(&f, &s) >= OM_OK);
+        if (k == 0) {
+            OM_CHECK(incl_err_deg(&f, g.q) > OM_R(25.0)); /* the bad start */
+        }
+        if (k == 200) {
+            if (getenv("OM_USQUE_PRINT") != NULL) {
+                printf("start in motion: tilt %.3f deg at 2 s\n", (double)incl_err_deg(&f, g.q));
+            }
+            OM_CHECK_LE(incl_err_deg(&f, g.q), USQUE_START_TILT_2S_DEG);
+        }
+    }
+    if (getenv("OM_USQUE_PRINT") != NULL) {
+        printf("start in motion: %.3f deg at 10 s\n", (double)quat_err_deg(&f, g.q));
+    }
+    OM_CHECK_LE(quat_err_deg(&f, g.q), 1.5);
+}
+
 int main(void)
 {
     OM_RUN(test_usque_config_validation);
@@ -518,5 +556,6 @@ int main(void)
     OM_RUN(test_usque_estimates_gyro_bias);
     OM_RUN(test_usque_enu_frame_is_ned_rotated);
     OM_RUN(test_usque_matches_recorded_run);
+    OM_RUN(test_usque_start_in_motion_first_reading_does_not_linger);
     OM_TEST_END("test_usque");
 }

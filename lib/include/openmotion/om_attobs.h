@@ -98,6 +98,10 @@ typedef struct om_attobs_config {
                                     per reading at any rate): a reading dt after the previous one
                                     has variance sigma_mag^2 mag_noise_dt_s / dt, a noise density
                                     (om_attobs_mag_var_scale) */
+    om_real field_confirm_s;   /**< a young field (learned from less than field_tau_s of readings)
+                                    whose dip every reading has contradicted for this long, with
+                                    the magnitude agreeing, was referred to a wrong vertical (a
+                                    start in motion): it is learned again, s (>= 0; 0 = never) */
 } om_attobs_config;
 
 /** Defaults: a consumer MEMS IMU (about 0.02 m/s^2 and 0.3 uT per sample) with gates
@@ -105,7 +109,7 @@ typedef struct om_attobs_config {
 #define OM_ATTOBS_CONFIG_DEFAULT                                                      \
     {                                                                                 \
         OM_GRAVITY_M_S2, OM_R(0.5), OM_R(1.0), OM_R(2.0), OM_R(1.0), OM_R(0.10),    \
-            OM_R(0.07), OM_R(20.0), OM_R(2.0), OM_R(0.0)                               \
+            OM_R(0.07), OM_R(20.0), OM_R(2.0), OM_R(0.0), OM_R(3.0)                    \
     }
 
 /** Validate a measurement configuration: OM_OK or OM_E_ARG (NULL, non-finite, out of range). */
@@ -180,9 +184,22 @@ uint32_t om_attobs_mag(const om_attobs_config *cfg, const om_attobs_field *fld, 
  *  difference is clipped to max(5 noise_rel, mag_norm_gate) first, so the step at the onset
  *  of a disturbance does not count as noise.
  *  relearn_s > 0: a disturbance that lasts longer than relearn_s is accepted as the new
- *  field (re-learned from scratch); 0 = never. */
-void om_attobs_field_learn(om_attobs_field *fld, const om_attobs_config *cfg, uint32_t flags,
-                           om_real norm_ut, om_real dip_rad, om_real dt_s, om_real relearn_s);
+ *  field (re-learned from scratch); 0 = never.
+ *  cfg->field_confirm_s > 0: a field that is still young (age_s < field_tau_s) and that every
+ *  reading has contradicted for longer than field_confirm_s is learned again from a reading
+ *  whose magnitude agrees with it and whose dip does not. The dip is measured against the
+ *  estimated vertical, the magnitude is not: a dip-only disagreement is the signature of a
+ *  field learned while the vertical was wrong (a filter started or restarted while the device
+ *  accelerated), not of a magnetic disturbance, which changes the magnitude too. A mature
+ *  field is only re-learned through relearn_s.
+ *  @return OM_ATTOBS_FIELD_RESTART when that happened, else 0. */
+uint32_t om_attobs_field_learn(om_attobs_field *fld, const om_attobs_config *cfg, uint32_t flags,
+                               om_real norm_ut, om_real dip_rad, om_real dt_s, om_real relearn_s);
+
+/** om_attobs_field_learn() result: a young field was learned again from this reading
+ *  (field_confirm_s): the vertical it was referred to was wrong, and so was any heading
+ *  taken from it; the filter should take its heading afresh. */
+#define OM_ATTOBS_FIELD_RESTART 0x1u
 
 /* ---- heading-only magnetometer observation ------------------------------ */
 typedef struct om_attobs_heading {

@@ -109,7 +109,9 @@ typedef struct om_mekf_config {
     om_real sigma_u_rad_s2;    /**< gyro rate random walk, rad/s^2/sqrt(Hz) (> 0) */
     om_real sigma_rel_sqrt_s;  /**< rate-proportional gyro noise (scale/misalignment), 1/sqrt(Hz) (>= 0) */
     om_attobs_config obs;      /**< measurement model, gates, noise (om_attobs.h) */
-    om_real acc_tau_s;         /**< time constant of the gyro-rotated accelerometer low-pass, s (>= 0; 0 = raw) */
+    om_real acc_tau_s;         /**< time constant of the gyro-rotated accelerometer low-pass, s (>= 0; 0 = raw);
+                                    a running mean until it is this old after initialisation, and
+                                    the gyro bias is kept out of the vector updates meanwhile */
     om_real nis_acc;           /**< chi-square (2 dof) threshold of the acc innovation; 0 = off */
     om_real nis_mag;           /**< chi-square (1 dof) threshold of the heading innovation; 0 = off */
     om_real p0_att_rad;        /**< initial attitude std per axis, rad (> 0) */
@@ -140,7 +142,7 @@ typedef struct om_mekf_config {
 #define OM_MEKF_OBS_DEFAULT                                                                  \
     {                                                                                        \
         OM_GRAVITY_M_S2, OM_R(0.1), OM_R(0.0), OM_R(2.0), OM_R(50.0), OM_R(0.07), OM_R(0.25), \
-            OM_R(20.0), OM_R(2.0), OM_R(0.0035)                                              \
+            OM_R(20.0), OM_R(2.0), OM_R(0.0035), OM_R(3.0)                                   \
     }
 #define OM_MEKF_CONFIG_DEFAULT                                                            \
     {                                                                                     \
@@ -175,6 +177,7 @@ typedef struct om_mekf {
     om_vec3 acc_lp;          /* accelerometer low-pass, sensor frame, rotated with the gyro */
     om_vec3 rest_sum;        /* rest: sum of gyro readings x dt in the current window */
     om_real rest_s, rest_win_s, mag_dt_s, mag_clean_s, big_acc_s, big_mag_s;
+    om_real lp_age_s;        /* seconds the accelerometer low-pass has averaged (to acc_tau_s) */
     om_real cos_relevel;     /* cos(cfg->relevel_rad) */
     om_attobs_field field;
     om_mekf_stats stats;

@@ -132,7 +132,8 @@ typedef struct om_pf_config {
     om_real mag_outlier_prob;    /**< eps of the heading-likelihood mixture (1-eps) N + eps U, [0, 1) (default 0) */
     om_real mag_relearn_s;       /**< accept a field disturbance this long as the new field, s (0 = never;
                                       default 5: a field learned with a wrong attitude is not kept) */
-    om_real acc_lp_tau_s;        /**< earth-frame low-pass of the specific force, s (0 = raw readings; default 2) */
+    om_real acc_lp_tau_s;        /**< earth-frame low-pass of the specific force, s (0 = raw readings; default 2);
+                                      a running mean until it is this old after initialisation */
     om_real rest_gyro_rad_s;     /**< rest: |omega - b| below this, rad/s (0 = no rest detection; default 0.035) */
     om_real rest_acc_m_s2;       /**< rest: |a - lowpass(a)| below this, m/s^2 (default 0.5) */
     om_real rest_time_s;         /**< rest: both hold this long, s (default 1.5) */
@@ -145,7 +146,9 @@ typedef struct om_pf_config {
                                       OM_ATTOBS_CONFIG_DEFAULT: sigma_acc 1.5 m/s^2 (the low-passed gravity
                                       is lagged and time-correlated: a weak, slow correction), sigma_mag
                                       5 uT (heading errors of a real magnetometer are correlated too),
-                                      dip gate 0.15 rad */
+                                      dip gate 0.15 rad, field_confirm_s 0 (its mag_relearn_s already
+                                      re-learns any field refused for 5 s; the young-field rule added
+                                      nothing on BROAD started in motion: 14.40 deg without, 14.77 with) */
 } om_pf_config;
 
 #define OM_PF_CONFIG_DEFAULT                                                                        \
@@ -156,7 +159,7 @@ typedef struct om_pf_config {
             OM_R(0.54),                                                                            \
         {                                                                                          \
             OM_GRAVITY_M_S2, OM_R(1.5), OM_R(1.0), OM_R(2.0), OM_R(5.0), OM_R(0.10), OM_R(0.15),     \
-                OM_R(20.0), OM_R(2.0), OM_R(0.0)                                                   \
+                OM_R(20.0), OM_R(2.0), OM_R(0.0), OM_R(0.0)                                        \
         }                                                                                          \
     }
 
@@ -202,6 +205,7 @@ typedef struct om_pf {
     om_real mag_dt_s;       /* time since the last magnetometer reading */
     om_real acc_dt_s;       /* time since the last accelerometer reading */
     om_vec3 acc_lp;         /* earth-frame (NED) low-passed specific force, m/s^2 */
+    om_real lp_age_s;       /* seconds acc_lp has averaged (0: one reading), up to acc_lp_tau_s */
     om_vec3 acc_rest_lp;    /* body-frame low-pass of the accelerometer for rest detection */
     om_real rest_s;         /* duration of the current rest */
     om_real brw_s;          /* time since the last bias random-walk draw */

@@ -78,7 +78,8 @@ typedef struct om_usque_config {
     om_real sigma_u_rad_s2;    /**< gyro rate random walk sigma_u, rad/s^2/sqrt(Hz) (> 0) */
     om_real sigma_rel_sqrt_s;  /**< rate-proportional gyro noise (scale/misalignment), 1/sqrt(Hz) (>= 0) */
     om_attobs_config obs;      /**< shared measurement model: noise, gates, field learning */
-    om_real acc_tau_s;         /**< time constant of the gyro-rotated accelerometer low-pass, s (>= 0; 0 = raw) */
+    om_real acc_tau_s;         /**< time constant of the gyro-rotated accelerometer low-pass, s (>= 0; 0 = raw);
+                                    a running mean until it is this old after initialisation */
     om_real nis_acc;           /**< chi-square (2 dof) threshold of the gravity innovation (> 0) */
     om_real nis_mag;           /**< chi-square (1 dof) threshold of the heading innovation (> 0) */
     om_real grp_a;             /**< GRP parameter a, in [0, 1] (default 1) */
@@ -104,7 +105,7 @@ typedef struct om_usque_config {
 #define OM_USQUE_OBS_DEFAULT                                                                 \
     {                                                                                        \
         OM_GRAVITY_M_S2, OM_R(0.1), OM_R(0.0), OM_R(2.0), OM_R(50.0), OM_R(0.07), OM_R(0.25), \
-            OM_R(20.0), OM_R(2.0), OM_R(0.0035)                                              \
+            OM_R(20.0), OM_R(2.0), OM_R(0.0035), OM_R(3.0)                                   \
     }
 #define OM_USQUE_CONFIG_DEFAULT                                                                \
     {                                                                                          \
@@ -139,8 +140,9 @@ typedef struct om_usque {
     uint32_t t_prev;
     om_real rest_sum[3];                         /* rest: sum of gyro x dt in the window */
     om_real acc_nis_s, mag_nis_s, mag_clean_s, mag_dt_s, rest_s, rest_win_s, relearn_s;
+    om_real lp_age_s;                            /* seconds the accelerometer low-pass has averaged */
     uint32_t flags;
-    uint8_t have_t, inited, fail_prev, have_lp;
+    uint8_t have_t, inited, fail_prev, have_lp, head_ok; /* head_ok 0: heading re-alignment pending */
     om_usque_stats stats;
     om_real xp[OM_USQUE_N];                      /* error-state mean: predicted, then updated */
     om_real P[OM_USQUE_N][OM_USQUE_N];
