@@ -683,24 +683,13 @@ NOINL static int acc_update(om_mekf *f, om_vec3 acc, om_real dt, uint32_t *fl, o
     om_real *P = f->P;
     uint32_t g = om_attobs_valid(acc) ? 0u : OM_ATTOBS_INVALID;
     if (g == 0u) {
-        /* a running mean while the low-pass is younger than acc_tau_s (its time constant is
-         * its age, as the field learning's), then the first-order low-pass: started from one
-         * reading, the exponential one would keep e^(-t/tau) of that reading's weight (67 %
-         * after 1 s at 2.5 s), and a first reading taken while the device accelerates (a
-         * start or re-start in motion) would hold the tilt wrong for seconds */
-        om_real tau, al = OM_R(1.0);
+        /* a running mean until it is acc_tau_s old, then the first-order low-pass */
+        om_real al = OM_R(1.0);
         if (!(f->state & ST_LP)) {
             f->state |= ST_LP;
             f->lp_age_s = OM_R(0.0); /* 0: the low-pass holds one reading */
         } else {
-            tau = f->lp_age_s > OM_R(0.0) ? f->lp_age_s : dt; /* one reading: one interval */
-            if (tau > f->cfg->acc_tau_s) {
-                tau = f->cfg->acc_tau_s;
-            }
-            if (tau > OM_R(0.0)) {
-                al = dt / (tau + dt);
-            }
-            f->lp_age_s = tau + dt;
+            al = om_attobs_lp_gain(&f->lp_age_s, dt, f->cfg->acc_tau_s);
         }
         f->acc_lp = om_v3_add(f->acc_lp, om_v3_scale(om_v3_sub(acc, f->acc_lp), al));
         g = om_attobs_acc(&f->cfg->obs, f->acc_lp, &u);
@@ -782,10 +771,10 @@ NOINL static int acc_update(om_mekf *f, om_vec3 acc, om_real dt, uint32_t *fl, o
         }
     }
 #else
-    if (!scalar_update(P, 0, h1, u.var, z1, NULL, warming(f), dx)) {
+    const int nb = warming(f); /* the bias hold-off, once for both rows */
+    if (!scalar_update(P, 0, h1, u.var, z1, NULL, nb, dx)) {
         bad = 1;
-    } else if (!scalar_update(P, 0, h2, u.var, z2 - (h2.x * dx[0] + h2.y * dx[1] + h2.z * dx[2]), NULL, warming(f),
-                              dx)) {
+    } else if (!scalar_update(P, 0, h2, u.var, z2 - (h2.x * dx[0] + h2.y * dx[1] + h2.z * dx[2]), NULL, nb, dx)) {
         bad = 1;
     }
     if (bad) {

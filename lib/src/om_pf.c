@@ -596,16 +596,8 @@ static NOINLINE uint32_t observe_acc(om_pf *f, const om_imu_sample *s, om_vec3 u
             f->have_lp = 1u;
             f->lp_age_s = OM_R(0.0);
         } else {
-            /* a running mean while the low-pass is younger than acc_lp_tau_s (its time
-             * constant its age; lp_age_s 0: it holds one reading, one interval's worth), then
-             * the first-order low-pass: one started from a reading taken while the device
-             * accelerates (a start in motion) would keep e^(-t/tau) of it (om_mekf.c) */
-            om_real tau = f->lp_age_s > OM_R(0.0) ? f->lp_age_s : f->acc_dt_s, al;
-            if (tau > cfg->acc_lp_tau_s) {
-                tau = cfg->acc_lp_tau_s;
-            }
-            al = f->acc_dt_s / (tau + f->acc_dt_s);
-            f->lp_age_s = tau + f->acc_dt_s;
+            /* a running mean until it is acc_lp_tau_s old, then the first-order low-pass */
+            om_real al = om_attobs_lp_gain(&f->lp_age_s, f->acc_dt_s, cfg->acc_lp_tau_s);
             f->acc_lp = om_v3_add(f->acc_lp, om_v3_scale(om_v3_sub(ae, f->acc_lp), al));
         }
         f->acc_dt_s = OM_R(0.0);

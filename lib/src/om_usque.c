@@ -537,14 +537,8 @@ static NOINLINE long acc_stage(om_usque *f, const om_imu_sample *s, int have_acc
     f->acc_lp = rot_inv(f->e0, f->acc_lp);
     if (!have_acc) return 0;
     {
-        /* a running mean while the low-pass is younger than acc_tau_s, then the first-order
-         * one (as om_mekf): started from one reading, the exponential low-pass would keep
-         * e^(-t/tau) of its weight, and a first reading taken while the device accelerates
-         * (a start in motion) would hold the tilt wrong for seconds */
-        om_real tau = f->lp_age_s > OM_R(0.0) ? f->lp_age_s : dt, al = OM_R(1.0); /* 0: one reading */
-        if (tau > c->acc_tau_s) tau = c->acc_tau_s;
-        if (tau > OM_R(0.0)) al = dt / (tau + dt);
-        f->lp_age_s = tau + dt;
+        /* a running mean until it is acc_tau_s old, then the first-order low-pass */
+        om_real al = om_attobs_lp_gain(&f->lp_age_s, dt, c->acc_tau_s);
         if (!f->have_lp) {
             al = OM_R(1.0);
             f->lp_age_s = OM_R(0.0);

@@ -1,4 +1,5 @@
 /* test_attobs.c - the shared vector-measurement model (om_attobs). */
+#include <stddef.h>
 #include "om_test.h"
 #include "openmotion/om_attobs.h"
 #include "openmotion/om_rng.h"
@@ -26,26 +27,31 @@ static void test_attobs_default_config_is_valid_and_bad_values_refused(void)
     c = cfg0();
     c.mag_dip_gate_rad = (om_real)NAN;
     OM_CHECK(om_attobs_config_check(&c) == OM_E_ARG);
-    /* mag_noise_dt_s: 0 (per reading) or a finite positive interval */
     c = cfg0();
-    OM_CHECK(c.mag_noise_dt_s == OM_R(0.0));
-    c.mag_noise_dt_s = OM_R(0.0035);
-    OM_CHECK(om_attobs_config_check(&c) == OM_OK);
-    c.mag_noise_dt_s = OM_R(-0.001);
-    OM_CHECK(om_attobs_config_check(&c) == OM_E_ARG);
-    c.mag_noise_dt_s = (om_real)NAN;
-    OM_CHECK(om_attobs_config_check(&c) == OM_E_ARG);
-    c.mag_noise_dt_s = (om_real)INFINITY;
-    OM_CHECK(om_attobs_config_check(&c) == OM_E_ARG);
-    /* field_confirm_s: 0 (never) or a finite positive time */
-    c = cfg0();
+    OM_CHECK(c.mag_noise_dt_s == OM_R(0.0)); /* per reading */
     OM_CHECK(c.field_confirm_s == OM_R(3.0));
-    c.field_confirm_s = OM_R(0.0);
-    OM_CHECK(om_attobs_config_check(&c) == OM_OK);
-    c.field_confirm_s = OM_R(-1.0);
-    OM_CHECK(om_attobs_config_check(&c) == OM_E_ARG);
-    c.field_confirm_s = (om_real)NAN;
-    OM_CHECK(om_attobs_config_check(&c) == OM_E_ARG);
+    {
+        /* the members that may be 0 (acc_adapt off, mag_noise_dt_s per reading,
+           field_confirm_s never) or finite and positive; negative, NaN and infinity refused */
+        static const size_t may_be_zero[] = {offsetof(om_attobs_config, acc_adapt),
+                                             offsetof(om_attobs_config, mag_noise_dt_s),
+                                             offsetof(om_attobs_config, field_confirm_s)};
+        static const om_real bad[] = {OM_R(-0.001), (om_real)NAN, (om_real)INFINITY};
+        unsigned k, j;
+        for (k = 0; k < OM_COUNTOF(may_be_zero); k++) {
+            om_real *v;
+            c = cfg0();
+            v = (om_real *)(void *)((char *)&c + may_be_zero[k]);
+            *v = OM_R(0.0);
+            OM_CHECK(om_attobs_config_check(&c) == OM_OK);
+            *v = OM_R(0.0035);
+            OM_CHECK(om_attobs_config_check(&c) == OM_OK);
+            for (j = 0; j < OM_COUNTOF(bad); j++) {
+                *v = bad[j];
+                OM_CHECK(om_attobs_config_check(&c) == OM_E_ARG);
+            }
+        }
+    }
 }
 
 static void test_attobs_mag_noise_is_a_density(void)

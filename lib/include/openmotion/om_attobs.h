@@ -233,6 +233,23 @@ static inline om_real om_attobs_mag_var_scale(const om_attobs_config *cfg, om_re
     return cfg->mag_noise_dt_s > OM_R(0.0) && dt > OM_R(0.0) ? cfg->mag_noise_dt_s / dt : OM_R(1.0);
 }
 
+/** Gain of the filters' accelerometer low-pass (time constant tau_s), started as a running
+ *  mean: while it is younger than tau_s its time constant is its age *age_s (seconds
+ *  averaged; 0: it holds one reading, counted as one interval dt_s), so its first reading
+ *  weighs 1/n after n readings instead of e^(-t/tau_s). Why: a first reading taken while
+ *  the device accelerates (a start in motion) would otherwise hold the tilt wrong for
+ *  seconds (67 % of its weight after 1 s at tau 2.5 s). Advances *age_s (to at most
+ *  tau_s + dt_s) and returns dt_s / (min(age, tau_s) + dt_s), or 1 when that is 0/0. */
+static inline om_real om_attobs_lp_gain(om_real *age_s, om_real dt_s, om_real tau_s)
+{
+    om_real tau = *age_s > OM_R(0.0) ? *age_s : dt_s;
+    if (tau > tau_s) {
+        tau = tau_s;
+    }
+    *age_s = tau + dt_s;
+    return tau > OM_R(0.0) ? dt_s / (tau + dt_s) : OM_R(1.0);
+}
+
 /** Keep only the part of a body-frame attitude correction dtheta that rotates about the
  *  earth vertical: d (d . dtheta), d = R^T (0,0,1). Used on magnetometer gains so a
  *  disturbed field cannot change tilt. */
