@@ -73,9 +73,16 @@ void RefPf::set_quat(const Eigen::Quaterniond &q)
     off_ = std::log(static_cast<double>(part_.size()));
     neff_ = static_cast<double>(part_.size());
     pend_ = Eigen::Quaterniond::Identity();
+    P_ = Eigen::Matrix3d::Identity() * par_.sigma_att0 * par_.sigma_att0;
 }
 
 void RefPf::update(const Eigen::Vector3d &gyro, const Eigen::Vector3d &acc, bool has_acc, double dt)
+{
+    update(gyro, acc, has_acc, Eigen::Vector3d::Zero(), false, dt);
+}
+
+void RefPf::update(const Eigen::Vector3d &gyro, const Eigen::Vector3d &acc, bool has_acc, const Eigen::Vector3d &mag,
+                   bool has_mag, double dt)
 {
     Eigen::Quaterniond da = exp_rv((gyro - b_) * dt);
     Eigen::Quaterniond qp = (q_ * da).normalized();
@@ -99,9 +106,24 @@ void RefPf::update(const Eigen::Vector3d &gyro, const Eigen::Vector3d &acc, bool
         u = acc / n;
         kappa = n * n / (par_.sigma_acc * par_.sigma_acc + par_.acc_adapt * e * e);
     }
+    // heading only: the reference's axes in the sensor frame, the reading levelled with its down
+    double kmag = 0;
+    const Eigen::Matrix3d Rt = qp.toRotationMatrix().transpose();
+    const Eigen::Vector3d nn = Rt.col(0), ee = Rt.col(1), dd = Rt.col(2);
+    Eigen::Vector3d mu(0, 0, 0), dmu(0, 0, 0);
+    if (has_mag) {
+        Eigen::Matrix3d Pp = P_ + Eigen::Matrix3d::Identity() * sg * sg;  // predicted cloud
+        double tilt = 0.5 * (Pp.trace() - dd.dot(Pp * dd));
+        Eigen::Vector3d mn = qp * mag;  // NED
+        double mh2 = mn.x() * mn.x() + mn.y() * mn.y();
+        kmag = 1.0 / (par_.sigma_mag * par_.sigma_mag / mh2 + mn.z() * mn.z() / mh2 * tilt);
+        mu = (mag - dd * dd.dot(mag)).normalized();
+        dmu = dd.cross(mu);
+    }
     double s0 = 0, s2 = 0;
     Eigen::Vector4d sq = Eigen::Vector4d::Zero();
-    Eigen::Vector3d sbias = Eigen::Vector3d::Zero();
+    Eigen::Vector3d sbias = Eigen::Vector3d::Zero(), sp = Eigen::Vector3d::Zero();
+    Eigen::Matrix3d spp = Eigen::Matrix3d::Zero();
     for (auto &x : part_) {
         Eigen::Quaterniond d = L * grp_to_quat(x.p);
         Eigen::Vector3d c = (gyro - x.b) * dt;
@@ -114,6 +136,10 @@ void RefPf::update(const Eigen::Vector3d &gyro, const Eigen::Vector3d &acc, bool
         }
         double lw = x.lw - off_;
         if (has_acc) lw += kappa * (up.dot(d * u) - 1.0);  // log of the gravity likelihood
+        if (has_mag) {
+            Eigen::Matrix3d R = d.toRotationMatrix();
+            lw += 0.5 * kmag * (nn.dot(R * mu) + ee.dot(R * dmu) - dd.dot(R * dd)) - 0.5 * kmag;
+        }
         x.lw = lw;
         double w = std::exp(lw);
         x.p = quat_to_grp(d);
@@ -121,10 +147,13 @@ void RefPf::update(const Eigen::Vector3d &gyro, const Eigen::Vector3d &acc, bool
         s2 += w * w;
         sq += w * Eigen::Vector4d(d.w(), d.x(), d.y(), d.z());
         sbias += w * x.b;
+        sp += w * x.p;
+        spp += w * x.p * x.p.transpose();
     }
     off_ = std::log(s0);
     neff_ = s0 * s0 / s2;
     b_ = sbias / s0;
+    P_ = spp / s0 - (sp / s0) * (sp / s0).transpose();
     Eigen::Quaterniond qbar(sq(0), sq(1), sq(2), sq(3));
     qbar.normalize();
     q_ = (qp * qbar).normalized();

@@ -5,8 +5,13 @@
 // reference reset to the weighted mean. Written separately to cross-check the C filter
 // (test/ref/test_pf_ref.cpp) on the SAME random stream: it draws its normals from an om_rng
 // seeded like the filter's, in the filter's order (per particle: 3 attitude-noise normals, then 3
-// bias normals when a 0.1 s bias block ends). No resampling, magnetometer, gates, low-pass or
-// rest logic: the cross-check switches those off in the C filter.
+// bias normals when a 0.1 s bias block ends). Optionally the magnetometer's heading-only
+// likelihood, written as rotation matrices of each particle (the C filter folds it into one
+// Davenport K): kappa/2 (n . R_i m_u + e . R_i (d x m_u) - d . R_i d) - kappa/2 with n, e, d the
+// reference's north, east and down in the sensor frame and m_u the reading levelled with d,
+// kappa = 1 / (sigma_mag^2 / |m_h|^2 + tan^2(dip) tilt variance of the cloud). No resampling,
+// gates, field learning, low-pass or rest logic: the cross-check switches those off in the C
+// filter.
 #pragma once
 #include <Eigen/Dense>
 #include <vector>
@@ -26,6 +31,7 @@ struct PfParams {
     double sigma_acc = 1.5;      // m/s^2
     double acc_adapt = 1.0;
     double gravity = 9.80665;
+    double sigma_mag = 5.0;      // uT, per reading
     uint32_t seed = 1;
 };
 
@@ -35,6 +41,9 @@ public:
     void set_quat(const Eigen::Quaterniond &q_ned);
     // dt > 0, acc may be absent (has_acc = false)
     void update(const Eigen::Vector3d &gyro, const Eigen::Vector3d &acc, bool has_acc, double dt);
+    // the same with a magnetometer reading (has_mag: used, heading only)
+    void update(const Eigen::Vector3d &gyro, const Eigen::Vector3d &acc, bool has_acc, const Eigen::Vector3d &mag,
+                bool has_mag, double dt);
     Eigen::Quaterniond quat() const { return q_; }
     Eigen::Vector3d bias() const { return b_; }
     double neff() const { return neff_; }
@@ -51,6 +60,7 @@ private:
     om_rng rng_;
     Eigen::Quaterniond q_, pend_;
     Eigen::Vector3d b_;
+    Eigen::Matrix3d P_ = Eigen::Matrix3d::Zero();  // the cloud's attitude-error covariance (GRP, body)
     double off_ = 0, neff_ = 0, brw_s_ = 0;
     Eigen::Vector3d prev_gyro_ = Eigen::Vector3d::Zero();
     bool have_gyro_ = false;

@@ -664,13 +664,28 @@ static NOINLINE uint32_t observe_mag(om_pf *f, const om_imu_sample *s, om_vec3 u
             om_quat q = om_quat_normalize(w->qp);
             om_vec3 north = om_v3(OM_R(1.0) - OM_R(2.0) * (q.y * q.y + q.z * q.z), OM_R(2.0) * (q.x * q.y - q.w * q.z),
                                   OM_R(2.0) * (q.x * q.z + q.w * q.y));
-            w->kmag = OM_R(1.0) / hd.var_rad2;
             if (cfg->mag_outlier_prob > OM_R(0.0)) {
                 /* (1-eps) N(psi; 0, var) + eps / (2 pi), relative to the Gaussian's peak */
                 w->mix = cfg->mag_outlier_prob / (OM_R(1.0) - cfg->mag_outlier_prob) *
                          om_sqrt(hd.var_rad2 / (OM_R(2.0) * OM_PI));
             }
-            k_add(cfg->mag_outlier_prob > OM_R(0.0) ? w->kk : w->k, north, om_v3_scale(mh, OM_R(1.0) / om_sqrt(n2)), w->kmag);
+            {
+                /* A likelihood of the heading error alone. r.R(d)b of the north pair falls by
+                   the rotation perpendicular to north, i.e. heading and the tilt about east
+                   alike: it would tell the cloud the tilt is the nominal one, shrinking its
+                   tilt spread without any tilt evidence (the spread the gravity innovation
+                   gate works from). North + east - down pairs: for an error rotation R,
+                   tr R - 2 d.Rd = 2 cos(psi) - 1 for a pure heading error psi and 1 for any
+                   pure tilt, so with weights kappa / 2 (the down pair negative) the form
+                   relative to its perfect fit (kappa / 2, w->kmag) is kappa (cos psi - 1),
+                   the north pair's for heading, and flat in tilt. */
+                om_real *kt = cfg->mag_outlier_prob > OM_R(0.0) ? w->kk : w->k, hk = OM_R(0.5) / hd.var_rad2;
+                om_vec3 mu = om_v3_scale(mh, OM_R(1.0) / om_sqrt(n2));
+                k_add(kt, north, mu, hk);
+                k_add(kt, om_v3_cross(down, north), om_v3_cross(down, mu), hk);
+                k_add(kt, down, down, -hk);
+                w->kmag = hk;
+            }
             w->use_mag = 1u;
         } else {
             mfl = OM_ATTOBS_DEGEN;
@@ -753,6 +768,16 @@ static NOINLINE void weigh(om_pf *f, om_vec3 gyro)
     w->lwmax = lwmax;
 }
 
+/* The estimate changed from q_old to f->q by more than a correction (a re-levelling, a mode
+   jump): the earth-frame low-pass holds specific force seen through q_old. Its vector in the
+   sensor frame now, the averaged gravity evidence, is kept: re-expressed through f->q (with
+   its age) rather than restarted from one reading, which in motion is off by the linear
+   acceleration. */
+static void keep_lp(om_pf *f, om_quat q_old)
+{
+    f->acc_lp = rotate(f->q, rotate(om_quat_conj(q_old), f->acc_lp));
+}
+
 /* Every weight underflowed (no particle explains the reading) or something went non-finite:
    redraw around the last good estimate, propagated; this update's readings are dropped. */
 static NOINLINE void recover(om_pf *f, const om_imu_sample *s)
@@ -771,12 +796,13 @@ static NOINLINE void recover(om_pf *f, const om_imu_sample *s)
             f->q = tilt_align(w->qp, up_b);
         }
         om_attobs_field_reset(&f->field); /* its dip was measured with the wrong attitude */
-        f->have_lp = 0u;                  /* ... and the earth-frame low-pass built with it */
+        keep_lp(f, w->qp);
     }
     if (!om_v3_isfinite(f->bias)) {
         f->bias = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
     }
     reinit(f);
+    f->hold_s = f->cfg.acc_lp_tau_s;
 }
 
 /* Weighted mean and covariance; reference reset; resampling when N_eff is low. */
@@ -798,7 +824,30 @@ static NOINLINE void commit(om_pf *f)
     for (i = 0; i < 6u; i++) {
         mean[i] = sum[4u + i] * inv; /* bias, then p */
     }
-    f->bias = om_v3(mean[0], mean[1], mean[2]);
+    if (f->hold_s > OM_R(0.0)) {
+        f->hold_s -= w->dt;
+    }
+    if (f->hold_s > OM_R(0.0) && !(w->krest > OM_R(0.0))) {
+        /* bias hold-off, for acc_lp_tau_s after a re-initialisation (a cloud redrawn wide
+           because the evidence disagreed with it, around an estimate re-levelled to the
+           low-passed gravity): the attitude is being re-acquired then, and the weights that
+           move it would also select the bias that explains the acquisition's error. The
+           attitude is taken, the bias mean is not: the cloud's bias is shifted back to the
+           previous mean (spread and attitude-bias correlation kept). A rest still measures
+           the bias. Not after the first sample: a PF learns a large initial bias only while
+           its cloud still has the drawn bias spread, i.e. in its first seconds (simulator,
+           strong preset, 1.7 deg/s of bias per axis and 1 s of rest at the start: 7.0 deg
+           mean without the first sample's hold, 9.7 with it); BROAD started in motion gains
+           from it (15.5 -> 7.6 deg), a case a reset in motion makes, but not at this cost. */
+        om_real d[3];
+        d[0] = mean[0] - f->bias.x; d[1] = mean[1] - f->bias.y; d[2] = mean[2] - f->bias.z;
+        for (i = 0; i < f->n; i++) {
+            om_real *b = f->part[i].x + 3;
+            b[0] -= d[0]; b[1] -= d[1]; b[2] -= d[2];
+        }
+    } else {
+        f->bias = om_v3(mean[0], mean[1], mean[2]);
+    }
     for (i = 0; i < 6u; i++) {
         om_real v = sum[10u + i] * inv - pbar[SYM_I[i]] * pbar[SYM_J[i]];
         /* a non-finite entry, or a negative variance (rounding of a collapsed cloud), is 0 */
@@ -809,9 +858,8 @@ static NOINLINE void commit(om_pf *f)
     f->q = mul_unit(w->qp, qbar);
     f->pend = qbar;
     if (qbar.w < OM_R(0.996)) {
-        /* the reference jumped > 10 deg (a mode of a multi-modal cloud won): the earth-frame
-           low-pass was accumulated in the old frame, restart it */
-        f->have_lp = 0u;
+        /* the reference jumped > 10 deg (a mode of a multi-modal cloud won) */
+        keep_lp(f, w->qp);
     }
     if (f->neff < f->cfg.resample_frac * (om_real)f->n) {
         resample(f, pbar);

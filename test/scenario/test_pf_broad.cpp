@@ -12,7 +12,9 @@
 // integration error in the process noise (om_pf.c predict, 2026-12-14): 01 2.14/2.16/2.17, 24
 // 1.46/1.56/1.68, 28 1.98/1.98/2.20 (all-ten means 2.30/2.37/2.30 for seeds 1/2/3). With the
 // accelerometer low-pass started as a running mean (om_pf.c observe_acc, 2026-12-14): 01
-// 2.12/2.15/2.17, 24 1.50/1.59/1.60, 28 1.96/1.96/1.98 (seed 1 all-ten mean 2.25). Bound on the
+// 2.12/2.15/2.17, 24 1.50/1.59/1.60, 28 1.96/1.96/1.98 (seed 1 all-ten mean 2.25). With the
+// heading-only magnetometer likelihood and the re-initialisation's bias hold-off (2026-12-14):
+// 01 2.07/2.15/2.16, 24 1.45/1.50/1.58, 28 1.90/1.99/2.15 (all-ten 2.33/2.30/2.30). Bound on the
 // median: measured median x 1.2 + 0.2 deg, a regression rather than the Monte-Carlo path.
 #include <algorithm>
 #include <cstdio>
@@ -29,7 +31,7 @@ struct Measured {
     const char *prefix;
     double total_9d;
 };
-const Measured MEASURED[] = {{"01_", 2.15}, {"24_", 1.59}, {"28_", 1.96}};
+const Measured MEASURED[] = {{"01_", 2.15}, {"24_", 1.50}, {"28_", 1.99}};
 
 void test_pf_broad_three_trials_within_regression_bounds()
 {

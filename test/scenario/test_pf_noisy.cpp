@@ -15,12 +15,15 @@
 // Measured (float, 2026-12-13, this file's statistic): before the split kernel 16.50 deg, after
 // 8.06 deg (MEKF on the same runs 3.96); on main, with the noise-aware magnetometer gates of
 // om_attobs as well, 9.36 deg (a new chaotic path: the same kernel); with the held-rate
-// integration error in the process noise 8.45 deg. Bound 12 deg = 1.5x the measured value, about midway:
+// integration error in the process noise 8.45 deg; 6.57 by 2026-12-14 (the low-pass started as a
+// running mean), 7.50 with the heading-only magnetometer likelihood (a new chaotic path: on 96
+// other runs, 60 s at 286 Hz, strong preset 6.61 -> 6.22 deg, consumer 2.17 -> 2.15). Bound 12 deg = 1.5x the measured value, about midway:
 // the old behaviour fails it, and so does a regression that loses half the gain (single runs
 // range 2-14 deg, so a new chaotic path moves the 16-run mean by ~1 deg).
 // A second check on the consumer preset (mixed, magdist x sim seeds 1, 2 x filter seeds 1, 2) is
 // a regression bound only: measured before 3.45, after 2.72 deg (MEKF 1.75; on main with the
-// noise-aware gates 2.75, with the held-rate integration error 2.66); bound 3.6 (the
+// noise-aware gates 2.75, with the held-rate integration error 2.66, 2.03 by 2026-12-14, 2.26 with
+// the heading-only magnetometer likelihood); bound 3.6 (the
 // 8-run mean is noisier: single runs 1.8-4.0 deg).
 // Float build only (the Monte-Carlo path differs between builds); ~5 s.
 #include <cmath>
@@ -79,7 +82,7 @@ void test_pf_noisy_strong_preset_cloud_follows_gravity()
     const int seeds[] = {1, 3};
     bool ok = false;
     double m = mean_rmse("strong", traj, 4, seeds, 2, ok);
-    std::printf("  strong: mean whole-run RMSE %.2f deg over 16 runs (measured 8.45; before the split kernel 16.50)\n", m);
+    std::printf("  strong: mean whole-run RMSE %.2f deg over 16 runs (measured 7.50; before the split kernel 16.50)\n", m);
     OM_CHECK(ok);
     OM_CHECK_LE(m, 12.0);
 }
@@ -92,7 +95,7 @@ void test_pf_noisy_consumer_preset_regression_bound()
     const int seeds[] = {1, 2};
     bool ok = false;
     double m = mean_rmse("consumer", traj, 2, seeds, 2, ok);
-    std::printf("  consumer: mean whole-run RMSE %.2f deg over 8 runs (measured 2.66; before 3.45)\n", m);
+    std::printf("  consumer: mean whole-run RMSE %.2f deg over 8 runs (measured 2.26; before 3.45)\n", m);
     OM_CHECK(ok);
     OM_CHECK_LE(m, 3.6);
 }

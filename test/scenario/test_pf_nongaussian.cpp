@@ -17,7 +17,10 @@
 // 2.16 vs mekf 7.08 deg whole-run RMSE (mean of 12 runs; pf better by 4.93 deg, 3.3x; before it:
 // pf 3.39 vs 7.13); magheavy: pf 2.27, pf+mixture 2.32, mekf 1.82 deg (pf loses; before: 3.16,
 // 3.25, 1.86); on main with the noise-aware magnetometer gates: magheavy pf 1.99, pf+mixture
-// 2.21, mekf 1.82, multi-modal unchanged.
+// 2.21, mekf 1.82, multi-modal unchanged; by 2026-12-14 (low-pass started as a running mean)
+// multi-modal pf 1.98 vs mekf 7.10, magheavy pf 1.88, pf+mixture 1.93, mekf 1.83; with the
+// heading-only magnetometer likelihood (no tilt information from the field) multi-modal pf 1.68,
+// magheavy pf 1.62 (now under the MEKF's 1.83), pf+mixture 2.21.
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>

@@ -11,20 +11,24 @@
 //   alone is learned again and the heading re-aligned (MEKF, USQUE: field_confirm_s), or the
 //   first field is taken at a rest (CGO, REQUEST); the PF re-learns any field refused for
 //   mag_relearn_s, as before;
-// - the MEKF keeps the gyro bias out of its updates until the low-pass is a full window old.
+// - the MEKF keeps the gyro bias out of its updates until the low-pass is a full window old;
+//   the PF does so for as long after a re-initialisation only (see om_pf.c commit() for why
+//   not after its first sample) and re-expresses its low-pass through a re-levelled estimate
+//   instead of restarting it.
 //
 // Measured (float, 2026-12-14), mean 9D total RMSE over the moving rows, deg:
 //   filter    before   after   (the same trials from their start: after)
 //   mekf      10.34    5.27    2.00
 //   usque      8.94    5.80    2.00
-//   pf        32.52   14.40    2.24
+//   pf        32.52   15.53    2.33   (14.40 / 2.24 before its heading-only magnetometer
+//                                      likelihood and re-initialisation hold-off)
 //   cgo       13.44    6.98    2.43
 //   request   12.26    6.83    2.00
 // Most of what is left is trial 32 (a magnet attached 1 cm from the sensor from the start:
 // 13-28 deg for every filter; the field learned is the magnet's), the heading's slow time
-// constant after a tilt error at the start, and for the PF trials 10 and 15 (27 and 38 deg: its
-// cloud learns a false gyro bias from the start's tilt error, which the MEKF's bias hold-off
-// prevents; not done for the PF). Bound per filter: mean <= 1.15 x measured + 0.3 deg
+// constant after a tilt error at the start, and for the PF a false bias learned from the
+// start's tilt error (trials 06, 08, 15, 21: a hold-off after the first sample takes the mean
+// to 7.6 deg but costs 2.7 deg on the simulator's strong preset). Bound per filter: mean <= 1.15 x measured + 0.3 deg
 // (the filters are chaotic over a start in motion; an unchanged build reproduces the figures
 // exactly). Under OM_TEST_QUICK (double, sanitizers) the first three trials run, their mean
 // against the same bound of its measured value. Skipped when $OM_SHARED/data/broad is absent.
@@ -44,7 +48,7 @@ struct Late {
     double mean_after, mean_before, mean3_after;  // mean3: the first three trials (quick runs)
 };
 const Late LATE[] = {
-    {"mekf", 5.27, 10.34, 3.26}, {"usque", 5.80, 8.94, 3.46}, {"pf", 14.40, 32.52, 5.82}, {"cgo", 6.98, 13.44, 7.11},
+    {"mekf", 5.27, 10.34, 3.26}, {"usque", 5.80, 8.94, 3.46}, {"pf", 15.53, 32.52, 15.28}, {"cgo", 6.98, 13.44, 7.11},
     {"request", 6.83, 12.26, 3.91},
 };
 

@@ -628,6 +628,91 @@ static void test_pf_propagates_large_gyro_steps_exactly(void)
     OM_CHECK(om_pf_get_stats(&f).reinits == 0u);
 }
 
+/* tilt and heading spread of the cloud (white-box: patt, the cloud's attitude-error
+ * covariance in the body frame, and the body vertical of the estimate), deg */
+static void cloud_spread(const om_pf *f, double *tilt_deg, double *head_deg)
+{
+    om_vec3 u = om_attobs_up(om_quat_to_ned(om_pf_get_quat(f), f->cfg.frame));
+    const om_real *P = f->patt;
+    double uu = (double)(u.x * (P[0] * u.x + P[1] * u.y + P[2] * u.z) + u.y * (P[1] * u.x + P[3] * u.y + P[4] * u.z) +
+                         u.z * (P[2] * u.x + P[4] * u.y + P[5] * u.z));
+    double tr = (double)(P[0] + P[3] + P[5]);
+    *tilt_deg = sqrt(tr - uu > 0 ? tr - uu : 0) * 57.29577951308232;
+    *head_deg = sqrt(uu > 0 ? uu : 0) * 57.29577951308232;
+}
+
+/* The heading likelihood carries no tilt information: a static device seen by the gyro and
+ * the magnetometer alone for 1 s (no accelerometer) must narrow the cloud's heading and leave
+ * its tilt spread as drawn (plus the gyro's noise). The north pair alone, r.R(d)b, falls with
+ * the tilt about east as fast as with heading: measured 4.1 -> 2.7 deg of tilt spread in 1 s
+ * that way, 4.1 -> 4.4 now (the gyro's noise); heading 2.9 -> 0.8 both ways. Bounds: tilt spread >= 80 % of
+ * drawn, heading <= 50 %. */
+static void test_pf_heading_likelihood_leaves_tilt_spread(void)
+{
+    om_pf f;
+    om_pf_config c = cfg_default();
+    sim_t s;
+    double t0, h0, t1, h1;
+    long k;
+    om_quat q0 = om_quat_from_euler(OM_R(0.3), OM_R(-0.2), OM_R(1.0));
+    c.mag_nis_gate = OM_R(0.0);
+    sim_init(&s, 21, q0, om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0)), 1);
+    OM_CHECK(om_pf_init(&f, &c, g_buf, NP) == OM_OK);
+    OM_CHECK(om_pf_set_quat(&f, q0) == OM_OK);
+    cloud_spread(&f, &t0, &h0);
+    for (k = 0; k < 286; k++) {
+        om_imu_sample x = sim_next(&s);
+        x.has = OM_HAS_GYRO | OM_HAS_MAG;
+        step(&f, &x);
+    }
+    cloud_spread(&f, &t1, &h1);
+    if (getenv("PF_DEBUG")) {
+        printf("tilt spread %.2f -> %.2f deg, heading %.2f -> %.2f deg\n", t0, t1, h0, h1);
+    }
+    OM_CHECK(t1 >= 0.8 * t0);
+    OM_CHECK_LE(h1, 0.5 * h0);
+}
+
+/* After a lock-out the cloud is redrawn wide around the re-levelled estimate and re-acquires
+ * the attitude; the weights that move it would also select the bias that explains the
+ * acquisition's error. Static device, true bias 0, the start 90 deg off (set_quat), default
+ * model with the rest detection off (the zero-rate likelihood would measure the bias anyway):
+ * the bias mean is held for acc_lp_tau_s after the redraw. Single runs are chaotic, so the
+ * statistic is the mean over filter seeds 1-8 at 10 s. Measured: |bias| 0.54 deg/s without the
+ * hold, 0.35 with; error 2.45 / 1.61 deg. Bounds 0.45 deg/s and 2.0 deg (both fail without). */
+static void test_pf_reinit_holds_bias_while_reacquiring(void)
+{
+    om_quat q0 = om_quat_from_euler(OM_R(0.2), OM_R(0.1), OM_R(-0.5));
+    double sb = 0.0, se = 0.0;
+    unsigned reinits = 0u;
+    uint32_t seed;
+    for (seed = 1u; seed <= 8u; seed++) {
+        om_pf f;
+        om_pf_config c = cfg_default();
+        sim_t s;
+        long k;
+        c.rest_gyro_rad_s = OM_R(0.0);
+        c.seed = seed;
+        sim_init(&s, 31, q0, om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0)), 1);
+        OM_CHECK(om_pf_init(&f, &c, g_buf, NP) == OM_OK);
+        OM_CHECK(om_pf_set_quat(&f, om_quat_mul(q0, om_quat_from_rotvec(om_v3(OM_R(1.2), OM_R(0.0), OM_R(0.9))))) ==
+                 OM_OK);
+        for (k = 0; k < 10 * 286; k++) {
+            om_imu_sample x = sim_next(&s);
+            step(&f, &x);
+        }
+        sb += (double)om_v3_norm(om_pf_get_bias(&f)) * 57.29577951308232;
+        se += err_deg(&f, q0);
+        reinits += om_pf_get_stats(&f).reinits >= 1u ? 1u : 0u;
+    }
+    if (getenv("PF_DEBUG")) {
+        printf("re-acquired: mean err %.2f deg, mean |bias| %.3f deg/s\n", se / 8.0, sb / 8.0);
+    }
+    OM_CHECK(reinits == 8u);
+    OM_CHECK_LE(sb / 8.0, 0.45);
+    OM_CHECK_LE(se / 8.0, 2.0);
+}
+
 int main(void)
 {
     OM_RUN(test_pf_init_validates_config_and_buffer);
@@ -646,5 +731,7 @@ int main(void)
     OM_RUN(test_pf_output_finite_under_garbage);
     OM_RUN(test_pf_multirate_input_tracks);
     OM_RUN(test_pf_same_seed_same_output);
+    OM_RUN(test_pf_heading_likelihood_leaves_tilt_spread);
+    OM_RUN(test_pf_reinit_holds_bias_while_reacquiring);
     OM_TEST_END("test_pf");
 }

@@ -30,8 +30,12 @@
  * is the gravity observation and is gated on its own magnitude. For a unit reading b of a unit reference r,
  * the Gaussian on the unit vector gives log p = (r . R_i b - 1) / var; r . R_i b is a quadratic
  * form dq_i^T K dq_i in the particle's error quaternion (Davenport's K), so one 4x4 form per
- * particle evaluates both sensors. The magnetometer is levelled with q_ref (heading only: to
- * first order it acts on the rotation about the vertical only). Optionally the heading
+ * particle evaluates both sensors. The magnetometer is levelled with q_ref and weighs the
+ * heading alone: the north pair r . R_i b would fall with a tilt about east as fast as with
+ * heading (a pseudo-measurement of the reference's own tilt, shrinking the cloud's tilt spread
+ * without tilt evidence), so it is the north + east - down pairs with weights kappa/2, kappa/2,
+ * -kappa/2, whose form is kappa (cos psi - 1) for a heading error psi and flat for any pure tilt
+ * (tr R - 2 d.Rd = 2 cos psi - 1, resp. 1), still one K per particle. Optionally the heading
  * likelihood is the heavy-tailed mixture (1 - eps) N + eps U (mag_outlier_prob), which is what a
  * particle filter can do and a Kalman filter cannot. Weights are kept as logarithms, normalised
  * with a running log-sum; N_eff = (sum w)^2 / sum w^2.
@@ -39,6 +43,13 @@
  * At rest (|omega - b| and |a - lowpass(a)| small for rest_time_s) each gyro reading is also a
  * measurement of the bias, omega = b + N(0, rest_sigma^2), weighting every particle by its own b
  * (the zero-rate update of the Kalman filters, as a likelihood).
+ *
+ * Bias hold-off: for acc_lp_tau_s after a re-initialisation the attitude is being re-acquired,
+ * and the weights that move the cloud would also select the bias that explains the acquisition's
+ * error. The update keeps the cloud's bias mean then (each particle's bias shifted back by the
+ * mean's change: spread and correlations kept); a rest still measures the bias. Not after the
+ * first sample (unlike the MEKF's): the cloud learns a large initial bias only while it still has
+ * its drawn bias spread, i.e. in its first seconds (see om_pf.c commit()).
  *
  * Resampling: systematic (Kitagawa 1996; Arulampalam et al. 2002 alg. 2), in place, when
  * N_eff < resample_frac N; then Liu & West (2001) kernel regularisation: every particle is
@@ -59,14 +70,15 @@
  * reinit_loglik (every linear weight would underflow), or weights become non-finite, or after
  * a run of innovation-gate rejections longer than nis_lockout_s (the evidence has disagreed with
  * the cloud for that long: the cloud is wrong; the estimate is re-levelled to the gravity reading,
- * keeping its heading or taking the field's, and the field and the acc low-pass restart), the cloud is redrawn
+ * keeping its heading or taking the field's; the field restarts and the acc low-pass, the averaged
+ * gravity evidence, is re-expressed through the new estimate), the cloud is redrawn
  * around the last estimate (spread sigma_reinit_rad, sigma_bias0_rad_s), the update is dropped,
  * and stats.reinits counts it. The output is never NaN.
  *
  * Memory: the caller passes the particle buffer: sizeof(om_pf_particle) = OM_PF_PARTICLE_BYTES =
  * 7 om_real = 28 bytes per particle (float build; 56 with OM_REAL=double), plus sizeof(om_pf) for
- * the state (796 bytes on Cortex-M4F, arm-none-eabi-gcc sizeof): RAM = 796 + 28 N bytes,
- * 7964 bytes at the default N = 256.
+ * the state (812 bytes on Cortex-M4F, arm-none-eabi-gcc sizeof): RAM = 812 + 28 N bytes,
+ * 7980 bytes at the default N = 256.
  * Flash does not grow with N (`make size`: the pf row counts the om_math, om_attobs and om_rng
  * code it pulls in). No heap, no VLA, no globals. Cost: O(N) per update (one pass, plus two on
  * resampling steps).
@@ -148,7 +160,7 @@ typedef struct om_pf_config {
                                       5 uT (heading errors of a real magnetometer are correlated too),
                                       dip gate 0.15 rad, field_confirm_s 0 (its mag_relearn_s already
                                       re-learns any field refused for 5 s; the young-field rule added
-                                      nothing on BROAD started in motion: 14.40 deg without, 14.77 with) */
+                                      nothing on BROAD started in motion: 15.53 deg without, 15.62 with) */
 } om_pf_config;
 
 #define OM_PF_CONFIG_DEFAULT                                                                        \
@@ -206,6 +218,7 @@ typedef struct om_pf {
     om_real acc_dt_s;       /* time since the last accelerometer reading */
     om_vec3 acc_lp;         /* earth-frame (NED) low-passed specific force, m/s^2 */
     om_real lp_age_s;       /* seconds acc_lp has averaged (0: one reading), up to acc_lp_tau_s */
+    om_real hold_s;         /* bias hold-off left after a re-initialisation, s */
     om_vec3 acc_rest_lp;    /* body-frame low-pass of the accelerometer for rest detection */
     om_real rest_s;         /* duration of the current rest */
     om_real brw_s;          /* time since the last bias random-walk draw */
