@@ -81,7 +81,12 @@ const char *const FILTER_CLI_HELP =
     "  --q0 W,X,Y,Z        initial attitude (in --frame) instead of the first acc/mag sample\n"
     "  --mag-lag auto|off|S  magnetometer latency behind the gyro, compensated in each reading\n"
     "                      before the filter: estimated on line from the two streams (auto,\n"
-    "                      the default), not compensated (off), or fixed at S seconds\n";
+    "                      the default), not compensated (off), or fixed at S seconds\n"
+    "  --mag-cal online|off  on-board magnetometer calibration (om_magonline) in front of\n"
+    "                      the filter: hard iron, then soft iron as the orientations cover the\n"
+    "                      sphere, learned from normal motion; the magnetometer is withheld\n"
+    "                      (6D) until a first calibration is committed (default off: the\n"
+    "                      readings as logged, or as corrected by --cal)\n";
 
 int FilterCli::parse(Args &a)
 {
@@ -135,6 +140,16 @@ int FilterCli::parse(Args &a)
         }
         return 1;
     }
+    if (a.is("--mag-cal")) {
+        if (!a.value(v)) return -1;
+        if (v == "online") mag_online = true;
+        else if (v == "off") mag_online = false;
+        else {
+            std::fprintf(stderr, "openmotion %s: --mag-cal must be online or off, not '%s'\n", a.cmd(), v.c_str());
+            return -1;
+        }
+        return 1;
+    }
     if (a.is("--q0")) {
         if (!a.value(v)) return -1;
         double q[4];
@@ -157,7 +172,7 @@ int FilterCli::parse(Args &a)
 
 std::unique_ptr<Filter> FilterCli::make(std::string &err) const
 {
-    return make_pipeline(filter, opts, mag_lag, err);
+    return make_pipeline(filter, opts, mag_lag, mag_online, err);
 }
 
 FILE *open_out(const std::string &path, std::string &err)

@@ -49,6 +49,8 @@ struct FilterCli {
     // --mag-lag auto|off|SECONDS: magnetometer-latency stage before the filter (om_maglag):
     // estimated on line (auto, the default), none, or a fixed latency
     std::string mag_lag = "auto";
+    // --mag-cal online|off: the on-board magnetometer calibration (om_magonline) first (default off)
+    bool mag_online = false;
     // Consumes --filter --frame --no-mag --param --format (and --q0 w,x,y,z); returns 1 if
     // consumed, 0 if not ours, -1 on error (message printed).
     int parse(Args &a);

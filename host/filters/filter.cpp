@@ -130,7 +130,57 @@ private:
     std::unique_ptr<Filter> f_;
 };
 
+class MagOnlineFilter : public Filter {
+public:
+    explicit MagOnlineFilter(std::unique_ptr<Filter> f) : f_(std::move(f)) {}
+    om_magonline mc{};
+    om_status update(const om_imu_sample &s) override
+    {
+        om_imu_sample c = s;
+        if ((s.has & OM_HAS_MAG) != 0u) {
+            // a refused or gated reading (non-finite, zero, absurd; off the committed field) is
+            // not learned from; apply() corrects or withholds it as any other, and the filter's
+            // own checks and gates decide on it
+            const om_status learned = om_magonline_update(&mc, s.mag_ut);
+            (void)learned;
+            // OM_E_NODATA: no calibration committed yet, the reading withheld (c.has without
+            // the magnetometer: the filter runs 6D until then)
+            const om_status applied = om_magonline_apply(&mc, &c);
+            (void)applied;
+        }
+        return f_->update(c);
+    }
+    om_quat quat() const override { return f_->quat(); }
+    om_vec3 bias() const override { return f_->bias(); }
+    std::string stats() const override
+    {
+        om_magonline_quality q;
+        om_magonline_get_quality(&mc, &q);
+        char b[200];
+        std::snprintf(b, sizeof b, "; mag cal %s (coverage %.2f, %d faces, residual %.4f, %lu commits, %lu gated)",
+                      q.committed == 2 ? "hard + soft iron" : q.committed == 1 ? "hard iron" : "none yet",
+                      static_cast<double>(q.coverage), q.faces, static_cast<double>(q.residual_rel),
+                      static_cast<unsigned long>(q.commits), static_cast<unsigned long>(q.gated));
+        return f_->stats() + b;
+    }
+
+private:
+    std::unique_ptr<Filter> f_;
+};
+
 }  // namespace
+
+std::unique_ptr<Filter> with_mag_online(std::unique_ptr<Filter> f, std::string &err)
+{
+    if (!f) return f;
+    auto w = std::make_unique<MagOnlineFilter>(std::move(f));
+    const om_magonline_config c = OM_MAGONLINE_CONFIG_DEFAULT;
+    if (om_magonline_init(&w->mc, &c) != OM_OK) {
+        err = "invalid on-board magnetometer calibration settings";
+        return nullptr;
+    }
+    return w;
+}
 
 std::unique_ptr<Filter> with_mag_lag(std::unique_ptr<Filter> f, const om_maglag_config &cfg, std::string &err)
 {
@@ -166,6 +216,12 @@ bool parse_mag_lag(const std::string &mag_lag, bool &stage, om_maglag_config &cf
 std::unique_ptr<Filter> make_pipeline(const std::string &name, const FilterOptions &opts,
                                       const std::string &mag_lag, std::string &err)
 {
+    return make_pipeline(name, opts, mag_lag, false, err);
+}
+
+std::unique_ptr<Filter> make_pipeline(const std::string &name, const FilterOptions &opts,
+                                      const std::string &mag_lag, bool mag_online, std::string &err)
+{
     const FilterInfo *fi = find_filter(name);
     if (!fi) {
         err = "unknown filter '" + name + "' (available: " + filter_names() + ")";
@@ -175,8 +231,10 @@ std::unique_ptr<Filter> make_pipeline(const std::string &name, const FilterOptio
     om_maglag_config c;
     if (!parse_mag_lag(mag_lag, stage, c, err)) return nullptr;
     auto f = fi->make(opts, err);
-    if (!f || !opts.use_mag || !stage) return f;
-    return with_mag_lag(std::move(f), c, err);
+    if (!f || !opts.use_mag) return f;
+    if (stage) f = with_mag_lag(std::move(f), c, err);
+    if (f && mag_online) f = with_mag_online(std::move(f), err);
+    return f;
 }
 
 void run_filter(Filter &f, const std::vector<om_imu_sample> &samples, std::vector<om_quat> &out, long *rejected)

@@ -10,6 +10,7 @@
 extern "C" {
 #include "openmotion/om.h"
 #include "openmotion/om_maglag.h"
+#include "openmotion/om_magonline.h"
 }
 
 namespace om {
@@ -70,11 +71,20 @@ std::string describe_params(const std::vector<ParamDef> &defs);
 // every sample goes through om_maglag_update before the filter; stats() adds the estimate.
 std::unique_ptr<Filter> with_mag_lag(std::unique_ptr<Filter> f, const om_maglag_config &cfg, std::string &err);
 
+// The on-board magnetometer calibration (om_magonline, default configuration) in front of f:
+// every raw reading is learned from, and passed on corrected once a calibration is committed;
+// until then it is withheld (the filter runs 6D), as om_magonline's firmware loop does.
+std::unique_ptr<Filter> with_mag_online(std::unique_ptr<Filter> f, std::string &err);
+
 // What `fuse` and `stream` run: the named filter behind the magnetometer-latency stage.
 // mag_lag: "auto" (estimated on line, the default), "off" (no stage), or a fixed latency in
 // seconds ("0.008"). 6D runs (opts.use_mag false) have no stage.
 std::unique_ptr<Filter> make_pipeline(const std::string &name, const FilterOptions &opts,
                                       const std::string &mag_lag, std::string &err);
+// The same with the on-board magnetometer calibration first when mag_online (CLI --mag-cal
+// online): raw reading -> om_magonline -> latency stage -> filter (9D runs only).
+std::unique_ptr<Filter> make_pipeline(const std::string &name, const FilterOptions &opts,
+                                      const std::string &mag_lag, bool mag_online, std::string &err);
 // Parses a mag_lag value (the forms above; a fixed latency within +-max_lag_s of the default
 // configuration): stage = whether there is a stage, cfg = its configuration; false and err
 // set when the value is not one of the forms.

@@ -56,6 +56,25 @@ echo "  unobservable axis rotations (truth): acc ${ra:-?} deg, mag ${rm_:-?} deg
 check 'awk -v a="$hc" -v t="$ht" -v r1="$ra" -v r2="$rm_" "BEGIN{exit !(a != \"\" && t != \"\" && r1 != \"\" && a <= t + r1 + r2 + 0.5)}"' \
   "fuse --cal heading ($hc) should be within the unobservable rotations ($ra + $rm_ deg) of the true calibration's ($ht)"
 
+# fuse --mag-cal online: the on-board calibration (om_magonline) learns the same log's hard and
+# soft iron from the motion itself (the magnetometer withheld until its first commit). Measured
+# over t >= 60 s: heading cgo 52.5 -> 14.1 deg, mekf 118.7 -> 12.4 deg (the batch fit's --cal:
+# 1.7 deg from t = 10 s; the online fit still moves over this 90 s log). Bound: a third of raw.
+for flt in cgo mekf; do
+  "$BIN" fuse --filter $flt --in "$T/mag.csv" --out "$T/raw_$flt.q" 2>/dev/null
+  "$BIN" fuse --filter $flt --in "$T/mag.csv" --mag-cal online --verbose --out "$T/onl_$flt.q" 2>"$T/onl.err"
+  rc=$?
+  check '[ $rc -eq 0 ] && grep -q "mag cal hard + soft iron" "$T/onl.err"' "fuse --mag-cal online ($flt): $(tail -n 1 "$T/onl.err")"
+  hr=$("$BIN" eval --in "$T/mag.csv" --est "$T/raw_$flt.q" --skip-s 60 2>/dev/null | awk -F'[ =:,]+' '/heading_rmse_deg/{print $2}')
+  ho=$("$BIN" eval --in "$T/mag.csv" --est "$T/onl_$flt.q" --skip-s 60 2>/dev/null | awk -F'[ =:,]+' '/heading_rmse_deg/{print $2}')
+  echo "  heading RMSE over t >= 60 s ($flt): raw ${hr:-?} deg, --mag-cal online ${ho:-?} deg"
+  check 'awk -v a="$ho" -v b="$hr" "BEGIN{exit !(a != \"\" && b != \"\" && a * 3 < b)}"' \
+    "fuse --mag-cal online heading ($ho, $flt) should be well below the uncalibrated one ($hr)"
+done
+"$BIN" fuse --filter cgo --in "$T/mag.csv" --mag-cal sometimes --out "$T/x.q" 2>"$T/e7"
+rc=$?
+check '[ $rc -eq 2 ] && grep -q "mag-cal must be online or off" "$T/e7" && [ ! -e "$T/x.q" ]' "fuse --mag-cal with a bad value: $(cat "$T/e7")"
+
 # bad input: clear message, non-zero exit, nothing written
 "$BIN" calibrate acc --in "$T/gyro.csv" --out "$T/x.json" 2>"$T/e1"
 rc=$?
