@@ -104,55 +104,67 @@ std::string describe_params(const std::vector<ParamDef> &defs)
 
 namespace {
 
-class MagLagFilter : public Filter {
+// A stage in front of a filter: it transforms each sample (in a copy), then the filter runs
+// on the result; attitude and bias are the filter's, the counters both.
+class Stage : public Filter {
 public:
-    explicit MagLagFilter(std::unique_ptr<Filter> f) : f_(std::move(f)) {}
-    om_maglag lag{};
+    explicit Stage(std::unique_ptr<Filter> f) : f_(std::move(f)) {}
     om_status update(const om_imu_sample &s) override
     {
         om_imu_sample c = s;
-        (void)om_maglag_update(&lag, &c); /* fails only on NULL */
+        transform(c);
         return f_->update(c);
     }
     om_quat quat() const override { return f_->quat(); }
     om_vec3 bias() const override { return f_->bias(); }
-    std::string stats() const override
+    std::string stats() const override { return f_->stats() + stage_stats(); }
+
+protected:
+    virtual void transform(om_imu_sample &s) = 0;
+    virtual std::string stage_stats() const = 0;
+
+private:
+    std::unique_ptr<Filter> f_;
+};
+
+class MagLagFilter : public Stage {
+public:
+    using Stage::Stage;
+    om_maglag lag{};
+
+protected:
+    void transform(om_imu_sample &s) override { (void)om_maglag_update(&lag, &s); /* fails only on NULL */ }
+    std::string stage_stats() const override
     {
         om_maglag_stats st = om_maglag_get_stats(&lag);
         char b[160];
         std::snprintf(b, sizeof b, "; mag lag %.2f ms (%lu pairs, %lu held, %lu skipped)",
                       1e3 * static_cast<double>(om_maglag_get(&lag)), static_cast<unsigned long>(st.pairs),
                       static_cast<unsigned long>(st.held), static_cast<unsigned long>(st.skipped));
-        return f_->stats() + b;
+        return b;
     }
-
-private:
-    std::unique_ptr<Filter> f_;
 };
 
-class MagOnlineFilter : public Filter {
+class MagOnlineFilter : public Stage {
 public:
-    explicit MagOnlineFilter(std::unique_ptr<Filter> f) : f_(std::move(f)) {}
+    using Stage::Stage;
     om_magonline mc{};
-    om_status update(const om_imu_sample &s) override
+
+protected:
+    void transform(om_imu_sample &s) override
     {
-        om_imu_sample c = s;
-        if ((s.has & OM_HAS_MAG) != 0u) {
-            // a refused or gated reading (non-finite, zero, absurd; off the committed field) is
-            // not learned from; apply() corrects or withholds it as any other, and the filter's
-            // own checks and gates decide on it
-            const om_status learned = om_magonline_update(&mc, s.mag_ut);
-            (void)learned;
-            // OM_E_NODATA: no calibration committed yet, the reading withheld (c.has without
-            // the magnetometer: the filter runs 6D until then)
-            const om_status applied = om_magonline_apply(&mc, &c);
-            (void)applied;
-        }
-        return f_->update(c);
+        if ((s.has & OM_HAS_MAG) == 0u) return;
+        // a refused or gated reading (non-finite, zero, absurd; off the committed field) is not
+        // learned from; apply() corrects or withholds it as any other, and the filter's own
+        // checks and gates decide on it
+        const om_status learned = om_magonline_update(&mc, s.mag_ut);
+        (void)learned;
+        // OM_E_NODATA: no calibration committed yet, the reading withheld (s.has without the
+        // magnetometer: the filter runs 6D until then)
+        const om_status applied = om_magonline_apply(&mc, &s);
+        (void)applied;
     }
-    om_quat quat() const override { return f_->quat(); }
-    om_vec3 bias() const override { return f_->bias(); }
-    std::string stats() const override
+    std::string stage_stats() const override
     {
         om_magonline_quality q;
         om_magonline_get_quality(&mc, &q);
@@ -161,11 +173,8 @@ public:
                       q.committed == 2 ? "hard + soft iron" : q.committed == 1 ? "hard iron" : "none yet",
                       static_cast<double>(q.coverage), q.faces, static_cast<double>(q.residual_rel),
                       static_cast<unsigned long>(q.commits), static_cast<unsigned long>(q.gated));
-        return f_->stats() + b;
+        return b;
     }
-
-private:
-    std::unique_ptr<Filter> f_;
 };
 
 }  // namespace
