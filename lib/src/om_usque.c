@@ -538,10 +538,11 @@ static NOINLINE long acc_stage(om_usque *f, const om_imu_sample *s, int have_acc
     if (!have_acc) return 0;
     {
         /* a running mean until it is acc_tau_s old, then the first-order low-pass */
-        om_real al = om_attobs_lp_gain(&f->lp_age_s, dt, c->acc_tau_s);
-        if (!f->have_lp) {
-            al = OM_R(1.0);
-            f->lp_age_s = OM_R(0.0);
+        om_real al = OM_R(1.0);
+        if (f->have_lp) {
+            al = om_attobs_lp_gain(&f->lp_age_s, dt, c->acc_tau_s);
+        } else {
+            f->lp_age_s = OM_R(0.0); /* 0: the low-pass holds one reading */
         }
         lp = om_v3_add(f->acc_lp, om_v3_scale(om_v3_sub(s->acc_m_s2, f->acc_lp), al));
     }

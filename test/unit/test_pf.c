@@ -637,8 +637,8 @@ static void cloud_spread(const om_pf *f, double *tilt_deg, double *head_deg)
     double uu = (double)(u.x * (P[0] * u.x + P[1] * u.y + P[2] * u.z) + u.y * (P[1] * u.x + P[3] * u.y + P[4] * u.z) +
                          u.z * (P[2] * u.x + P[4] * u.y + P[5] * u.z));
     double tr = (double)(P[0] + P[3] + P[5]);
-    *tilt_deg = sqrt(tr - uu > 0 ? tr - uu : 0) * 57.29577951308232;
-    *head_deg = sqrt(uu > 0 ? uu : 0) * 57.29577951308232;
+    *tilt_deg = sqrt(tr - uu > 0 ? tr - uu : 0) * (double)OM_RAD2DEG;
+    *head_deg = sqrt(uu > 0 ? uu : 0) * (double)OM_RAD2DEG;
 }
 
 /* The heading likelihood carries no tilt information: a static device seen by the gyro and
@@ -701,7 +701,7 @@ static void test_pf_reinit_holds_bias_while_reacquiring(void)
             om_imu_sample x = sim_next(&s);
             step(&f, &x);
         }
-        sb += (double)om_v3_norm(om_pf_get_bias(&f)) * 57.29577951308232;
+        sb += (double)om_v3_norm(om_pf_get_bias(&f)) * (double)OM_RAD2DEG;
         se += err_deg(&f, q0);
         reinits += om_pf_get_stats(&f).reinits >= 1u ? 1u : 0u;
     }
