@@ -33,7 +33,7 @@ std::vector<om::ParamDef> params(PfParams &p)
         om::param_real("mag_nis_gate", &c.mag_nis_gate, "1-dof chi-square gate on heading (0 = off)"),
         om::param_real("nis_lockout_s", &c.nis_lockout_s, "innovation rejections this long => gate bypassed, s"),
         om::param_real("mag_outlier_prob", &c.mag_outlier_prob, "heading likelihood (1-eps) N + eps U: eps"),
-        om::param_real("mag_relearn_s", &c.mag_relearn_s, "a field disturbance this long is the new field, s (0 = never)"),
+        om::param_real("mag_relearn_s", &c.mag_relearn_s, "a steady field disturbance this long (rest not counted) is the new field, s (0 = never)"),
         om::param_real("acc_lp_tau_s", &c.acc_lp_tau_s, "earth-frame low-pass of the specific force, s (0 = raw)"),
         om::param_real("rest_gyro", &c.rest_gyro_rad_s, "rest: |gyro - bias| below, rad/s (0 = off)"),
         om::param_real("rest_acc", &c.rest_acc_m_s2, "rest: |a - lowpass(a)| below, m/s^2"),

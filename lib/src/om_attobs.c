@@ -35,6 +35,7 @@ void om_attobs_field_reset(om_attobs_field *fld)
         fld->dip_rad = OM_R(0.0);
         fld->age_s = OM_R(0.0);
         fld->dist_s = OM_R(0.0);
+        fld->dist_ut = OM_R(0.0);
         fld->last_ut = OM_R(0.0);
         fld->noise_rel = OM_R(0.0);
         fld->avg[0] = fld->avg[1] = OM_R(0.0);
@@ -44,7 +45,7 @@ void om_attobs_field_reset(om_attobs_field *fld)
 
 int om_attobs_field_valid(const om_attobs_field *fld)
 {
-    return fld != NULL && fld->age_s > OM_R(0.0) && fld->norm_ut > OM_R(0.0);
+    return fld != NULL && fld->n_learned > OM_R(0.0); /* set with a magnitude > 0 (field_learn) */
 }
 
 om_vec3 om_attobs_up(om_quat q)
@@ -186,7 +187,7 @@ uint32_t om_attobs_mag(const om_attobs_config *cfg, const om_attobs_field *fld, 
 uint32_t om_attobs_field_learn(om_attobs_field *fld, const om_attobs_config *cfg, uint32_t flags,
                                om_real norm_ut, om_real dip_rad, om_real dt_s, om_real relearn_s)
 {
-    om_real a, tau, last = norm_ut;
+    om_real a, cap, last = norm_ut;
     uint32_t ret = 0u;
     if (fld == NULL || cfg == NULL || (flags & OM_ATTOBS_INVALID) != 0u || !om_isfinite(norm_ut) ||
         !om_isfinite(dip_rad) || !(norm_ut > OM_R(0.0))) {
@@ -194,6 +195,11 @@ uint32_t om_attobs_field_learn(om_attobs_field *fld, const om_attobs_config *cfg
     }
     if (!om_isfinite(dt_s) || dt_s < OM_R(0.0)) {
         dt_s = OM_R(0.0);
+    }
+    /* relative change of |m| that noise does not explain */
+    cap = OM_R(5.0) * fld->noise_rel;
+    if (cap < cfg->mag_norm_gate) {
+        cap = cfg->mag_norm_gate;
     }
     if (fld->n_learned > OM_R(0.0)) { /* a valid field */
         /* the averaged deviations as om_attobs_mag judged them, before this reading moves
@@ -210,10 +216,7 @@ uint32_t om_attobs_field_learn(om_attobs_field *fld, const om_attobs_config *cfg
             /* per-reading noise from disjoint pairs of consecutive readings (om_attobs.h):
              * sqrt(pi)/2 mean |d|, a running mean over the first pairs, then an EMA over 32
              * pairs; d clipped so that the onset of a disturbance is not noise */
-            om_real d = om_fabs(norm_ut - fld->last_ut) / fld->norm_ut, cap = OM_R(5.0) * fld->noise_rel, m;
-            if (cap < cfg->mag_norm_gate) {
-                cap = cfg->mag_norm_gate;
-            }
+            om_real d = om_fabs(norm_ut - fld->last_ut) / fld->norm_ut, m;
             if (d > cap) {
                 d = cap;
             }
@@ -224,6 +227,12 @@ uint32_t om_attobs_field_learn(om_attobs_field *fld, const om_attobs_config *cfg
     }
     fld->last_ut = last;
     if ((flags & (OM_ATTOBS_MAG_NORM | OM_ATTOBS_MAG_DIP)) != 0u) {
+        /* count a steady disturbance only (om_attobs.h): a magnitude off the disturbance's
+         * first reading by more than twice that change starts the count again */
+        if (om_fabs(norm_ut - fld->dist_ut) > OM_R(2.0) * cap * fld->dist_ut) {
+            fld->dist_s = OM_R(0.0);
+            fld->dist_ut = norm_ut;
+        }
         fld->dist_s += dt_s;
         if (cfg->field_confirm_s > OM_R(0.0) && fld->age_s < cfg->field_tau_s && fld->dist_s > cfg->field_confirm_s &&
             (flags & (OM_ATTOBS_MAG_NORM | OM_ATTOBS_MAG_DIP)) == OM_ATTOBS_MAG_DIP) {
@@ -249,13 +258,12 @@ uint32_t om_attobs_field_learn(om_attobs_field *fld, const om_attobs_config *cfg
     fld->n_learned += OM_R(1.0); /* stops growing at 2^24 in float: still "many" */
     /* running mean while young (time constant = age), exponential forgetting afterwards */
     fld->age_s += dt_s;
-    tau = fld->age_s < cfg->field_tau_s ? fld->age_s : cfg->field_tau_s;
-    a = dt_s / (tau + dt_s);
+    if (fld->age_s > cfg->field_tau_s) {
+        fld->age_s = cfg->field_tau_s; /* mature: older makes no difference */
+    }
+    a = dt_s / (fld->age_s + dt_s);
     fld->norm_ut += a * (norm_ut - fld->norm_ut);
     fld->dip_rad += a * (dip_rad - fld->dip_rad);
-    if (fld->age_s > OM_R(1e6)) {
-        fld->age_s = OM_R(1e6); /* keep float resolution for the increments */
-    }
     return 0u;
 }
 

@@ -849,7 +849,11 @@ NOINL static int mag_update(om_mekf *f, om_vec3 mag, uint32_t *fl, om_real dx[6]
         return 0;
     }
     f->mag_dt_s = OM_R(0.0);
-    if (om_attobs_field_learn(&f->field, &f->cfg->obs, g, mv.norm, dip, dtm, f->cfg->field_relearn_s) != 0u) {
+    /* at rest any disturbance is steady: its time does not count towards re-learning
+     * (om_attobs_field_learn gets dt 0 for it) */
+    if (om_attobs_field_learn(&f->field, &f->cfg->obs, g, mv.norm, dip,
+                              g != 0u && f->rest_s >= f->cfg->rest_time_s ? OM_R(0.0) : dtm,
+                              f->cfg->field_relearn_s) != 0u) {
         /* the field was learned again, referred to the vertical of now: so was the heading
          * taken at initialisation, set it afresh from the next clean reading */
         f->state &= (uint8_t)~ST_HEAD;

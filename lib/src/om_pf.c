@@ -640,7 +640,10 @@ static NOINLINE uint32_t observe_mag(om_pf *f, const om_imu_sample *s, om_vec3 u
     uint32_t mfl = om_attobs_mag(&cfg->obs, &f->field, s->mag_ut, up, &mv, &dip);
     f->mag_gap_s = f->mag_dt_s;
     if ((mfl & OM_ATTOBS_INVALID) == 0u) {
-        om_attobs_field_learn(&f->field, &cfg->obs, mfl, mv.norm, dip, f->mag_dt_s, cfg->mag_relearn_s);
+        /* at rest any disturbance is steady: its time does not count towards re-learning */
+        om_attobs_field_learn(&f->field, &cfg->obs, mfl, mv.norm, dip,
+                              mfl != 0u && f->rest_s >= cfg->rest_time_s ? OM_R(0.0) : f->mag_dt_s,
+                              cfg->mag_relearn_s);
         f->mag_dt_s = OM_R(0.0);
     }
     if (mfl == 0u) {

@@ -345,7 +345,9 @@ static uint32_t mag_check_learn(om_usque *f, om_quat q, om_vec3 mag, om_real dt_
     om_real dip = OM_R(0.0), g3 = f->cfg.obs.mag_dip_gate_rad / OM_R(3.0);
     uint32_t fl = om_attobs_mag(&f->cfg.obs, &f->field, mag, om_attobs_up(q), mv, &dip);
     if ((om_attobs_field_valid(&f->field) || tilt_var < g3 * g3) &&
-        om_attobs_field_learn(&f->field, &f->cfg.obs, fl, mv->norm, dip, dt_mag, f->cfg.field_relearn_s) != 0u) {
+        om_attobs_field_learn(&f->field, &f->cfg.obs, fl, mv->norm, dip,
+                              fl != 0u && f->rest_s >= f->cfg.rest_time_s ? OM_R(0.0) : dt_mag, /* as om_mekf */
+                              f->cfg.field_relearn_s) != 0u) {
         fl = 0u; /* this reading is the field now */
         f->head_ok = 0u;
     }
@@ -692,11 +694,11 @@ static NOINLINE long mag_stage(om_usque *f, om_vec3 mag, int *used)
     /* tilt variance: attitude variance off the vertical axis, averaged per axis */
     tv = OM_R(0.5) * (f->Pm[0][0] + f->Pm[1][1] + f->Pm[2][2] - ph);
     if (tv < OM_R(0.0)) tv = OM_R(0.0);
-    mfl = mag_check_learn(f, q1, mag, f->mag_dt_s, tv, &mv);
+    mfl = mag_check_learn(f, q1, mag, dtm, tv, &mv);
     if (mfl & (OM_ATTOBS_MAG_NORM | OM_ATTOBS_MAG_DIP)) {
         f->mag_clean_s = OM_R(0.0);
     } else {
-        f->mag_clean_s += f->mag_dt_s;
+        f->mag_clean_s += dtm;
     }
     f->mag_dt_s = OM_R(0.0);
     if (mfl || f->mag_clean_s < c->mag_holdoff_s) { /* gated, or the disturbance hold-off */

@@ -234,6 +234,44 @@ static void test_attobs_young_field_contradicted_in_dip_alone_is_learned_again(v
     }
 }
 
+/* relearn_s counts a steady disturbance only: every magnitude within 2 max(gate, 5 noise) of
+ * the disturbance's first reading, and only the time the caller passes (the filters pass 0 for
+ * a gated reading at rest). Readings 0.01 s apart. k = 0: steady, 60 uT +- 1 %: learned just
+ * after relearn_s; 1: 70 +- 20 uT over a 2 s period (a magnet carried with the sensor as it
+ * turns): never; 2: steady but passed dt 0 (at rest) for 30 s: not then, and learned
+ * relearn_s after dt resumes. */
+static void test_attobs_relearn_needs_a_steady_disturbance_in_time_counted(void)
+{
+    om_attobs_config c = cfg0();
+    const om_real relearn = OM_R(5.0), dt = OM_R(0.01);
+    int k, i;
+    for (k = 0; k < 3; k++) {
+        om_attobs_field f;
+        int learned_at = -1;
+        om_attobs_field_reset(&f);
+        for (i = 0; i < 100; i++) {
+            (void)om_attobs_field_learn(&f, &c, 0u, OM_R(50.0), OM_R(1.0), dt, relearn);
+        }
+        for (i = 0; i < 6000 && learned_at < 0; i++) { /* 60 s */
+            om_real n = k == 1 ? OM_R(70.0) + OM_R(20.0) * om_sin(OM_R(3.14159265) * (om_real)i * dt)
+                               : (i % 2 ? OM_R(60.6) : OM_R(59.4));
+            om_real d = k == 2 && i < 3000 ? OM_R(0.0) : dt;
+            (void)om_attobs_field_learn(&f, &c, OM_ATTOBS_MAG_NORM, n, OM_R(1.0), d, relearn);
+            if (f.norm_ut > OM_R(55.0)) {
+                learned_at = i;
+            }
+        }
+        if (k == 0) {
+            OM_CHECK(learned_at >= 499 && learned_at <= 501); /* 5 s (float sums of dt) */
+        } else if (k == 1) {
+            OM_CHECK(learned_at < 0);
+            OM_CHECK_NEAR(f.norm_ut, 50.0, 1e-4);
+        } else {
+            OM_CHECK(learned_at >= 3499 && learned_at <= 3501);
+        }
+    }
+}
+
 /* one reading of the field (B, dip) seen level, scaled by gain, dip shifted by ddip, with white
  * noise sigma (uT) per axis; checked and learned as a filter does */
 static uint32_t feed(const om_attobs_config *c, om_attobs_field *f, om_rng *r, om_real gain, om_real ddip,
@@ -398,5 +436,6 @@ int main(void)
     OM_RUN(test_attobs_basis_is_orthonormal);
     OM_RUN(test_attobs_counters_count_each_flag);
     OM_RUN(test_attobs_young_field_contradicted_in_dip_alone_is_learned_again);
+    OM_RUN(test_attobs_relearn_needs_a_steady_disturbance_in_time_counted);
     OM_TEST_END("test_attobs");
 }

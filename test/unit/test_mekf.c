@@ -427,6 +427,50 @@ static void test_mekf_disturbed_field_cannot_tilt(void)
     OM_CHECK_LE(worst, 1e-4);
 }
 
+/* A lasting change of the site's field (here 30 % stronger, same direction) has one magnitude
+ * in every attitude: after field_relearn_s of it in motion the field is learned again and the
+ * heading measured once more. The same change seen at rest, the field also turned 30 deg in
+ * heading, proves nothing (any field is steady when nothing turns): it is never learned and
+ * the gyro keeps the heading (re-learning it would turn the heading by those 30 deg). */
+static void test_mekf_lasting_field_change_relearned_in_motion_not_at_rest(void)
+{
+    om_mekf_config c = cfg_default();
+    const double dt = DT_US * 1e-6;
+    int moving;
+    OM_CHECK_NEAR(c.field_relearn_s, 20.0, 0.0); /* the default this test is written for */
+    for (moving = 0; moving < 2; moving++) {
+        om_mekf f;
+        om_quat qt = om_quat_from_euler(OM_R(0.3), OM_R(-0.2), OM_R(1.0));
+        om_vec3 fnew = om_v3_scale(FIELD, OM_R(1.3));
+        int k, n = (int)(70.0 / dt), used = 0, late = 0;
+        if (!moving) {
+            fnew = om_quat_rotate(om_quat_from_euler(OM_R(0.0), OM_R(0.0), OM_R(0.5236)), fnew);
+        }
+        OM_CHECK(om_mekf_init(&f, &c) == OM_OK);
+        for (k = 0; k < n; k++) {
+            double t = k * dt;
+            om_vec3 w = moving ? motion_rate(t) : om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
+            om_imu_sample s;
+            qt = om_quat_integrate(qt, w, (om_real)dt);
+            s = make_sample((uint32_t)k * DT_US, qt, w);
+            if (t >= 10.0) {
+                s.mag_ut = om_quat_rotate_inv(qt, fnew);
+            }
+            step(&f, &s);
+            if (t >= 40.0) { /* 10 s of change learned after 20 s of it, and then some */
+                late++;
+                used += (om_mekf_get_flags(&f) & OM_MEKF_MAG_USED) != 0u;
+            }
+        }
+        if (moving) {
+            OM_CHECK(used > late * 9 / 10);
+        } else {
+            OM_CHECK(used == 0);
+        }
+        OM_CHECK_LE(deg(om_quat_angle(om_mekf_get_quat(&f), qt)), 0.5);
+    }
+}
+
 static void test_mekf_multirate_input(void)
 {
     /* gyro every step, acc every 2nd, mag every 10th: still converges and tracks */
@@ -773,6 +817,7 @@ int main(void)
     OM_RUN(test_mekf_upside_down_initial_attitude_converges);
     OM_RUN(test_mekf_converges_from_large_random_errors);
     OM_RUN(test_mekf_disturbed_field_cannot_tilt);
+    OM_RUN(test_mekf_lasting_field_change_relearned_in_motion_not_at_rest);
     OM_RUN(test_mekf_multirate_input);
     OM_RUN(test_mekf_linear_acceleration_gated_and_counted);
     OM_RUN(test_mekf_soak_keeps_unit_quaternion_and_pd_covariance);

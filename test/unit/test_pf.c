@@ -713,6 +713,43 @@ static void test_pf_reinit_holds_bias_while_reacquiring(void)
     OM_CHECK_LE(se / 8.0, 2.0);
 }
 
+/* As om_mekf (test_mekf_lasting_field_change_relearned_in_motion_not_at_rest), with the PF's
+ * mag_relearn_s of 5 s: a lasting change of the field, 30 % stronger, is learned again after
+ * 5 s of it in motion; at rest (the field also turned 30 deg in heading) it is never learned
+ * and the heading holds. */
+static void test_pf_lasting_field_change_relearned_in_motion_not_at_rest(void)
+{
+    int moving;
+    for (moving = 0; moving < 2; moving++) {
+        om_pf f;
+        om_pf_config c = cfg_default();
+        sim_t s;
+        om_quat q0 = om_quat_from_euler(OM_R(0.2), OM_R(0.1), OM_R(-0.5));
+        om_vec3 fnew = om_v3_scale(*mag_ned(), OM_R(1.3));
+        long k, used = 0, late = 0;
+        OM_CHECK_NEAR(c.mag_relearn_s, 5.0, 0.0); /* the default this test is written for */
+        if (!moving) fnew = om_quat_rotate(om_quat_from_euler(OM_R(0.0), OM_R(0.0), OM_R(0.5236)), fnew);
+        sim_init(&s, 41, q0, om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0)), !moving);
+        OM_CHECK(om_pf_init(&f, &c, g_buf, NP) == OM_OK);
+        for (k = 0; k < 40 * 286; k++) {
+            om_imu_sample x = sim_next(&s);
+            double t = (double)k * 0.0035;
+            if (t >= 10.0) x.mag_ut = om_v3_add(om_quat_rotate_inv(s.q, fnew), noise3(&s.rng, OM_R(0.3)));
+            step(&f, &x);
+            if (t >= 25.0) {
+                late++;
+                used += (om_pf_get_flags(&f) & (OM_PF_MAG_GATED | OM_PF_MAG_INVALID)) == 0u;
+            }
+        }
+        if (moving) {
+            OM_CHECK(used > late * 9 / 10);
+        } else {
+            OM_CHECK(used == 0);
+        }
+        OM_CHECK_LE(err_deg(&f, s.q), 2.0);
+    }
+}
+
 int main(void)
 {
     OM_RUN(test_pf_init_validates_config_and_buffer);
@@ -733,5 +770,6 @@ int main(void)
     OM_RUN(test_pf_same_seed_same_output);
     OM_RUN(test_pf_heading_likelihood_leaves_tilt_spread);
     OM_RUN(test_pf_reinit_holds_bias_while_reacquiring);
+    OM_RUN(test_pf_lasting_field_change_relearned_in_motion_not_at_rest);
     OM_TEST_END("test_pf");
 }

@@ -511,6 +511,41 @@ static void test_usque_matches_recorded_run(void)
  * readings instead of e^(-t/acc_tau_s) (45 % after 2 s). Measured before: 17.1 deg of tilt error
  * after 2 s, 16.7 deg of error after 10 s; after: 0.34 and 0.42 deg. */
 #define USQUE_START_TILT_2S_DEG 1.0
+/* As om_mekf (test_mekf_lasting_field_change_relearned_in_motion_not_at_rest): a lasting
+ * change of the field, 30 % stronger, is learned again after field_relearn_s of it in motion;
+ * at rest (the field also turned 30 deg in heading) it is never learned and the heading holds. */
+static void test_usque_lasting_field_change_relearned_in_motion_not_at_rest(void)
+{
+    int moving;
+    for (moving = 0; moving < 2; moving++) {
+        om_usque f = make(1);
+        gen g;
+        om_vec3 fnew = om_v3(OM_R(1.3) * FIELD_UT * om_cos(DIP_RAD), OM_R(0.0), OM_R(1.3) * FIELD_UT * om_sin(DIP_RAD));
+        int k, used = 0, late = 0;
+        OM_CHECK_NEAR(f.cfg.field_relearn_s, 20.0, 0.0); /* the default this test is written for */
+        if (!moving) fnew = om_quat_rotate(om_quat_from_euler(OM_R(0.0), OM_R(0.0), OM_R(0.5236)), fnew);
+        gen_init(&g, om_quat_from_euler(OM_R(0.3), OM_R(-0.2), OM_R(1.0)), om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0)));
+        g.still = !moving;
+        for (k = 0; k < 7000; k++) { /* 70 s */
+            om_imu_sample s = gen_next(&g);
+            om_status r;
+            if (g.t >= 10.0) s.mag_ut = om_quat_rotate_inv(g.q, fnew);
+            r = om_usque_update(&f, &s);
+            (void)r;
+            if (g.t >= 40.0) {
+                late++;
+                used += (om_usque_get_flags(&f) & OM_USQUE_MAG_USED) != 0u;
+            }
+        }
+        if (moving) {
+            OM_CHECK(used > late * 9 / 10);
+        } else {
+            OM_CHECK(used == 0);
+        }
+        OM_CHECK_LE(quat_err_deg(&f, g.q), 1.0);
+    }
+}
+
 static void test_usque_start_in_motion_first_reading_does_not_linger(void)
 {
     om_usque f;
@@ -557,5 +592,6 @@ int main(void)
     OM_RUN(test_usque_enu_frame_is_ned_rotated);
     OM_RUN(test_usque_matches_recorded_run);
     OM_RUN(test_usque_start_in_motion_first_reading_does_not_linger);
+    OM_RUN(test_usque_lasting_field_change_relearned_in_motion_not_at_rest);
     OM_TEST_END("test_usque");
 }

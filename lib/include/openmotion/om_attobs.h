@@ -127,8 +127,9 @@ om_status om_attobs_config_check(const om_attobs_config *cfg) OM_WARN_UNUSED;
 typedef struct om_attobs_field {
     om_real norm_ut;    /**< learned magnitude B, uT */
     om_real dip_rad;    /**< learned dip, rad (> 0: field points down) */
-    om_real age_s;      /**< seconds of accepted readings learned (0 = nothing learned) */
-    om_real dist_s;     /**< seconds of the current uninterrupted disturbance */
+    om_real age_s;      /**< seconds of accepted readings learned, at most field_tau_s (0 = nothing learned) */
+    om_real dist_s;     /**< seconds of the current uninterrupted, steady disturbance */
+    om_real dist_ut;    /**< |m| of that disturbance's first reading (its steadiness reference), uT */
     om_real last_ut;    /**< |m| of the previous valid reading, uT (0 = none) */
     om_real noise_rel;  /**< per-reading noise of |m| / B, estimated (see OM_ATTOBS_NOISE_K) */
     om_real avg[2];     /**< averaged (|m| - B)/B and dip - learned dip (rad) of recent readings */
@@ -183,8 +184,14 @@ uint32_t om_attobs_mag(const om_attobs_config *cfg, const om_attobs_field *fld, 
  *  moves it), a running mean over the first pairs and then an EMA over 32 pairs; each
  *  difference is clipped to max(5 noise_rel, mag_norm_gate) first, so the step at the onset
  *  of a disturbance does not count as noise.
- *  relearn_s > 0: a disturbance that lasts longer than relearn_s is accepted as the new
- *  field (re-learned from scratch); 0 = never.
+ *  relearn_s > 0: a steady disturbance that lasts longer than relearn_s (counted in the
+ *  dt_s passed) is accepted as the new field (re-learned from scratch); 0 = never. Steady:
+ *  every gated reading's magnitude within 2 max(mag_norm_gate, 5 noise_rel) of the first
+ *  one's, relative; a reading outside starts the count again from itself. An earth-fixed
+ *  field has one magnitude in every attitude: a lasting change of the site's field passes, a
+ *  magnet carried with the sensor (its magnitude changes as the sensor turns) or a moving one
+ *  does not. At rest every disturbance is steady, so the filters pass dt_s = 0 for a gated
+ *  reading while they detect a rest: that time does not count (nor towards field_confirm_s).
  *  cfg->field_confirm_s > 0: a field that is still young (age_s < field_tau_s) and that every
  *  reading has contradicted for longer than field_confirm_s is learned again from a reading
  *  whose magnitude agrees with it and whose dip does not. The dip is measured against the

@@ -118,7 +118,8 @@ typedef struct om_mekf_config {
     om_real p0_bias_rad_s;     /**< initial bias std per axis, rad/s (> 0) */
     om_real max_dt_s;          /**< largest accepted time step, s (> 0) */
     om_real mag_holdoff_s;     /**< after a magnetic disturbance, the field must be clean this long, s (>= 0) */
-    om_real field_relearn_s;   /**< a disturbance lasting longer is the new field, s; 0 = never */
+    om_real field_relearn_s;   /**< a steady disturbance lasting longer (time at rest not counted) is the
+                                    new field, s; 0 = never (default 20; om_attobs_field_learn) */
     om_real rest_gyro_rad_s;   /**< rest: |w - b| below this, rad/s (>= 0; 0 disables rest detection) */
     om_real rest_acc_m_s2;     /**< rest: |a - lowpass(a)| below this, m/s^2 (> 0) */
     om_real rest_time_s;       /**< rest: both hold for this long, s (> 0) */
@@ -148,7 +149,7 @@ typedef struct om_mekf_config {
     {                                                                                     \
         OM_FRAME_NED, 1, OM_R(2e-4), OM_R(3e-5), OM_R(0.005), OM_MEKF_OBS_DEFAULT, OM_R(2.5), \
             OM_CHI2_2DOF_999, OM_CHI2_1DOF_999, OM_R(0.2), OM_R(0.01), OM_R(0.5),         \
-            OM_R(0.2), OM_R(0.0), OM_R(0.035), OM_R(0.5), OM_R(1.5), OM_R(0.7854),         \
+            OM_R(0.2), OM_R(20.0), OM_R(0.035), OM_R(0.5), OM_R(1.5), OM_R(0.7854),        \
             OM_R(0.5), 0                                                                  \
     }
 

@@ -142,8 +142,9 @@ typedef struct om_pf_config {
     om_real mag_nis_gate;        /**< 1-dof chi-square gate on the heading innovation (0 = off, default 10.8) */
     om_real nis_lockout_s;       /**< innovation rejections this long in a row lift the gate, s (0 = never; default 2) */
     om_real mag_outlier_prob;    /**< eps of the heading-likelihood mixture (1-eps) N + eps U, [0, 1) (default 0) */
-    om_real mag_relearn_s;       /**< accept a field disturbance this long as the new field, s (0 = never;
-                                      default 5: a field learned with a wrong attitude is not kept) */
+    om_real mag_relearn_s;       /**< accept a steady field disturbance this long (time at rest not counted)
+                                      as the new field, s (0 = never; default 5: a field learned with a
+                                      wrong attitude is not kept; om_attobs_field_learn) */
     om_real acc_lp_tau_s;        /**< earth-frame low-pass of the specific force, s (0 = raw readings; default 2);
                                       a running mean until it is this old after initialisation */
     om_real rest_gyro_rad_s;     /**< rest: |omega - b| below this, rad/s (0 = no rest detection; default 0.035) */
