@@ -126,7 +126,7 @@ static const uint8_t cfg_ranges[][2] = {
     CFG_R(mag_gate_rel, 1),      CFG_R(mag_dip_gate_rad, 1), CFG_R(field_tau_s, 1),
     CFG_R(rest_gyro_rad_s, 1),   CFG_R(rest_acc_m_s2, 1),    CFG_R(rest_time_s, 0),
     CFG_R(bias_tau_s, 1),        CFG_R(max_bias_rad_s, 0),   CFG_R(max_dt_s, 1 | 4),
-    CFG_R(solve_fraction, 0 | 2),
+    CFG_R(solve_fraction, 0 | 2), CFG_R(field_relearn_s, 0),
 };
 
 static int config_ok(const om_request_config *c)
@@ -459,7 +459,19 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
                                      om_fabs(sd - f->dip_sin) > c->mag_dip_gate_rad)) {
             /* (dip gate on sin(dip): within 1% of the angle gate for |dip| < 70 deg) */
             drop(&flags, OM_REQUEST_GATE_MAG, &f->stats.mag_gated);
+            /* a lasting change of the field (om_request.h): steady since dist_t0_us, and not
+             * at a rest (where every disturbance is steady), it is learned anew here */
+            if ((flags & OM_REQUEST_AT_REST) != 0u || om_fabs(mn - f->dist_ut) > c->mag_gate_rel * f->dist_ut) {
+                f->dist_ut = mn;
+                f->dist_t0_us = s->t_us;
+            } else if (c->field_relearn_s > OM_R(0.0) &&
+                       (om_real)(uint32_t)(s->t_us - f->dist_t0_us) * OM_R(1e-6) > c->field_relearn_s) {
+                f->field_ut = mn;
+                f->dip_sin = sd;
+                f->dist_ut = OM_R(0.0);
+            }
         } else {
+            f->dist_ut = OM_R(0.0);
             /* heading only: the levelled field (|m - (m.d) d| = |m| sqrt(hs)) pairs with north */
             cn = om_v3_scale(hm, w_mag / (mn * om_sqrt(hs)));
             dm += w_mag;

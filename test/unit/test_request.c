@@ -308,6 +308,47 @@ static void test_request_tracks_rotation_through_180deg(void)
     }
 }
 
+/* As om_mekf (test_mekf_lasting_field_change_relearned_in_motion_not_at_rest): a lasting change
+ * of the field, 30 % stronger, is learned anew after field_relearn_s of it in motion (the first
+ * field is taken at the 5 s rest the run starts with); at rest, the field also turned 30 deg
+ * in heading, it never is and the gyro keeps the heading. */
+static void test_request_lasting_field_change_relearned_in_motion_not_at_rest(void)
+{
+    int moving;
+    for (moving = 0; moving < 2; moving++) {
+        om_request f;
+        om_request_config c = OM_REQUEST_CONFIG_DEFAULT;
+        om_quat truth = om_quat_from_euler(OM_R(0.3), OM_R(-0.2), OM_R(1.0));
+        om_vec3 fnew = om_v3(OM_R(26.0), OM_R(0.0), OM_R(58.5)); /* 1.3 x sample_at's field */
+        double err = 0.0;
+        int i, used = 0, late = 0;
+        OM_CHECK_NEAR(c.field_relearn_s, 20.0, 0.0); /* the default this test is written for */
+        if (!moving) fnew = om_quat_rotate(om_quat_from_euler(OM_R(0.0), OM_R(0.0), OM_R(0.5236)), fnew);
+        OM_CHECK(om_request_init(&f, &c) == OM_OK);
+        for (i = 0; i < 7000; i++) { /* 70 s at 100 Hz */
+            double t = i * 0.01;
+            om_vec3 w = moving && t >= 5.0 ? om_v3((om_real)(0.3 * sin(0.5 * t)), (om_real)(0.2 * cos(0.3 * t)),
+                                                   (om_real)(0.4 * sin(0.2 * t + 1.0)))
+                                           : om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
+            om_imu_sample s = sample_at(truth, (uint32_t)i * 10000u, w);
+            if (t >= 10.0) s.mag_ut = om_quat_rotate_inv(truth, fnew);
+            (void)om_request_update(&f, &s);
+            if (t >= 40.0) {
+                late++;
+                used += (om_request_get_flags(&f) & OM_REQUEST_GATE_MAG) == 0u;
+            }
+            err = ang(om_request_get_quat(&f), truth) * (double)OM_RAD2DEG;
+            truth = om_quat_integrate(truth, w, OM_R(0.01));
+        }
+        if (moving) {
+            OM_CHECK(used > late * 9 / 10);
+        } else {
+            OM_CHECK(used == 0);
+        }
+        OM_CHECK_LE(err, 1.0);
+    }
+}
+
 static void test_request_squaring_fallback_matches_newton(void)
 {
     /* Newton capped at one iteration cannot confirm convergence on noisy data, so every solve
@@ -444,6 +485,7 @@ int main(void)
     OM_RUN(test_request_propagation_equals_phi_k_phit);
     OM_RUN(test_request_static_equals_batch_quest);
     OM_RUN(test_request_tracks_rotation_through_180deg);
+    OM_RUN(test_request_lasting_field_change_relearned_in_motion_not_at_rest);
     OM_RUN(test_request_squaring_fallback_matches_newton);
     OM_RUN(test_request_rejects_nan_and_bad_dt);
     OM_RUN(test_request_gyro_step_equals_exact_rotation);

@@ -68,13 +68,18 @@ typedef struct om_request_config {
                                     the estimate is the last solution propagated with the gyro
                                     (0 = every sample) (default 0.02: every 6th sample at
                                     285 Hz, every 3rd at 100 Hz) */
+    om_real field_relearn_s;   /**< a lasting change of the field: a disturbance whose |m| stays within
+                                    mag_gate_rel of its first reading's this long is the new field,
+                                    s; a detected rest starts the count again (at rest every
+                                    disturbance is steady) (0 = never; default 20; as
+                                    om_attobs_field_learn, which pauses the count instead) */
 } om_request_config;
 
 #define OM_REQUEST_CONFIG_DEFAULT                                                          \
     {                                                                                      \
         OM_FRAME_NED, 1, OM_R(1.0), OM_R(1.0), OM_R(0.05), OM_R(5.0), OM_R(3.0), OM_R(1.0), \
             OM_R(0.15), OM_R(0.14), OM_R(20.0), 1, OM_R(0.035), OM_R(0.25), OM_R(0.5),     \
-            OM_R(2.0), OM_R(0.1), OM_R(0.25), 8, OM_R(0.02)                                \
+            OM_R(2.0), OM_R(0.1), OM_R(0.25), 8, OM_R(0.02), OM_R(20.0)                    \
     }
 
 /** Counters since init (monotonic, saturating). */
@@ -105,6 +110,8 @@ typedef struct om_request {
     om_real run_s;        /* time since init (saturates at init_s) */
     om_real field_ut;     /* learned field magnitude */
     om_real dip_sin;      /* learned sin(dip) */
+    uint32_t dist_t0_us;  /* start of the current steady disturbance */
+    om_real dist_ut;      /* |m| of its first reading (0: no disturbance) */
     uint32_t t_prev_us;
     uint8_t initialised;
     uint8_t have_t;
