@@ -160,8 +160,9 @@ typedef struct om_pf_config {
                                       is lagged and time-correlated: a weak, slow correction), sigma_mag
                                       5 uT (heading errors of a real magnetometer are correlated too),
                                       dip gate 0.15 rad, field_confirm_s 0 (its mag_relearn_s already
-                                      re-learns any field refused for 5 s; the young-field rule added
-                                      nothing on BROAD started in motion: 15.53 deg without, 15.62 with) */
+                                      re-learns a field refused, steady, for 5 s in motion; the
+                                      young-field rule added nothing on BROAD started in motion:
+                                      15.53 deg without, 15.62 with) */
 } om_pf_config;
 
 #define OM_PF_CONFIG_DEFAULT                                                                        \
