@@ -26,6 +26,19 @@ int register_filter(FilterInfo info)
 
 const std::vector<FilterInfo> &all_filters() { return registry(); }
 
+bool SensorRates::update(const om_imu_sample &s)
+{
+    ng += (s.has & OM_HAS_GYRO) != 0;
+    na += (s.has & OM_HAS_ACC) != 0;
+    nm += (s.has & OM_HAS_MAG) != 0;
+    auto ratio = [this](double n) { return n > 0 && ng > n ? std::min(1000.0, ng / n) : 1.0; };
+    double ra = ratio(na), rm = ratio(nm);
+    if (std::fabs(ra - acc_every) <= 0.005 * acc_every && std::fabs(rm - mag_every) <= 0.005 * mag_every) return false;
+    acc_every = ra;
+    mag_every = rm;
+    return true;
+}
+
 const FilterInfo *find_filter(const std::string &name)
 {
     for (const auto &f : registry())

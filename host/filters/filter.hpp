@@ -27,6 +27,19 @@ struct FilterOptions {
     int q0_yaw_modes = 1;
 };
 
+// Multi-rate input for a filter whose gains act per reading (cgo, cgo-q: a state too small to
+// time the readings; the other filters weight each reading by the time since the last one
+// themselves): gyro samples per accelerometer / magnetometer reading, counted over the samples
+// so far, so that a log (fuse) and a live stream (stream) get the same gains sample by sample.
+// 1 while every sample has every sensor (and for a sensor never read); at most 1000.
+struct SensorRates {
+    double ng = 0, na = 0, nm = 0;
+    double acc_every = 1.0, mag_every = 1.0;  // the ratios the gains were last set for
+    // count s; true when a ratio has moved by more than 0.5 % from the one applied (which it
+    // then becomes): time to set the gains again (om_cgo_config_for_rates)
+    bool update(const om_imu_sample &s);
+};
+
 class Filter {
 public:
     virtual ~Filter() = default;

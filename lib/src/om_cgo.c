@@ -114,6 +114,22 @@ static const struct cgo_check {
     {offsetof(om_cgo_config, ki_rest_rad_s2), GE0},  {offsetof(om_cgo_config, bias_gate_m_s2), GT0},
 };
 
+om_status om_cgo_config_for_rates(om_cgo_config *c, om_real acc_every, om_real mag_every)
+{
+    /* [1, 1000]; NaN fails both */
+    if (c == NULL || !(acc_every >= OM_R(1.0) && acc_every <= OM_R(1000.0)) ||
+        !(mag_every >= OM_R(1.0) && mag_every <= OM_R(1000.0))) {
+        return OM_E_ARG;
+    }
+    /* the correction kp omega_mes dt of a reading stands for the acc_every (mag_every) samples
+     * until the next one; the low-passes advance by dt / tau per reading likewise */
+    c->k_acc *= acc_every;
+    c->acc_tau_s /= acc_every;
+    c->k_mag *= mag_every;
+    c->mag_tau_s /= mag_every;
+    return OM_OK;
+}
+
 om_status om_cgo_init(om_cgo *f, const om_cgo_config *cfg)
 {
     size_t i;

@@ -683,6 +683,11 @@ NOINL static int acc_update(om_mekf *f, om_vec3 acc, om_real dt, uint32_t *fl, o
     om_real *P = f->P;
     uint32_t g = om_attobs_valid(acc) ? 0u : OM_ATTOBS_INVALID;
     if (g == 0u) {
+        /* multi-rate: the reading stands for the acc_gap steps since the last usable one (its
+         * low-pass gain and noise density below: the same per second at any accelerometer
+         * rate), dt at the full rate; a missing or invalid reading lets the count run on */
+        dt *= (om_real)f->acc_gap;
+        f->acc_gap = 0u;
         /* a running mean until it is acc_tau_s old, then the first-order low-pass */
         om_real al = OM_R(1.0);
         if (!(f->state & ST_LP)) {
@@ -1082,6 +1087,9 @@ om_status om_mekf_update(om_mekf *f, const om_imu_sample *s)
         w = om_v3_sub(f->gyro, f->b);
         propagate(f, w, dt);
         f->mag_dt_s += dt;
+    }
+    if (dt > OM_R(0.0) && f->acc_gap < 255u) {
+        f->acc_gap++; /* one more step the next usable accelerometer reading stands for */
     }
     /* q stays within a few eps of unit through the propagation (|dq| = 1): the measurements
      * below use it as is, and the fold (or the line after it) normalises once per sample */

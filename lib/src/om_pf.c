@@ -588,6 +588,13 @@ static NOINLINE uint32_t observe_acc(om_pf *f, const om_imu_sample *s, om_vec3 u
     om_pf_scratch *w = &f->scr;
     om_attobs_vec av;
     uint32_t afl = om_attobs_acc(&cfg->obs, s->acc_m_s2, &av);
+    /* multi-rate: the reading stands for the time since the last usable one (acc_dt_s) in
+     * units of this step, 1 at the full rate: its likelihood carries that many steps'
+     * information, the same per second at any accelerometer rate (as om_mekf/om_usque) */
+    om_real ia = f->acc_dt_s, share = w->dt > OM_R(0.0) ? ia / w->dt : OM_R(1.0);
+    if ((afl & OM_ATTOBS_INVALID) == 0u) {
+        f->acc_dt_s = OM_R(0.0);
+    }
     if ((afl & OM_ATTOBS_INVALID) == 0u && cfg->acc_lp_tau_s > OM_R(0.0)) {
         /* earth-frame low-pass (VQF): linear acceleration averages out in NED, gravity does not */
         om_vec3 ae = rotate(w->qp, s->acc_m_s2);
@@ -597,10 +604,9 @@ static NOINLINE uint32_t observe_acc(om_pf *f, const om_imu_sample *s, om_vec3 u
             f->lp_age_s = OM_R(0.0);
         } else {
             /* a running mean until it is acc_lp_tau_s old, then the first-order low-pass */
-            om_real al = om_attobs_lp_gain(&f->lp_age_s, f->acc_dt_s, cfg->acc_lp_tau_s);
+            om_real al = om_attobs_lp_gain(&f->lp_age_s, ia, cfg->acc_lp_tau_s);
             f->acc_lp = om_v3_add(f->acc_lp, om_v3_scale(om_v3_sub(ae, f->acc_lp), al));
         }
-        f->acc_dt_s = OM_R(0.0);
         afl = om_attobs_acc(&cfg->obs, rotate(om_quat_conj(w->qp), f->acc_lp), &av);
     }
     if (afl == 0u && cfg->acc_nis_gate > OM_R(0.0)) {
@@ -616,10 +622,10 @@ static NOINLINE uint32_t observe_acc(om_pf *f, const om_imu_sample *s, om_vec3 u
         s11 = quad3(P, h2, h2) + av.var;
         afl = lockout(f, om_attobs_nis_gate(om_attobs_nis2(om_v3_dot(e1, av.u), om_v3_dot(e2, av.u), s00, s01, s11),
                                             cfg->acc_nis_gate),
-                      &f->nis_reject_s, w->dt);
+                      &f->nis_reject_s, ia);
     }
     if (afl == 0u) {
-        w->kacc = OM_R(1.0) / av.var;
+        w->kacc = share / av.var;
         k_add(w->k, up, av.u, w->kacc);
         w->acc_u = av.u;
         w->use_acc = 1u;

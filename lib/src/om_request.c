@@ -238,9 +238,6 @@ static void period_coefficients(om_request *f, uint32_t dus, om_real dt)
      * the memory is tau seconds whatever the sample rate */
     f->k_rho = c->memory_s / (c->memory_s + dt);
     f->k_new = dt / c->memory_s;
-    /* 1 without the low-pass (tau = 0), also at dt = 0 (the first step after set_quat) */
-    f->k_lp = c->acc_lp_tau_s > OM_R(0.0) ? dt / (c->acc_lp_tau_s + dt) : OM_R(1.0);
-    f->k_field = dt / (c->field_tau_s + dt);
     f->k_bias = dt / (c->bias_tau_s + dt);
 }
 
@@ -286,6 +283,22 @@ static om_quat rotvec_q(om_vec3 rv)
 #define rotvec_q om_quat_from_rotvec
 #endif
 
+/* Multi-rate input: the share of a sensor's reading in this step's observation, in units of
+ * one step. A sensor read every n-th step carries the weight of the n steps since its last
+ * reading (the time since it, at most max_dt_s, over this step's dt), so that the tilt and
+ * heading time constants (memory_s / weight_*) and the low-passes are those of the config
+ * whatever that sensor's rate; 1 at the full rate (exactly: dt / dt) and at init (dt = 0).
+ * 0 when the sample has no (valid) reading of it: the time runs on in *gap_s. */
+static OM_SIZE_NOINLINE om_real reading_share(om_real *gap_s, om_real dt, om_real max_dt, int present)
+{
+    om_real g = *gap_s + dt;
+    if (g > max_dt) {
+        g = max_dt;
+    }
+    *gap_s = present ? OM_R(0.0) : g;
+    return !present ? OM_R(0.0) : dt > OM_R(0.0) ? g / dt : OM_R(1.0);
+}
+
 /* a reading not used: flag it and count it */
 static void drop(uint32_t *flags, uint32_t flag, uint32_t *counter)
 {
@@ -297,7 +310,7 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
 {
     const om_request_config *c;
     om_real dt = OM_R(0.0), an = OM_R(0.0), mn = OM_R(0.0), ne = OM_R(0.0), t;
-    om_real w_mag, wa, dm, hw, mnew, ka, kb;
+    om_real w_mag, wa, dm, hw, mnew, ka, kb, ra, rm;
     om_vec3 down_b, w, down_est, cn, cd;
     om_mat3 rq;
     om_quat dq;
@@ -340,7 +353,7 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
             drop(&flags, OM_REQUEST_REJECT_ACC, &f->stats.acc_rejected);
         } else {
             /* the gate applies to the earth-frame low-passed vector below, which is this
-             * reading itself when acc_lp_tau_s = 0 (k_lp = 1) */
+             * reading itself when acc_lp_tau_s = 0 (kl = 1) */
             acc_valid = 1;
             acc_ok = 1;
         }
@@ -370,7 +383,12 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
         }
         dt = OM_R(0.0);
         f->q = om_quat_identity();
+        f->acc_gap_s = f->mag_gap_s = OM_R(0.0);
     }
+    /* (an invalid reading is as if there were none; 6D: every step "reads" the heading and
+     * none is used: held fully) */
+    ra = reading_share(&f->acc_gap_s, dt, c->max_dt_s, acc_valid);
+    rm = c->use_mag ? reading_share(&f->mag_gap_s, dt, c->max_dt_s, mag_ok) : OM_R(1.0);
 
     /* ---- propagation of the estimate: q <- q (x) dq (B follows in the blend below) */
     w = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
@@ -379,8 +397,11 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
         /* optional bias learning at rest: REQUEST has no bias state, so average the gyro
          * while the device is demonstrably still (small rate, |a| ~ g) */
         if (c->estimate_bias) {
-            if (om_v3_dot(w, w) < c->rest_gyro_rad_s * c->rest_gyro_rad_s && acc_valid &&
-                om_fabs(an - OM_GRAVITY_M_S2) < c->rest_acc_m_s2) {
+            /* (a sample without a valid accelerometer reading takes the last one's verdict) */
+            if (ra != OM_R(0.0)) {
+                f->acc_still = om_fabs(an - OM_GRAVITY_M_S2) < c->rest_acc_m_s2;
+            }
+            if (om_v3_dot(w, w) < c->rest_gyro_rad_s * c->rest_gyro_rad_s && f->acc_still) {
                 f->rest_s += dt;
                 if (f->rest_s >= c->rest_time_s) {
                     om_vec3 nbias = axpy(f->bias, f->k_bias, w);
@@ -401,14 +422,16 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
 
     /* ---- gravity: the low-pass of R a in the earth frame, where the linear acceleration
      * of a device that does not travel far averages out and gravity stays (as VQF does);
-     * acc_lp_tau_s = 0 makes it the raw reading (k_lp = 1), gated the same way. The first
+     * acc_lp_tau_s = 0 makes it the raw reading (kl = 1), gated the same way. The first
      * sample takes the raw reading ungated: any finite tilt starts the filter */
     down_b = down_est;
     if (acc_valid) {
         om_vec3 v = s->acc_m_s2;
         t = an;
         if (!init) {
-            f->acc_e = axpy(f->acc_e, f->k_lp,
+            /* over the time since the last reading (ra steps); 1 without the low-pass (tau = 0) */
+            om_real ia = ra * dt, kl = c->acc_lp_tau_s > OM_R(0.0) ? ia / (c->acc_lp_tau_s + ia) : OM_R(1.0);
+            f->acc_e = axpy(f->acc_e, kl,
                            om_v3_sub(mat_v(&rq, v), f->acc_e));
             ne = norm_above(f->acc_e, OM_R(0.0));
             if (om_fabs(ne - OM_GRAVITY_M_S2) > c->acc_gate_m_s2) {
@@ -442,11 +465,14 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
         w_mag = OM_R(1.0);
     }
     /* tilt: the measured vertical (down_b) with weight w_acc, the held one with 1 - w_acc, so
-     * that the tilt time constant is memory_s / w_acc; total weight 1 (without a measured
-     * vertical down_b is the held one: wa = 0 gives it exactly) */
-    wa = acc_ok ? c->weight_acc : OM_R(0.0);
-    cd = axpy(om_v3_scale(down_est, OM_R(1.0) - wa), wa, down_b);
-    dm = OM_R(1.0);
+     * that the tilt time constant is memory_s / w_acc; total weight 1 a step. Multi-rate
+     * (reading_share): a reading carries w_acc ra, a step without one holds 1 - w_acc only.
+     * Without a measured vertical down_b is the held one: a reading not used is held at its
+     * weight */
+    wa = c->weight_acc * ra;
+    dm = OM_R(1.0) - c->weight_acc;
+    cd = axpy(om_v3_scale(down_est, dm), wa, down_b);
+    dm += wa;
     cn = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
     if (mag_ok) {
         om_vec3 hm = level(s->mag_ut, down_b, &t);
@@ -473,8 +499,8 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
         } else {
             f->dist_ut = OM_R(0.0);
             /* heading only: the levelled field (|m - (m.d) d| = |m| sqrt(hs)) pairs with north */
-            cn = om_v3_scale(hm, w_mag / (mn * om_sqrt(hs)));
-            dm += w_mag;
+            cn = om_v3_scale(hm, w_mag * rm / (mn * om_sqrt(hs)));
+            dm += w_mag * rm;
             heading_added = 1;
             if (!f->have_field) {
                 /* the first field at a rest (with rest detection on): its dip is levelled
@@ -487,15 +513,19 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
                     f->have_field = 1u;
                 }
             } else if (acc_ok) {
-                f->field_ut += (mn - f->field_ut) * f->k_field;
-                f->dip_sin += (sd - f->dip_sin) * f->k_field;
+                om_real im = rm * dt, kf = im / (c->field_tau_s + im); /* over the time since the last reading */
+                f->field_ut += (mn - f->field_ut) * kf;
+                f->dip_sin += (sd - f->dip_sin) * kf;
             }
         }
     }
     /* heading: likewise the measured one with w_mag and the held one (the estimate's north,
      * levelled) with 1 - w_mag (heading time constant memory_s / w_mag); 6D and rejected
-     * fields hold it fully */
-    hw = heading_added ? OM_R(1.0) - w_mag : OM_R(1.0);
+     * fields hold it fully (a reading at its weight w_mag rm, multi-rate as the tilt) */
+    hw = OM_R(1.0) - w_mag;
+    if (!heading_added) {
+        hw += w_mag * rm;
+    }
     if (hw > OM_R(0.0)) {
         om_vec3 hn = level(row(&rq, 0), down_b, &t);
         om_real h2 = OM_R(1.0) - t * t;

@@ -537,7 +537,13 @@ static NOINLINE long acc_stage(om_usque *f, const om_imu_sample *s, int have_acc
 #endif
 
     f->acc_lp = rot_inv(f->e0, f->acc_lp);
+    /* multi-rate: a reading stands for the time since the last usable one (its low-pass gain
+     * and noise density: the same per second at any accelerometer rate), dt at the full rate;
+     * a missing or invalid reading lets it run on */
+    f->acc_gap_s += dt;
     if (!have_acc) return 0;
+    dt = f->acc_gap_s;
+    f->acc_gap_s = OM_R(0.0);
     {
         /* a running mean until it is acc_tau_s old, then the first-order low-pass */
         om_real al = OM_R(1.0);

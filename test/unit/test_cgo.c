@@ -3,7 +3,11 @@
  * Synthetic noise-free sensor readings from a known attitude (NED, field 50 uT, dip 60 deg). */
 #include "om_test.h"
 
+#include <math.h>
 #include <stddef.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
 #include "openmotion/om_cgo.h"
 #include "openmotion/om_math.h"
 
@@ -387,6 +391,77 @@ static void test_cgo_multirate_input_tracks(void)
 }
 
 /* ENU output is the NED estimate re-expressed, and set_quat takes cfg.frame. */
+/* Time (s) for the estimate to cover 63 % of a 10 deg step of the observed direction (gravity
+ * turned about the sensor x axis, or the field about the vertical) on a static device at
+ * 200 Hz whose accelerometer (or magnetometer) reads every `every`-th sample, with the
+ * config set for that rate by om_cgo_config_for_rates when `scaled`. */
+static double step_t63(int heading, int every, int scaled)
+{
+    om_cgo f;
+    om_cgo_config c = g_cfg;
+    const om_quat qt = om_quat_from_euler(OM_R(0.1), OM_R(-0.05), OM_R(0.3));
+    const om_quat turn = heading ? om_quat_from_rotvec(om_v3(OM_R(0.0), OM_R(0.0), OM_R(10.0) * DEG))
+                                 : om_quat_from_rotvec(om_v3(OM_R(10.0) * DEG, OM_R(0.0), OM_R(0.0)));
+    const om_quat q_new = heading ? om_quat_mul(om_quat_conj(turn), qt) : om_quat_mul(qt, om_quat_conj(turn));
+    double e0 = 0.0, t63 = -1.0;
+    int k, n0 = 20 * 200, n = n0 + (heading ? 120 : 20) * 200;
+    c.rest_gyro_rad_s = OM_R(0.0); /* a static run: no rest learning in the way */
+    c.ki_rad_s2 = OM_R(0.0);
+    if (scaled) {
+        OM_CHECK(om_cgo_config_for_rates(&c, heading ? OM_R(1.0) : (om_real)every, heading ? (om_real)every : OM_R(1.0)) ==
+                 OM_OK);
+    }
+    OM_CHECK(om_cgo_init(&f, &c) == OM_OK);
+    for (k = 0; k < n; k++) {
+        om_imu_sample s = sample_of(qt, om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0)), (uint32_t)k * 5000u);
+        double e;
+        if (k >= n0) {
+            if (heading) {
+                s.mag_ut = om_quat_rotate_inv(qt, om_quat_rotate(turn, om_v3(OM_R(25.0), OM_R(0.0), OM_R(43.30127))));
+            } else {
+                s.acc_m_s2 = om_quat_rotate(turn, s.acc_m_s2);
+            }
+        }
+        if (k % every != 0) s.has = (uint8_t)(s.has & ~(heading ? OM_HAS_MAG : OM_HAS_ACC));
+        upd(&f, &s);
+        if (k < n0) continue;
+        e = heading ? deg(om_cgo_get_quat(&f), q_new) : incl_deg(om_cgo_get_quat(&f), q_new);
+        if (k == n0) e0 = e;
+        if (t63 < 0.0 && e < e0 * 0.3679) t63 = (k - n0) * 0.005;
+    }
+    OM_CHECK(e0 > 9.0); /* the step was seen whole */
+    return t63;
+}
+
+/* Multi-rate: the CGO's gains act per reading (its 64-byte state has no room to time the
+ * readings), so a sensor at a fraction of the gyro's rate needs its gains set for that rate:
+ * om_cgo_config_for_rates (what the CLI does, from the readings counted so far). Measured: tilt
+ * 3.17 s with the accelerometer at 200 Hz, 3.14 s at 50 Hz with the scaled config, 12.7 s
+ * without; heading 20.0 s at 200 Hz, 20.1 s at 20 Hz scaled, beyond the 120 s run without. */
+static void test_cgo_config_for_rates_keeps_time_constants(void)
+{
+    om_cgo_config c = g_cfg, d;
+    double t1 = step_t63(0, 1, 0), t4 = step_t63(0, 4, 1), t4u = step_t63(0, 4, 0);
+    double h1 = step_t63(1, 1, 0), h10 = step_t63(1, 10, 1), h10u = step_t63(1, 10, 0);
+    if (getenv("OM_CGO_PRINT") != NULL) {
+        printf("t63 tilt %.3f s, acc every 4th %.3f s (unscaled %.3f); heading %.3f s, mag every 10th %.3f s (unscaled %.3f)\n",
+               t1, t4, t4u, h1, h10, h10u);
+    }
+    OM_CHECK(t1 > 0.0 && h1 > 0.0);
+    OM_CHECK_LE(fabs(t4 / t1 - 1.0), 0.1);
+    OM_CHECK_LE(fabs(h10 / h1 - 1.0), 0.1);
+    OM_CHECK(t4u < 0.0 || t4u > 2.0 * t1);  /* without: slower by about the rate ratio */
+    OM_CHECK(h10u < 0.0 || h10u > 2.0 * h1);
+    /* ratios outside [1, 1000] (and NaN) are refused, the config untouched; 1 changes nothing */
+    d = c;
+    OM_CHECK(om_cgo_config_for_rates(&d, OM_R(0.5), OM_R(1.0)) == OM_E_ARG);
+    OM_CHECK(om_cgo_config_for_rates(&d, OM_R(1.0), OM_R(1001.0)) == OM_E_ARG);
+    OM_CHECK(om_cgo_config_for_rates(&d, (om_real)NAN, OM_R(1.0)) == OM_E_ARG);
+    OM_CHECK(om_cgo_config_for_rates(NULL, OM_R(1.0), OM_R(1.0)) == OM_E_ARG);
+    OM_CHECK(om_cgo_config_for_rates(&d, OM_R(1.0), OM_R(1.0)) == OM_OK);
+    OM_CHECK(memcmp(&c, &d, sizeof c) == 0);
+}
+
 static void test_cgo_enu_frame_matches_ned(void)
 {
     om_cgo n, e;
@@ -473,6 +548,7 @@ int main(void)
     OM_RUN(test_cgo_mag_corrects_heading_only);
     OM_RUN(test_cgo_learns_bias_at_rest);
     OM_RUN(test_cgo_multirate_input_tracks);
+    OM_RUN(test_cgo_config_for_rates_keeps_time_constants);
     OM_RUN(test_cgo_enu_frame_matches_ned);
     OM_RUN(test_cgo_reset_forgets_state_keeps_config);
     OM_RUN(test_cgo_large_gyro_steps_are_exact_rotations);

@@ -688,6 +688,57 @@ static void test_mekf_heading_time_constant_independent_of_rate(void)
     OM_CHECK(pa / pb > OM_R(1.7));
 }
 
+/* Time (s) for the tilt to cover 63 % of a 5 deg step of the gravity direction (turned about
+ * the sensor x axis: the reading of a device tilted back by 5 deg) on a static device at
+ * 200 Hz whose accelerometer has a reading every `every`-th sample only. */
+static om_real tilt_step_t63(int every)
+{
+    om_mekf f;
+    om_mekf_config c = cfg_default();
+    const om_quat qt = om_quat_from_euler(OM_R(0.1), OM_R(-0.05), OM_R(0.3));
+    const om_quat turn = om_quat_from_rotvec(om_v3(OM_R(5.0) * OM_DEG2RAD, OM_R(0.0), OM_R(0.0)));
+    const om_quat q_new = om_quat_mul(qt, om_quat_conj(turn));
+    om_real t63 = OM_R(-1.0), e0 = OM_R(0.0);
+    uint32_t t = 1000u;
+    int k, n0 = 20 * 200, n = n0 + 15 * 200;
+    c.sigma_v_rad_s = OM_R(0.01);  /* a tilt time constant of seconds */
+    c.rest_gyro_rad_s = OM_R(0.0); /* no rest updates: the same model at every rate */
+    OM_CHECK(om_mekf_init(&f, &c) == OM_OK);
+    for (k = 0; k < n; k++) {
+        om_imu_sample s = make_sample(t, qt, om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0)));
+        if (k >= n0) s.acc_m_s2 = om_quat_rotate(turn, s.acc_m_s2);
+        if (k % every != 0) s.has = (uint8_t)(s.has & ~OM_HAS_ACC);
+        step(&f, &s);
+        t += 5000u;
+        if (k >= n0) {
+            om_real e = up_angle(om_mekf_get_quat(&f), q_new);
+            if (k == n0) {
+                e0 = e;
+            } else if (t63 < OM_R(0.0) && e < e0 * OM_R(0.3679)) {
+                t63 = (om_real)(k - n0) * OM_R(0.005);
+            }
+        }
+    }
+    OM_CHECK(e0 > OM_R(4.5) * OM_DEG2RAD); /* the step was seen whole */
+    OM_CHECK(t63 > OM_R(0.0));
+    return t63;
+}
+
+/* Multi-rate input: an accelerometer reading every n-th sample stands for the n samples since
+ * the last one (its low-pass gain and its noise density, acc_update), so the tilt responds
+ * as with a reading every sample. Measured: 3.76 s with the accelerometer at 200 Hz and
+ * at 50 Hz (gyro 200 Hz); before (each reading as one sample), 8.58 s at 50 Hz; on BROAD
+ * with the accelerometer at a quarter rate, 2.73 deg mean before, 2.01 after (2.00 at the
+ * full rate). */
+static void test_mekf_tilt_time_constant_independent_of_acc_rate(void)
+{
+    om_real a = tilt_step_t63(1), b = tilt_step_t63(4);
+    if (getenv("OM_MEKF_PRINT") != NULL) {
+        printf("tilt t63: acc every sample %.3f s, every 4th %.3f s\n", (double)a, (double)b);
+    }
+    OM_CHECK_LE(om_fabs(b / a - OM_R(1.0)), 0.1);
+}
+
 /* One fixed run through every measurement path: initialisation from acc + mag, rest (zero-
  * rate bias updates), rotation with accelerometer and heading updates, one 0.25 s gap
  * (a 0.25 rad propagation step, beyond any series branch), a re-level after a gross tilt
@@ -823,6 +874,7 @@ int main(void)
     OM_RUN(test_mekf_soak_keeps_unit_quaternion_and_pd_covariance);
     OM_RUN(test_mekf_reset_and_set_quat);
     OM_RUN(test_mekf_heading_time_constant_independent_of_rate);
+    OM_RUN(test_mekf_tilt_time_constant_independent_of_acc_rate);
     OM_RUN(test_mekf_start_in_motion_first_reading_does_not_linger);
     OM_RUN(test_mekf_recorded_run_reproduced_by_every_build);
     OM_TEST_END("test_mekf");

@@ -528,6 +528,60 @@ static void test_pf_multirate_input_tracks(void)
     OM_CHECK_LE(err_deg(&f, s.q), 3.0);
 }
 
+/* Mean tilt error (deg) over the 10 s after a 3 deg step of the gravity direction (turned
+ * about the sensor x axis) on a still device whose accelerometer has a reading every
+ * `every`-th sample only (gyro 285 Hz), random stream `seed`. */
+static double tilt_step_mean_err(int every, uint64_t seed)
+{
+    om_pf f;
+    om_pf_config c = cfg_default();
+    sim_t s;
+    const om_quat turn = om_quat_from_rotvec(om_v3(OM_R(3.0) * OM_DEG2RAD, OM_R(0.0), OM_R(0.0)));
+    om_quat q_new = om_quat_identity();
+    double sum = 0.0;
+    long k, n0 = 285 * 10, n = n0 + 285 * 10;
+    c.rest_gyro_rad_s = OM_R(0.0); /* no rest updates: the same model at every rate */
+    c.seed = (uint32_t)seed;
+    sim_init(&s, seed, om_quat_from_euler(OM_R(0.1), OM_R(-0.05), OM_R(0.3)), om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0)), 1);
+    OM_CHECK(om_pf_init(&f, &c, g_buf, NP) == OM_OK);
+    for (k = 0; k < n; k++) {
+        om_imu_sample x = sim_next(&s);
+        if (k == n0) q_new = om_quat_mul(s.q, om_quat_conj(turn));
+        if (k >= n0) x.acc_m_s2 = om_quat_rotate(turn, x.acc_m_s2);
+        if (k % every != 0) x.has &= (uint8_t)~OM_HAS_ACC;
+        step(&f, &x);
+        if (k >= n0) {
+            om_vec3 ue = om_quat_rotate_inv(om_pf_get_quat(&f), om_v3(OM_R(0.0), OM_R(0.0), OM_R(1.0)));
+            om_vec3 ut = om_quat_rotate_inv(q_new, om_v3(OM_R(0.0), OM_R(0.0), OM_R(1.0)));
+            sum += (double)(om_atan2(om_v3_norm(om_v3_cross(ue, ut)), om_v3_dot(ue, ut)) * OM_RAD2DEG);
+        }
+    }
+    return sum / (double)(n - n0);
+}
+
+/* Multi-rate input, as om_mekf: an accelerometer reading every n-th sample carries the
+ * information of the n samples since the last one (its likelihood, and the low-pass over
+ * that time), so the tilt responds as with a reading every sample. Mean over seeds 1-12 of
+ * the mean error after the step (a particle cloud is chaotic: one seed moves it by 20 %):
+ * measured 1.194 deg with the accelerometer at 285 Hz, 1.203 deg at 71 Hz (the double, -Os and
+ * own-math builds within 6 %); before (each reading as one sample), 1.510 deg at 71 Hz. */
+#ifndef NSEED
+#define NSEED 12
+#endif
+static void test_pf_tilt_response_independent_of_acc_rate(void)
+{
+    double a = 0.0, b = 0.0;
+    uint64_t seed;
+    for (seed = 1; seed <= NSEED; seed++) {
+        a += tilt_step_mean_err(1, seed) / NSEED;
+        b += tilt_step_mean_err(4, seed) / NSEED;
+    }
+    if (getenv("OM_PF_PRINT") != NULL) {
+        printf("tilt step: mean error, acc every sample %.3f deg, every 4th %.3f deg\n", a, b);
+    }
+    OM_CHECK_LE(fabs(b / a - 1.0), 0.12);
+}
+
 static void test_pf_same_seed_same_output(void)
 {
     static om_pf_particle b1[NP], b2[NP];
@@ -692,7 +746,7 @@ static void test_pf_reinit_holds_bias_while_reacquiring(void)
         sim_t s;
         long k;
         c.rest_gyro_rad_s = OM_R(0.0);
-        c.seed = seed;
+        c.seed = (uint32_t)seed;
         sim_init(&s, 31, q0, om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0)), 1);
         OM_CHECK(om_pf_init(&f, &c, g_buf, NP) == OM_OK);
         OM_CHECK(om_pf_set_quat(&f, om_quat_mul(q0, om_quat_from_rotvec(om_v3(OM_R(1.2), OM_R(0.0), OM_R(0.9))))) ==
@@ -767,6 +821,7 @@ int main(void)
     OM_RUN(test_pf_rejects_bad_dt_and_restarts_timing);
     OM_RUN(test_pf_output_finite_under_garbage);
     OM_RUN(test_pf_multirate_input_tracks);
+    OM_RUN(test_pf_tilt_response_independent_of_acc_rate);
     OM_RUN(test_pf_same_seed_same_output);
     OM_RUN(test_pf_heading_likelihood_leaves_tilt_spread);
     OM_RUN(test_pf_reinit_holds_bias_while_reacquiring);

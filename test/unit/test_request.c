@@ -4,6 +4,9 @@
 #include "openmotion/om_math.h"
 #include "openmotion/om_request.h"
 
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 /* float: QUEST's characteristic-polynomial route loses ~sqrt(eps) on the eigenvector near
@@ -349,6 +352,78 @@ static void test_request_lasting_field_change_relearned_in_motion_not_at_rest(vo
     }
 }
 
+/* Time (s) for the estimate to cover 63 % of a 10 deg step of the observed direction (the
+ * gravity direction turned about the sensor x axis, or the field about the vertical: the
+ * gates do not act) on a static device at 200 Hz whose accelerometer, or magnetometer, has a
+ * reading only every `every`-th sample. */
+static double step_t63(int heading, int every)
+{
+    om_request f;
+    om_request_config c = OM_REQUEST_CONFIG_DEFAULT;
+    const om_quat truth = om_quat_from_euler(OM_R(0.1), OM_R(-0.05), OM_R(0.3));
+    /* the observed vector turned by the step reads as the attitude turned back by it */
+    const om_quat turn = heading ? om_quat_from_rotvec(om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.17453293)))
+                                 : om_quat_from_rotvec(om_v3(OM_R(0.17453293), OM_R(0.0), OM_R(0.0)));
+    const om_quat q_new = heading ? om_quat_mul(om_quat_conj(turn), truth) : om_quat_mul(truth, om_quat_conj(turn));
+    double e0 = 0.0, t63 = -1.0;
+    int k, n0 = 20 * 200, n = n0 + (heading ? 60 : 15) * 200;
+    c.init_s = OM_R(0.0);      /* no convergence phase: weight_mag from the start */
+    c.estimate_bias = 0;       /* a static run: nothing to learn */
+    OM_CHECK(om_request_init(&f, &c) == OM_OK);
+    for (k = 0; k < n; k++) {
+        om_imu_sample s = sample_at(truth, (uint32_t)k * 5000u, om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0)));
+        double e;
+        if (k >= n0) {
+            if (heading) {
+                s.mag_ut = om_quat_rotate_inv(truth, om_quat_rotate(turn, om_v3(OM_R(20.0), OM_R(0.0), OM_R(45.0))));
+            } else {
+                s.acc_m_s2 = om_quat_rotate(turn, s.acc_m_s2);
+            }
+        }
+        if (k % every != 0) s.has &= (uint8_t)~(heading ? OM_HAS_MAG : OM_HAS_ACC);
+        (void)om_request_update(&f, &s);
+        if (k < n0) continue;
+        e = ang(om_request_get_quat(&f), q_new);
+        if (k == n0) e0 = e;
+        if (t63 < 0.0 && e < e0 * 0.3679) t63 = (k - n0) * 0.005;
+    }
+    OM_CHECK(e0 > 0.9 * 0.17453293); /* the step was seen whole */
+    OM_CHECK(t63 > 0.0);
+    return t63;
+}
+
+/* Multi-rate input: a sensor with a reading every n-th sample carries the weight of the n
+ * samples since its last one (reading_share), so the tilt and heading time constants are
+ * the configured ones at any sensor rate. Measured: tilt 2.43 s with the accelerometer at
+ * 200 Hz, 2.45 s at 50 Hz; heading 20.3 s with the magnetometer at 200 Hz, 20.2 s at 20 Hz.
+ * Before (each reading weighted as one sample, the samples between held at full weight):
+ * no 63 % within 15 s (tilt) or 60 s (heading) at the lower rates. The bias is still learned
+ * at rest when the accelerometer reads at a quarter of the gyro's rate (the samples without
+ * a reading are judged by the gyro alone; before, every one of them ended the rest: the bias
+ * stayed 0, 0.014 rad/s off). */
+static void test_request_time_constants_independent_of_sensor_rate(void)
+{
+    double t1 = step_t63(0, 1), t4 = step_t63(0, 4), h1 = step_t63(1, 1), h10 = step_t63(1, 10);
+    om_request f;
+    om_request_config c = OM_REQUEST_CONFIG_DEFAULT;
+    const om_quat truth = om_quat_from_euler(OM_R(0.1), OM_R(-0.05), OM_R(0.3));
+    const om_vec3 bias = om_v3(OM_R(0.01), OM_R(-0.005), OM_R(0.008));
+    int k;
+    if (getenv("OM_REQUEST_PRINT") != NULL) {
+        printf("t63 tilt: acc every 1: %.3f s, every 4: %.3f s; heading: mag every 1: %.3f s, every 10: %.3f s\n",
+               t1, t4, h1, h10);
+    }
+    OM_CHECK_LE(fabs(t4 / t1 - 1.0), 0.1);
+    OM_CHECK_LE(fabs(h10 / h1 - 1.0), 0.1);
+    OM_CHECK(om_request_init(&f, &c) == OM_OK);
+    for (k = 0; k < 10 * 200; k++) {
+        om_imu_sample s = sample_at(truth, (uint32_t)k * 5000u, bias);
+        if (k % 4 != 0) s.has &= (uint8_t)~OM_HAS_ACC;
+        (void)om_request_update(&f, &s);
+    }
+    OM_CHECK_LE(om_v3_norm(om_v3_sub(om_request_get_bias(&f), bias)), 1e-3);
+}
+
 static void test_request_squaring_fallback_matches_newton(void)
 {
     /* Newton capped at one iteration cannot confirm convergence on noisy data, so every solve
@@ -486,6 +561,7 @@ int main(void)
     OM_RUN(test_request_static_equals_batch_quest);
     OM_RUN(test_request_tracks_rotation_through_180deg);
     OM_RUN(test_request_lasting_field_change_relearned_in_motion_not_at_rest);
+    OM_RUN(test_request_time_constants_independent_of_sensor_rate);
     OM_RUN(test_request_squaring_fallback_matches_newton);
     OM_RUN(test_request_rejects_nan_and_bad_dt);
     OM_RUN(test_request_gyro_step_equals_exact_rotation);

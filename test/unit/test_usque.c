@@ -546,6 +546,59 @@ static void test_usque_lasting_field_change_relearned_in_motion_not_at_rest(void
     }
 }
 
+/* Time (s) for the tilt to cover 63 % of a 5 deg step of the gravity direction (turned about
+ * the sensor x axis) on a still device at 100 Hz whose accelerometer has a reading every
+ * `every`-th sample only (as test_mekf's tilt_step_t63). */
+static om_real tilt_step_t63(int every)
+{
+    om_usque f;
+    om_usque_config c = OM_USQUE_CONFIG_DEFAULT;
+    gen g;
+    const om_quat turn = om_quat_from_rotvec(om_v3(OM_R(5.0) * OM_DEG2RAD, OM_R(0.0), OM_R(0.0)));
+    om_quat q_new;
+    om_real t63 = OM_R(-1.0), e0 = OM_R(0.0);
+    int k, n0 = 2000, n = n0 + 1500;
+    c.sigma_v_rad_s = OM_R(0.01);  /* a tilt time constant of seconds */
+    c.rest_gyro_rad_s = OM_R(0.0); /* no rest updates: the same model at every rate */
+    gen_init(&g, om_quat_from_euler(OM_R(0.1), OM_R(-0.05), OM_R(0.3)), om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0)));
+    g.still = 1;
+    q_new = om_quat_mul(g.q, om_quat_conj(turn));
+    OM_CHECK(om_usque_init(&f, &c) == OM_OK);
+    for (k = 0; k < n; k++) {
+        om_imu_sample s = gen_next(&g);
+        if (k >= n0) s.acc_m_s2 = om_quat_rotate(turn, s.acc_m_s2);
+        if (k % every != 0) s.has = (uint8_t)(s.has & ~OM_HAS_ACC);
+        {
+            om_status r = om_usque_update(&f, &s);
+            (void)r;
+        }
+        if (k >= n0) {
+            om_real e = incl_err_deg(&f, q_new);
+            if (k == n0) {
+                e0 = e;
+            } else if (t63 < OM_R(0.0) && e < e0 * OM_R(0.3679)) {
+                t63 = (om_real)(k - n0) * OM_R(0.01);
+            }
+        }
+    }
+    OM_CHECK(e0 > OM_R(4.5)); /* the step was seen whole */
+    OM_CHECK(t63 > OM_R(0.0));
+    return t63;
+}
+
+/* Multi-rate input, as om_mekf: an accelerometer reading every n-th sample stands for the n
+ * samples' time since the last one (low-pass gain, noise density). Measured: 3.77 s with the
+ * accelerometer at 100 Hz, 3.76 s at 25 Hz; before (each reading as one sample), 9.23 s at
+ * 25 Hz. */
+static void test_usque_tilt_time_constant_independent_of_acc_rate(void)
+{
+    om_real a = tilt_step_t63(1), b = tilt_step_t63(4);
+    if (getenv("OM_USQUE_PRINT") != NULL) {
+        printf("tilt t63: acc every sample %.3f s, every 4th %.3f s\n", (double)a, (double)b);
+    }
+    OM_CHECK_LE(om_fabs(b / a - OM_R(1.0)), 0.1);
+}
+
 static void test_usque_start_in_motion_first_reading_does_not_linger(void)
 {
     om_usque f;
@@ -588,6 +641,7 @@ int main(void)
     OM_RUN(test_usque_cholesky_failure_restores_state);
     OM_RUN(test_usque_converges_from_upside_down);
     OM_RUN(test_usque_multirate_tracks);
+    OM_RUN(test_usque_tilt_time_constant_independent_of_acc_rate);
     OM_RUN(test_usque_estimates_gyro_bias);
     OM_RUN(test_usque_enu_frame_is_ned_rotated);
     OM_RUN(test_usque_matches_recorded_run);

@@ -139,13 +139,27 @@ om_status om_cgo_set_quat(om_cgo *f, om_quat q) OM_WARN_UNUSED;
  * skipped silently; a sample without a gyro reading only corrects (no propagation, the
  * clock is not advanced), with its corrections weighted by the time since the last gyro
  * sample; with the usual layout (gyro in every sample, acc/mag in some) the acc/mag
- * corrections act at their own rate and the effective gain scales with that rate.
+ * corrections act at their own rate and the effective gain scales with that rate (the
+ * state has no room for the readings' intervals): om_cgo_config_for_rates() sets the
+ * gains for sensors slower than the gyro.
  * @return OM_OK; OM_PARTIAL if an acc/mag reading was rejected (bad or gated, see flags);
  *         OM_E_INPUT if the whole sample was refused (non-finite gyro, dt == 0 or > max_dt;
  *         the state is untouched, except that a bad dt restarts timing); OM_E_ARG for NULL;
  *         OM_E_NODATA while not initialised and the sample cannot initialise it.
  */
 om_status om_cgo_update(om_cgo *f, const om_imu_sample *s) OM_WARN_UNUSED;
+
+/**
+ * @brief Multi-rate configuration: the gains and time constants of c, given for a reading of
+ * every sensor in every sample, turned into those for an accelerometer read once every
+ * acc_every samples and a magnetometer once every mag_every (the update's gains act per
+ * reading): k_acc and k_mag are multiplied by them, acc_tau_s and mag_tau_s divided, so that
+ * the tilt and heading time constants, the low-pass and the field learning stay the same in
+ * seconds. Call once on the config, before om_cgo_init. Ratios need not be integers (a
+ * 100 Hz magnetometer beside a 285.7 Hz gyro: 2.857); 1 leaves c as it is.
+ * @return OM_OK, OM_E_ARG for NULL or a ratio not in [1, 1000] (c unchanged).
+ */
+om_status om_cgo_config_for_rates(om_cgo_config *c, om_real acc_every, om_real mag_every) OM_WARN_UNUSED;
 
 /** @brief Attitude, sensor-to-earth in cfg->frame (identity before initialisation). */
 om_quat om_cgo_get_quat(const om_cgo *f);

@@ -185,7 +185,7 @@ typedef struct om_mekf {
     uint32_t t_prev;
     uint16_t flags;
     uint8_t state;           /* bit0 initialised, bit1 have time, bit2 heading set, bit3 have gyro, bit4 user q */
-    uint8_t pad_;
+    uint8_t acc_gap;         /* time steps since the last usable accelerometer reading (multi-rate, saturates at 255) */
 } om_mekf;
 
 /** Validate cfg and keep the pointer (cfg must outlive f), reset the state.

@@ -102,7 +102,7 @@ typedef struct om_request {
     om_quat q;            /* sensor-to-NED estimate */
     om_real lam_ub;       /* upper bound of K's largest eigenvalue (Newton start) */
     om_real since;        /* observation weight (fraction of the memory) added since the last solve */
-    om_real k_rho, k_new, k_lp, k_field, k_bias; /* coefficients of the sample period dus */
+    om_real k_rho, k_new, k_bias; /* coefficients of the sample period dus */
     uint32_t dus;         /* sample period the coefficients are for, us */
     om_vec3 bias;         /* gyro bias estimate, rad/s */
     om_vec3 acc_e;        /* earth-frame low-passed specific force, NED, m/s^2 */
@@ -110,12 +110,14 @@ typedef struct om_request {
     om_real run_s;        /* time since init (saturates at init_s) */
     om_real field_ut;     /* learned field magnitude */
     om_real dip_sin;      /* learned sin(dip) */
+    om_real acc_gap_s, mag_gap_s; /* time since the last accelerometer / magnetometer reading (multi-rate) */
     uint32_t dist_t0_us;  /* start of the current steady disturbance */
     om_real dist_ut;      /* |m| of its first reading (0: no disturbance) */
     uint32_t t_prev_us;
     uint8_t initialised;
     uint8_t have_t;
     uint8_t have_field;
+    uint8_t acc_still;    /* the last valid accelerometer reading passed the rest test (multi-rate) */
     int axis;             /* earth-frame 180 deg turn QUEST solves in (-1: none) */
     uint32_t flags;
     om_request_stats stats;

@@ -142,6 +142,7 @@ typedef struct om_usque {
     om_real rest_sum[3];                         /* rest: sum of gyro x dt in the window */
     om_real acc_nis_s, mag_nis_s, mag_clean_s, mag_dt_s, rest_s, rest_win_s, relearn_s;
     om_real lp_age_s;                            /* seconds the accelerometer low-pass has averaged */
+    om_real acc_gap_s;                           /* time since the last usable accelerometer reading (multi-rate) */
     uint32_t flags;
     uint8_t have_t, inited, fail_prev, have_lp, head_ok; /* head_ok 0: heading re-alignment pending */
     om_usque_stats stats;
