@@ -8,6 +8,7 @@
 #define ST_HEAD 0x04u
 #define ST_GYRO 0x08u
 #define ST_LP 0x10u /* accelerometer low-pass holds a reading */
+#define ST_REST 0x20u /* a rest is declared: rest_s times the current zero-rate window */
 /* gyro readings beyond this are not physical (MEMS full scale is ~70 rad/s): refused */
 #define MAX_RATE_RAD_S OM_R(1000.0)
 
@@ -423,6 +424,7 @@ static const uint8_t cfg_off[] = {
     CFG_OFF(max_dt_s),        CFG_OFF(rest_acc_m_s2),  CFG_OFF(rest_time_s),     CFG_OFF(relevel_rad),
     CFG_OFF(relevel_time_s),  CFG_OFF(sigma_rel_sqrt_s), CFG_OFF(nis_acc),       CFG_OFF(nis_mag),
     CFG_OFF(acc_tau_s),       CFG_OFF(mag_holdoff_s),  CFG_OFF(field_relearn_s), CFG_OFF(rest_gyro_rad_s),
+    CFG_OFF(mag_doubt_tau_s),
 };
 
 static int cfg_ok(const om_mekf_config *c)
@@ -845,7 +847,7 @@ NOINL static int mag_update(om_mekf *f, om_vec3 mag, uint32_t *fl, om_real dx[6]
     om_attobs_heading hd;
     om_real *P = f->P;
     om_vec3 up = om_attobs_up(f->q);
-    om_real dip, dtm = f->mag_dt_s, tilt, ph, y, ns;
+    om_real dip, dtm = f->mag_dt_s, tilt, ph, y, ns, a;
     uint32_t g = om_attobs_mag(&f->cfg->obs, &f->field, mag, up, &mv, &dip);
     if (g & OM_ATTOBS_INVALID) {
         /* exactly as if the reading had not been there (mag_dt_s keeps running) */
@@ -854,10 +856,18 @@ NOINL static int mag_update(om_mekf *f, om_vec3 mag, uint32_t *fl, om_real dx[6]
         return 0;
     }
     f->mag_dt_s = OM_R(0.0);
+    /* the doubt: an EMA over mag_doubt_tau_s of 0.999 for a gated reading and 0 for a passed
+     * one (at most 0.999: a reading keeps 1/1000 of its weight); tau 0 gives a = 1, the last
+     * verdict, which is 0 for every reading used (off) */
+    a = dtm < f->cfg->mag_doubt_tau_s ? dtm / f->cfg->mag_doubt_tau_s : OM_R(1.0);
+    f->mag_doubt -= a * f->mag_doubt;
+    if (g != 0u) {
+        f->mag_doubt += a * OM_R(0.999);
+    }
     /* at rest any disturbance is steady: its time does not count towards re-learning
      * (om_attobs_field_learn gets dt 0 for it) */
     if (om_attobs_field_learn(&f->field, &f->cfg->obs, g, mv.norm, dip,
-                              g != 0u && f->rest_s >= f->cfg->rest_time_s ? OM_R(0.0) : dtm,
+                              g != 0u && (f->state & ST_REST) ? OM_R(0.0) : dtm,
                               f->cfg->field_relearn_s) != 0u) {
         /* the field was learned again, referred to the vertical of now: so was the heading
          * taken at initialisation, set it afresh from the next clean reading */
@@ -885,8 +895,9 @@ NOINL static int mag_update(om_mekf *f, om_vec3 mag, uint32_t *fl, om_real dx[6]
 #endif
     tilt = pos(OM_R(0.5) * (P[0] + P[6] + P[11]) - OM_R(0.5) * ph);
     /* the reading's noise for its interval (a density, om_attobs_mag_var_scale): the heading
-     * time constant does not depend on the magnetometer's rate */
-    ns = om_attobs_mag_var_scale(&f->cfg->obs, dtm, f->cfg->max_dt_s);
+     * time constant does not depend on the magnetometer's rate; widened by the doubt
+     * (mag_doubt_tau_s: next to a magnet, a reading the gates pass is suspect too) */
+    ns = om_attobs_mag_var_scale(&f->cfg->obs, dtm, f->cfg->max_dt_s) / (OM_R(1.0) - f->mag_doubt);
     if (om_attobs_mag_heading(&f->cfg->obs, f->q, mag, tilt, ns, &hd) != OM_OK) {
         count(&f->stats.obs, 1, OM_ATTOBS_DEGEN);
         *fl |= OM_MEKF_MAG_DEGEN;
@@ -954,20 +965,23 @@ NOINL static void rest_update(om_mekf *f, const om_imu_sample *s, int acc_ok, om
     }
     if (!still) {
         f->rest_s = OM_R(0.0);
-        f->rest_win_s = OM_R(0.0);
+        f->state &= (uint8_t)~ST_REST;
         f->rest_sum = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
         return;
     }
+    /* rest_s: the time still until a rest is declared, then the time of the current window */
     f->rest_s += dt;
-    if (f->rest_s < f->cfg->rest_time_s) {
-        return;
+    if (!(f->state & ST_REST)) {
+        if (f->rest_s < f->cfg->rest_time_s) {
+            return;
+        }
+        f->state |= ST_REST;
+        f->rest_s = dt;
     }
-    f->rest_s = f->cfg->rest_time_s; /* saturate */
     *fl |= OM_MEKF_REST;
     f->rest_sum = om_v3_add(f->rest_sum, om_v3_scale(w_meas, dt));
-    f->rest_win_s += dt;
-    if (f->rest_win_s >= REST_WIN_S) {
-        om_real T = f->rest_win_s;
+    if (f->rest_s >= REST_WIN_S) {
+        om_real T = f->rest_s;
         om_vec3 z = om_v3_scale(f->rest_sum, OM_R(1.0) / T);
         om_real r = f->cfg->sigma_v_rad_s * f->cfg->sigma_v_rad_s / T;
         om_real dx[6] = {0, 0, 0, 0, 0, 0};
@@ -976,7 +990,7 @@ NOINL static void rest_update(om_mekf *f, const om_imu_sample *s, int acc_ok, om
             fold(f, dx);
             inc(&f->stats.rest_updates);
         }
-        f->rest_win_s = OM_R(0.0);
+        f->rest_s = OM_R(0.0);
         f->rest_sum = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
     }
 }

@@ -471,6 +471,96 @@ static void test_mekf_lasting_field_change_relearned_in_motion_not_at_rest(void)
     }
 }
 
+/* A magnet carried with the sensor (a body-fixed offset added to every reading, here 0.4 of
+ * BROAD trial 32's, 23 uT, against a 44 uT field) in motion: the gates refuse the readings
+ * whose magnitude or dip it changes, and pass those where it mostly turns the field about the
+ * vertical, a heading error the gates cannot see. The doubt (mag_doubt_tau_s) counts a passed
+ * reading by the share of its neighbours the gates passed. Heading RMSE over the 40 s with the
+ * magnet; 20 s after it is gone the doubt has decayed (the field counts in full again). */
+static void magnet_run(om_real tau_s, om_real *rmse_deg, om_real *after_deg, int *gated, int *used, om_real *doubt)
+{
+    om_mekf f;
+    om_mekf_config c = cfg_default();
+    om_quat qt = om_quat_from_euler(OM_R(0.3), OM_R(-0.2), OM_R(1.0));
+    const om_vec3 magnet = {OM_R(-2.6), OM_R(-0.5), OM_R(23.1)};
+    const double dt = DT_US * 1e-6;
+    double se = 0.0;
+    int k, n = (int)(80.0 / dt), m = 0;
+    c.mag_doubt_tau_s = tau_s;
+    *gated = *used = 0;
+    OM_CHECK(om_mekf_init(&f, &c) == OM_OK);
+    for (k = 0; k < n; k++) {
+        double t = k * dt;
+        om_vec3 w = t < 5.0 ? om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0)) : motion_rate(t);
+        om_imu_sample s;
+        qt = om_quat_integrate(qt, w, (om_real)dt);
+        s = make_sample((uint32_t)k * DT_US, qt, w);
+        if (t >= 20.0 && t < 60.0) {
+            uint32_t fl;
+            s.mag_ut = om_v3_add(s.mag_ut, magnet);
+            step(&f, &s);
+            fl = om_mekf_get_flags(&f);
+            *gated += (fl & OM_MEKF_MAG_DISTURB) != 0u;
+            *used += (fl & OM_MEKF_MAG_USED) != 0u;
+            {
+                /* heading error: the yaw of q_est q_true^-1 (earth frame) */
+                om_quat d = om_quat_mul(om_mekf_get_quat(&f), om_quat_conj(qt));
+                om_real h = OM_R(2.0) * om_atan2(d.z, d.w);
+                h = h > OM_PI ? h - OM_R(2.0) * OM_PI : (h < -OM_PI ? h + OM_R(2.0) * OM_PI : h);
+                se += (double)(h * h);
+                m++;
+            }
+        } else {
+            step(&f, &s);
+        }
+    }
+    *rmse_deg = deg((om_real)sqrt(se / m));
+    *after_deg = deg(om_quat_angle(om_mekf_get_quat(&f), qt));
+    *doubt = f.mag_doubt;
+}
+
+static void test_mekf_readings_next_to_a_magnet_are_doubted(void)
+{
+    om_real r0, r1, a0, a1, d0, d1;
+    int g0, g1, u0, u1;
+    om_mekf_config c = cfg_default();
+    OM_CHECK_NEAR(c.mag_doubt_tau_s, 2.0, 0.0); /* the default */
+    magnet_run(OM_R(0.0), &r0, &a0, &g0, &u0, &d0);
+    magnet_run(c.mag_doubt_tau_s, &r1, &a1, &g1, &u1, &d1);
+    if (getenv("OM_MEKF_PRINT") != NULL) {
+        printf("magnet: off rmse %.3f after %.3f gated %d used %d; on rmse %.3f after %.3f gated %d used %d\n",
+               (double)r0, (double)a0, g0, u0, (double)r1, (double)a1, g1, u1);
+    }
+    OM_CHECK(g1 > 0 && u1 > 0); /* both kinds of reading occur */
+    OM_CHECK_LE(r1, OM_R(0.5) * r0); /* measured 0.28 against 1.82 deg */
+    OM_CHECK_LE(a1, 0.5);
+    OM_CHECK(d0 == OM_R(0.0));
+    OM_CHECK_LE(d1, 1e-3); /* 10 time constants after the magnet: the field counts in full */
+}
+
+/* Without a disturbance the doubt stays 0: the default run equals the run with it off, bit
+ * for bit */
+static void test_mekf_doubt_leaves_a_clean_field_alone(void)
+{
+    om_mekf a, b;
+    om_mekf_config ca = cfg_default(), cb = cfg_default();
+    om_quat qt = om_quat_from_euler(OM_R(0.3), OM_R(-0.2), OM_R(1.0));
+    const double dt = DT_US * 1e-6;
+    int k;
+    cb.mag_doubt_tau_s = OM_R(0.0);
+    OM_CHECK(om_mekf_init(&a, &ca) == OM_OK);
+    OM_CHECK(om_mekf_init(&b, &cb) == OM_OK);
+    for (k = 0; k < 20000; k++) {
+        om_vec3 w = motion_rate(k * dt);
+        om_imu_sample s;
+        qt = om_quat_integrate(qt, w, (om_real)dt);
+        s = make_sample((uint32_t)k * DT_US, qt, w);
+        step(&a, &s);
+        step(&b, &s);
+    }
+    OM_CHECK(same_estimate(&a, &b));
+}
+
 static void test_mekf_multirate_input(void)
 {
     /* gyro every step, acc every 2nd, mag every 10th: still converges and tracks */
@@ -869,6 +959,8 @@ int main(void)
     OM_RUN(test_mekf_converges_from_large_random_errors);
     OM_RUN(test_mekf_disturbed_field_cannot_tilt);
     OM_RUN(test_mekf_lasting_field_change_relearned_in_motion_not_at_rest);
+    OM_RUN(test_mekf_readings_next_to_a_magnet_are_doubted);
+    OM_RUN(test_mekf_doubt_leaves_a_clean_field_alone);
     OM_RUN(test_mekf_multirate_input);
     OM_RUN(test_mekf_linear_acceleration_gated_and_counted);
     OM_RUN(test_mekf_soak_keeps_unit_quaternion_and_pd_covariance);

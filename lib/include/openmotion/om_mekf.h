@@ -132,6 +132,15 @@ typedef struct om_mekf_config {
                                     well-calibrated field (the PCRB experiment) but lets a
                                     disturbed field tilt the estimate, so it is not the
                                     default. The gates apply; no heading NIS test. */
+    om_real mag_doubt_tau_s;   /**< time constant of the magnetometer's doubt, s (>= 0; 0 = off;
+                                    default 2): the share of recent readings the field gates
+                                    refused, an EMA over this time. A reading the gates pass
+                                    counts 1 - doubt of one (its variance / (1 - doubt)): next
+                                    to a magnet the gates refuse most readings, and the ones
+                                    they pass are disturbed too, only in a way the norm and
+                                    dip cannot show (a turn of the field about the vertical),
+                                    by an error that lasts as long as the disturbance, so
+                                    filtering does not average it away */
 } om_mekf_config;
 
 /** Defaults tuned once for a consumer MEMS IMU (the BROAD trials, 286 Hz); the noise
@@ -150,7 +159,7 @@ typedef struct om_mekf_config {
         OM_FRAME_NED, 1, OM_R(2e-4), OM_R(3e-5), OM_R(0.005), OM_MEKF_OBS_DEFAULT, OM_R(2.5), \
             OM_CHI2_2DOF_999, OM_CHI2_1DOF_999, OM_R(0.2), OM_R(0.01), OM_R(0.5),         \
             OM_R(0.2), OM_R(20.0), OM_R(0.035), OM_R(0.5), OM_R(1.5), OM_R(0.7854),        \
-            OM_R(0.5), 0                                                                  \
+            OM_R(0.5), 0, OM_R(2.0)                                                       \
     }
 
 /** Per-reading rejection counters (saturating at 65535), since init. */
@@ -177,14 +186,16 @@ typedef struct om_mekf {
     om_vec3 gyro;            /* last gyro reading (held when a sample has none) */
     om_vec3 acc_lp;          /* accelerometer low-pass, sensor frame, rotated with the gyro */
     om_vec3 rest_sum;        /* rest: sum of gyro readings x dt in the current window */
-    om_real rest_s, rest_win_s, mag_dt_s, mag_clean_s, big_acc_s, big_mag_s;
+    om_real rest_s;          /* rest: time still until a rest is declared, then the current window's time */
+    om_real mag_dt_s, mag_clean_s, big_acc_s, big_mag_s;
+    om_real mag_doubt;       /* share of recent magnetometer readings the gates refused, [0, 0.999] */
     om_real lp_age_s;        /* seconds the accelerometer low-pass has averaged (to acc_tau_s) */
     om_real cos_relevel;     /* cos(cfg->relevel_rad) */
     om_attobs_field field;
     om_mekf_stats stats;
     uint32_t t_prev;
     uint16_t flags;
-    uint8_t state;           /* bit0 initialised, bit1 have time, bit2 heading set, bit3 have gyro, bit4 user q */
+    uint8_t state;           /* bit0 initialised, bit1 have time, bit2 heading set, bit3 have gyro, bit4 low-pass, bit5 at rest */
     uint8_t acc_gap;         /* time steps since the last usable accelerometer reading (multi-rate, saturates at 255) */
 } om_mekf;
 
