@@ -39,6 +39,13 @@ bool SensorRates::update(const om_imu_sample &s)
     return true;
 }
 
+bool SensorRates::regain(const om_imu_sample &s, om_cgo_config *out)
+{
+    if (!update(s)) return false;
+    *out = base;
+    return om_cgo_config_for_rates(out, static_cast<om_real>(acc_every), static_cast<om_real>(mag_every)) == OM_OK;
+}
+
 const FilterInfo *find_filter(const std::string &name)
 {
     for (const auto &f : registry())

@@ -35,9 +35,13 @@ struct FilterOptions {
 struct SensorRates {
     double ng = 0, na = 0, nm = 0;
     double acc_every = 1.0, mag_every = 1.0;  // the ratios the gains were last set for
+    om_cgo_config base = OM_CGO_CONFIG_DEFAULT;  // the parameters as given (every sensor every sample)
     // count s; true when a ratio has moved by more than 0.5 % from the one applied (which it
-    // then becomes): time to set the gains again (om_cgo_config_for_rates)
+    // then becomes): time to set the gains again
     bool update(const om_imu_sample &s);
+    // update(s), and when the ratios moved: *out = base set for them (om_cgo_config_for_rates);
+    // true when *out holds new gains (false: keep the ones in use)
+    bool regain(const om_imu_sample &s, om_cgo_config *out);
 };
 
 class Filter {

@@ -37,20 +37,15 @@ class CgoFilter : public om::Filter {
 public:
     // the library keeps a pointer to cfg_: it lives as long as this object
     om_cgo_config cfg_ = OM_CGO_CONFIG_DEFAULT;
-    om_cgo_config base_ = OM_CGO_CONFIG_DEFAULT;  // the parameters as given (every sensor every sample)
-    om::SensorRates rates_;
+    om::SensorRates rates_;  // its base: the parameters as given
     om_cgo f_{};
 
     om_status update(const om_imu_sample &s) override
     {
         // multi-rate input: the gains set for the sensor rates seen so far (the library reads
         // its config at every update)
-        if (rates_.update(s)) {
-            om_cgo_config c = base_;
-            if (om_cgo_config_for_rates(&c, static_cast<om_real>(rates_.acc_every), static_cast<om_real>(rates_.mag_every)) ==
-                OM_OK)
-                cfg_ = c;
-        }
+        om_cgo_config c;
+        if (rates_.regain(s, &c)) cfg_ = c;
         return om_cgo_update(&f_, &s);
     }
     om_quat quat() const override { return om_cgo_get_quat(&f_); }
@@ -78,7 +73,7 @@ std::unique_ptr<om::Filter> make_cgo(const om::FilterOptions &o, std::string &er
     f->cfg_.frame = o.frame;
     f->cfg_.use_mag = o.use_mag ? 1 : 0;
     if (!om::apply_params(o, cgo_params(f->cfg_), err)) return nullptr;
-    f->base_ = f->cfg_;
+    f->rates_.base = f->cfg_;
     if (om_cgo_init(&f->f_, &f->cfg_) != OM_OK) {
         err = "cgo: invalid parameter value (gains >= 0, kp_boost >= 1, gates/times > 0)";
         return nullptr;

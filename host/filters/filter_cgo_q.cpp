@@ -82,8 +82,7 @@ int16_t counts(om_real v, double lsb)
 class CgoQFilter : public om::Filter {
 public:
     om_cgo_q31_config cfg_ = OM_CGO_Q31_CONFIG_DEFAULT;  // the library keeps a pointer to it
-    om_cgo_config base_ = OM_CGO_CONFIG_DEFAULT;         // the float parameters as given
-    om::SensorRates rates_;
+    om::SensorRates rates_;  // its base: the float parameters as given
     om_calib_q31 cal_{};
     om_cgo_q31 f_{};
     bool counts_ = false;
@@ -93,14 +92,9 @@ public:
     {
         // multi-rate input, as cgo: the gains set for the sensor rates seen so far, converted
         // to fixed point (a ratio out of its range keeps the previous ones)
-        if (rates_.update(s)) {
-            om_cgo_config c = base_;
-            om_cgo_q31_config q;
-            if (om_cgo_config_for_rates(&c, static_cast<om_real>(rates_.acc_every), static_cast<om_real>(rates_.mag_every)) ==
-                    OM_OK &&
-                om_cgo_q31_config_from_real(&c, &q) == OM_OK)
-                cfg_ = q;
-        }
+        om_cgo_config c;
+        om_cgo_q31_config qc;
+        if (rates_.regain(s, &c) && om_cgo_q31_config_from_real(&c, &qc) == OM_OK) cfg_ = qc;
         om_imu_raw raw{};
         om_imu_sample_q31 q{};
         raw.t_us = s.t_us;
@@ -184,7 +178,7 @@ std::unique_ptr<om::Filter> make(const om::FilterOptions &o, std::string &err)
     if (!om::apply_params(o, params(r), err)) return nullptr;
     r.c.frame = o.frame;
     r.c.use_mag = o.use_mag ? 1 : 0;
-    f->base_ = r.c;
+    f->rates_.base = r.c;
     if (om_cgo_q31_config_from_real(&r.c, &f->cfg_) != OM_OK || om_cgo_q31_init(&f->f_, &f->cfg_) != OM_OK) {
         err = "cgo-q: parameter out of the fixed-point range (gains 0..127, kp_boost >= 1, bias_max < 1, "
               "times 1 ms..4000 s, max_dt <= 1 s)";
