@@ -38,6 +38,8 @@ std::vector<om::ParamDef> usque_params(om_usque_config &c)
         om::param_real("max_dt", &c.max_dt_s, "largest accepted time step, s"),
         om::param_real("mag_holdoff", &c.mag_holdoff_s, "clean field needed after a disturbance, s"),
         om::param_real("field_relearn", &c.field_relearn_s, "a steady disturbance this long (rest not counted) is the new field, s (0 = never)"),
+        om::param_real("mag_doubt_tau", &c.mag_doubt_tau_s,
+                       "doubt: share of recent mag readings the gates refused, EMA time constant, s; a passed reading counts 1 - doubt (0 = off)"),
         om::param_real("rest_gyro", &c.rest_gyro_rad_s, "rest: |w - b| below this, rad/s (0 off)"),
         om::param_real("rest_acc", &c.rest_acc_m_s2, "rest: |a - lowpass(a)| below this, m/s^2"),
         om::param_real("rest_time", &c.rest_time_s, "rest: both hold this long, s"),

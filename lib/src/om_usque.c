@@ -62,6 +62,7 @@ static const unsigned char CFG_RANGES[][2] = {
     RNG(field_relearn_s, H_BIG), RNG(rest_gyro_rad_s, H_BIG),
     RNG(rest_acc_m_s2, H_BIG | OPEN), RNG(rest_time_s, H_BIG | OPEN),
     RNG(recover_s, H_BIG | OPEN), RNG(recover_att_rad, H_2 | OPEN),
+    RNG(mag_doubt_tau_s, H_BIG),
 };
 
 static int config_ok(const om_usque_config *c)
@@ -78,27 +79,27 @@ static int config_ok(const om_usque_config *c)
     return 1;
 }
 
-/* rows and columns 0..n-1 of P zeroed, then its diagonal there set to d */
-static void isolate(om_usque *f, int n, const om_real d[N])
+/* rows and columns 0..n-1 of P zeroed, their diagonal set to the initial variance (p0 != 0:
+ * set_p0) or kept within the floors/ceilings (p0 == 0; NaN gives the floor) */
+static void isolate(om_usque *f, int n, int p0)
 {
     int i, j;
     for (i = 0; i < n; i++) {
+        om_real s = i < 3 ? f->cfg.p0_att_rad : f->cfg.p0_bias_rad_s, d = f->P[i][i];
+        if (p0) {
+            d = s * s;
+        } else {
+            if (!(d >= P_LIM[i >= 3][0])) d = P_LIM[i >= 3][0];
+            if (d > P_LIM[i >= 3][1]) d = P_LIM[i >= 3][1];
+        }
+        /* (row and column i hold the diagonal only at [i][i]: later ones are still intact) */
         for (j = 0; j < N; j++) f->P[i][j] = f->P[j][i] = OM_R(0.0);
-        f->P[i][i] = d[i];
+        f->P[i][i] = d;
     }
 }
 
 /* the first n rows/columns of P back to their initial (diagonal) value */
-static void set_p0(om_usque *f, int n)
-{
-    om_real d[N];
-    int i;
-    for (i = 0; i < N; i++) {
-        om_real s = i < 3 ? f->cfg.p0_att_rad : f->cfg.p0_bias_rad_s;
-        d[i] = s * s;
-    }
-    isolate(f, n, d);
-}
+#define set_p0(f, n) isolate((f), (n), 1)
 
 void om_usque_reset(om_usque *f)
 {
@@ -300,18 +301,10 @@ static int scalar_update(om_usque *f, const om_real h[N], om_real r, om_real y, 
  * before the call. A second failure in a row means P itself is bad: keep its diagonal. */
 static om_status numeric_abort(om_usque *f)
 {
-    int i;
     f->stats.numeric_fail++;
     flag(f, OM_USQUE_NUMERIC);
     if (f->fail_prev) {
-        om_real d[N];
-        for (i = 0; i < N; i++) {
-            om_real lo = P_LIM[i >= 3][0], hi = P_LIM[i >= 3][1];
-            d[i] = f->P[i][i];
-            if (!om_isfinite(d[i]) || d[i] < lo) d[i] = lo;
-            if (d[i] > hi) d[i] = hi;
-        }
-        isolate(f, N, d);
+        isolate(f, N, 0); /* (an infinite variance: the ceiling) */
         f->stats.cov_resets++;
         f->fail_prev = 0;
     } else {
@@ -701,6 +694,14 @@ static NOINLINE long mag_stage(om_usque *f, om_vec3 mag, int *used)
     tv = OM_R(0.5) * (f->Pm[0][0] + f->Pm[1][1] + f->Pm[2][2] - ph);
     if (tv < OM_R(0.0)) tv = OM_R(0.0);
     mfl = mag_check_learn(f, q1, mag, dtm, tv, &mv);
+    {
+        /* the doubt (om_mekf.c): an EMA over mag_doubt_tau_s of 0.999 for a gated reading,
+         * 0 for a passed one; tau 0: a = 1, 0 for every reading used (off). (dtm > 0: the
+         * gain of the first-order low-pass, as om_mekf's to O(dt^2)) */
+        om_real a = dtm / (c->mag_doubt_tau_s + dtm);
+        f->mag_doubt -= a * f->mag_doubt;
+        if (mfl) f->mag_doubt += a * OM_R(0.999);
+    }
     if (mfl & (OM_ATTOBS_MAG_NORM | OM_ATTOBS_MAG_DIP)) {
         f->mag_clean_s = OM_R(0.0);
     } else {
@@ -714,7 +715,8 @@ static NOINLINE long mag_stage(om_usque *f, om_vec3 mag, int *used)
     /* the reading's noise for its interval (a density, om_attobs_mag_var_scale); none for a
      * re-alignment (below) */
     realign = !f->head_ok && om_attobs_field_valid(&f->field);
-    if (om_attobs_mag_heading(&c->obs, q1, mag, tv, realign ? OM_R(0.0) : om_attobs_mag_var_scale(&c->obs, dtm, c->max_dt_s),
+    if (om_attobs_mag_heading(&c->obs, q1, mag, tv,
+                              realign ? OM_R(0.0) : om_attobs_mag_var_scale(&c->obs, dtm, c->max_dt_s) / (OM_R(1.0) - f->mag_doubt),
                               &hd) != OM_OK) {
         flag(f, OM_USQUE_MAG_DEGEN);
         return (long)OM_ATTOBS_DEGEN;

@@ -630,6 +630,112 @@ static void test_usque_start_in_motion_first_reading_does_not_linger(void)
     OM_CHECK_LE(quat_err_deg(&f, g.q), 1.5);
 }
 
+/* A magnet carried with the sensor (as test_mekf_readings_next_to_a_magnet_are_doubted: a
+ * body-fixed offset of 0.4 of BROAD trial 32's, 23 uT, against this 50 uT field) in motion
+ * from 20 to 60 s: the gates refuse the readings whose magnitude or dip it changes and pass
+ * those where it mostly turns the field about the vertical. The doubt (mag_doubt_tau_s)
+ * counts a passed reading by the share of its neighbours the gates passed. Heading RMSE over
+ * the 40 s with the magnet; 20 s after it is gone the doubt has decayed. */
+/* one update whose status the caller does not need (the flags and the state tell) */
+static void upd(om_usque *f, const om_imu_sample *s)
+{
+    om_status r = om_usque_update(f, s);
+    (void)r;
+}
+
+static void usque_magnet_run(om_real tau_s, om_real *rmse_deg, om_real *after_deg, int *gated, int *used,
+                             om_real *doubt)
+{
+    /* test_mekf's scenario: noise-free readings at the BROAD rate, its motion and its field
+     * (NED, 44 uT, 69 deg dip); at rest for the first 5 s */
+    const om_vec3 field = {OM_R(16.0), OM_R(0.0), OM_R(41.0)};
+    const om_vec3 magnet = {OM_R(-2.6), OM_R(-0.5), OM_R(23.1)};
+    const uint32_t dt_us = 3500u;
+    const double dt = dt_us * 1e-6;
+    om_usque f;
+    om_usque_config c = OM_USQUE_CONFIG_DEFAULT;
+    om_quat qt = om_quat_from_euler(OM_R(0.3), OM_R(-0.2), OM_R(1.0));
+    double se = 0.0;
+    int k, n = (int)(80.0 / dt), m = 0;
+    c.mag_doubt_tau_s = tau_s;
+    *gated = *used = 0;
+    OM_CHECK(om_usque_init(&f, &c) == OM_OK);
+    for (k = 0; k < n; k++) {
+        double t = k * dt;
+        om_vec3 w = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
+        om_imu_sample s;
+        if (t >= 5.0)
+            w = om_v3((om_real)(0.8 * sin(0.9 * t) + 0.3 * sin(2.3 * t + 1.0)),
+                      (om_real)(-0.6 * cos(0.7 * t) + 0.2 * sin(1.9 * t)),
+                      (om_real)(1.0 * sin(0.4 * t + 1.0) + 0.3 * cos(1.3 * t)));
+        qt = om_quat_integrate(qt, w, (om_real)dt);
+        s.t_us = (uint32_t)k * dt_us;
+        s.has = OM_HAS_GYRO | OM_HAS_ACC | OM_HAS_MAG;
+        s.gyro_rad_s = w;
+        s.acc_m_s2 = om_quat_rotate_inv(qt, om_v3(OM_R(0.0), OM_R(0.0), -OM_GRAVITY_M_S2));
+        s.mag_ut = om_quat_rotate_inv(qt, field);
+        if (t >= 20.0 && t < 60.0) {
+            uint32_t fl;
+            om_quat d;
+            om_real h;
+            s.mag_ut = om_v3_add(s.mag_ut, magnet);
+            upd(&f, &s);
+            fl = om_usque_get_flags(&f);
+            *gated += (fl & OM_USQUE_GATE_MAG) != 0u;
+            *used += (fl & OM_USQUE_MAG_USED) != 0u;
+            /* heading error: the yaw of q_est q_true^-1 (earth frame) */
+            d = om_quat_mul(om_quat_to_ned(om_usque_get_quat(&f), f.cfg.frame), om_quat_conj(qt));
+            h = OM_R(2.0) * om_atan2(d.z, d.w);
+            h = h > OM_PI ? h - OM_R(2.0) * OM_PI : (h < -OM_PI ? h + OM_R(2.0) * OM_PI : h);
+            se += (double)(h * h);
+            m++;
+        } else {
+            upd(&f, &s);
+        }
+    }
+    *rmse_deg = (om_real)sqrt(se / m) * OM_RAD2DEG;
+    *after_deg = quat_err_deg(&f, qt);
+    *doubt = f.mag_doubt;
+}
+
+static void test_usque_readings_next_to_a_magnet_are_doubted(void)
+{
+    om_real r0, r1, a0, a1, d0, d1;
+    int g0, g1, u0, u1;
+    om_usque_config c = OM_USQUE_CONFIG_DEFAULT;
+    OM_CHECK_NEAR(c.mag_doubt_tau_s, 2.0, 0.0); /* the default, as om_mekf */
+    usque_magnet_run(OM_R(0.0), &r0, &a0, &g0, &u0, &d0);
+    usque_magnet_run(c.mag_doubt_tau_s, &r1, &a1, &g1, &u1, &d1);
+    printf("  magnet: off rmse %.3f deg after %.3f gated %d used %d; on rmse %.3f after %.3f gated %d used %d\n",
+           (double)r0, (double)a0, g0, u0, (double)r1, (double)a1, g1, u1);
+    OM_CHECK(g1 > 0 && u1 > 0); /* both kinds of reading occur */
+    OM_CHECK_LE(r1, OM_R(0.5) * r0);
+    OM_CHECK_LE(a1, 0.5);
+    OM_CHECK(d0 == OM_R(0.0));
+    OM_CHECK_LE(d1, 1e-3); /* 10 time constants after the magnet: the field counts in full */
+}
+
+/* Without a disturbance the doubt stays 0: the default run equals the run with it off, bit
+ * for bit */
+static void test_usque_doubt_leaves_a_clean_field_alone(void)
+{
+    om_usque a, b;
+    om_usque_config ca = OM_USQUE_CONFIG_DEFAULT, cb = OM_USQUE_CONFIG_DEFAULT;
+    gen g;
+    int k;
+    cb.mag_doubt_tau_s = OM_R(0.0);
+    OM_CHECK(om_usque_init(&a, &ca) == OM_OK);
+    OM_CHECK(om_usque_init(&b, &cb) == OM_OK);
+    gen_init(&g, om_quat_from_euler(OM_R(0.3), OM_R(-0.2), OM_R(1.0)), om_v3(OM_R(0.01), OM_R(-0.02), OM_R(0.005)));
+    for (k = 0; k < 20000; k++) {
+        om_imu_sample s = gen_next(&g);
+        upd(&a, &s);
+        upd(&b, &s);
+    }
+    OM_CHECK(same_state(&a, &b));
+    OM_CHECK(a.mag_doubt == OM_R(0.0));
+}
+
 int main(void)
 {
     OM_RUN(test_usque_config_validation);
@@ -647,5 +753,7 @@ int main(void)
     OM_RUN(test_usque_matches_recorded_run);
     OM_RUN(test_usque_start_in_motion_first_reading_does_not_linger);
     OM_RUN(test_usque_lasting_field_change_relearned_in_motion_not_at_rest);
+    OM_RUN(test_usque_readings_next_to_a_magnet_are_doubted);
+    OM_RUN(test_usque_doubt_leaves_a_clean_field_alone);
     OM_TEST_END("test_usque");
 }

@@ -96,6 +96,10 @@ typedef struct om_usque_config {
     om_real rest_time_s;       /**< rest: both hold for this long, s (> 0) */
     om_real recover_s;         /**< innovation-only rejection longer than this re-opens P, s (> 0) */
     om_real recover_att_rad;   /**< attitude sigma of the re-opened covariance, rad, (0, 2] */
+    om_real mag_doubt_tau_s;   /**< time constant of the magnetometer's doubt, s (>= 0; 0 = off;
+                                    default 2): the share of recent readings the field gates
+                                    refused, an EMA over this time; a reading they pass has
+                                    its variance divided by 1 - doubt (as om_mekf.h) */
 } om_usque_config;
 
 /** Defaults: the same measurement model and noise figures as the MEKF (om_mekf.h, tuned once
@@ -113,7 +117,7 @@ typedef struct om_usque_config {
         OM_FRAME_NED, 1, OM_R(2e-4), OM_R(3e-5), OM_R(0.005), OM_USQUE_OBS_DEFAULT, OM_R(2.5), \
             OM_CHI2_2DOF_999, OM_CHI2_1DOF_999, OM_R(1.0), OM_R(0.0), OM_R(1.0), OM_R(0.2),     \
             OM_R(0.01), OM_R(0.5), OM_R(0.2), OM_R(20.0), OM_R(0.035), OM_R(0.5), OM_R(1.5),    \
-            OM_R(1.5), OM_R(1.0)                                                               \
+            OM_R(1.5), OM_R(1.0), OM_R(2.0)                                                    \
     }
 
 /** Rejection and fault counters since init (om_usque_get_stats), saturating. */
@@ -141,6 +145,7 @@ typedef struct om_usque {
     uint32_t t_prev;
     om_real rest_sum[3];                         /* rest: sum of gyro x dt in the window */
     om_real acc_nis_s, mag_nis_s, mag_clean_s, mag_dt_s, rest_s, rest_win_s, relearn_s;
+    om_real mag_doubt;                           /* share of recent magnetometer readings the gates refused */
     om_real lp_age_s;                            /* seconds the accelerometer low-pass has averaged */
     om_real acc_gap_s;                           /* time since the last usable accelerometer reading (multi-rate) */
     uint32_t flags;
