@@ -22,7 +22,7 @@ std::vector<om::ParamDef> params(om_request_config &c)
                        "a steady disturbance this long (rest not counted) is the new field, s (0 = never)"),
         om::param_bool("estimate_bias", &c.estimate_bias, "learn the gyro bias at rest (0/1)"),
         om::param_real("rest_gyro_rad_s", &c.rest_gyro_rad_s, "rest: |gyro - bias| below, rad/s"),
-        om::param_real("rest_acc_m_s2", &c.rest_acc_m_s2, "rest: ||a|-g| below, m/s^2"),
+        om::param_real("rest_acc_m_s2", &c.rest_acc_m_s2, "rest: |R a - lowpass(R a)| below, m/s^2"),
         om::param_real("rest_time_s", &c.rest_time_s, "rest must last this long, s"),
         om::param_real("bias_tau_s", &c.bias_tau_s, "bias averaging time constant at rest, s"),
         om::param_real("max_bias_rad_s", &c.max_bias_rad_s, "bias clamp, rad/s"),

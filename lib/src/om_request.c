@@ -394,25 +394,6 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
     w = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
     if ((s->has & OM_HAS_GYRO) != 0u) {
         w = om_v3_sub(s->gyro_rad_s, f->bias);
-        /* optional bias learning at rest: REQUEST has no bias state, so average the gyro
-         * while the device is demonstrably still (small rate, |a| ~ g) */
-        if (c->estimate_bias) {
-            /* (a sample without a valid accelerometer reading takes the last one's verdict) */
-            if (ra != OM_R(0.0)) {
-                f->acc_still = om_fabs(an - OM_GRAVITY_M_S2) < c->rest_acc_m_s2;
-            }
-            if (om_v3_dot(w, w) < c->rest_gyro_rad_s * c->rest_gyro_rad_s && f->acc_still) {
-                f->rest_s += dt;
-                if (f->rest_s >= c->rest_time_s) {
-                    om_vec3 nbias = axpy(f->bias, f->k_bias, w);
-                    om_real mb = c->max_bias_rad_s;
-                    f->bias = om_v3(clamp(nbias.x, -mb, mb), clamp(nbias.y, -mb, mb), clamp(nbias.z, -mb, mb));
-                    flags |= OM_REQUEST_AT_REST;
-                }
-            } else {
-                f->rest_s = OM_R(0.0);
-            }
-        }
     }
     dq = rotvec_q(om_v3_scale(w, dt));
     f->q = unit_q(om_quat_mul(f->q, dq)); /* both unit: |q dq| = 1 to rounding */
@@ -431,8 +412,10 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
         if (!init) {
             /* over the time since the last reading (ra steps); 1 without the low-pass (tau = 0) */
             om_real ia = ra * dt, kl = c->acc_lp_tau_s > OM_R(0.0) ? ia / (c->acc_lp_tau_s + ia) : OM_R(1.0);
-            f->acc_e = axpy(f->acc_e, kl,
-                           om_v3_sub(mat_v(&rq, v), f->acc_e));
+            om_vec3 da = om_v3_sub(mat_v(&rq, v), f->acc_e);
+            /* the rest test's deviation of this reading from the low-pass (below) */
+            f->acc_still = om_v3_dot(da, da) < c->rest_acc_m_s2 * c->rest_acc_m_s2;
+            f->acc_e = axpy(f->acc_e, kl, da);
             ne = norm_above(f->acc_e, OM_R(0.0));
             if (om_fabs(ne - OM_GRAVITY_M_S2) > c->acc_gate_m_s2) {
                 /* sustained acceleration survives the low-pass: do not take it for gravity */
@@ -447,6 +430,30 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
         }
         if (acc_ok) {
             down_b = om_v3_scale(v, OM_R(-1.0) / t);
+        }
+    }
+
+    /* optional bias learning at rest: REQUEST has no bias state, so average the gyro while
+     * the device is demonstrably still: a small rate, and a reading close to the gravity
+     * low-pass, |R a - acc_e| (acc_still, above; as the MEKF's |a - lowpass(a)|). The
+     * deviation from the mean, not ||a| - g| (the test until the sixteenth landing): an
+     * accelerometer whose scale puts |a| near g + rest_acc_m_s2 (BROAD trial 06: 0.1 m/s^2
+     * above g, 2 % of its readings at rest beyond 0.25) fails a reading often enough that the
+     * chance of rest_time_s without one fell with the accelerometer's rate (6 % at 286 Hz, 48 %
+     * at a quarter of it: trial 06's z bias of 8.9 mrad/s was learned to 4.8 at the full rate,
+     * to 8.7 at the quarter). A sample without an accelerometer reading takes the last one's
+     * verdict. */
+    if ((s->has & OM_HAS_GYRO) != 0u && c->estimate_bias) {
+        if (om_v3_dot(w, w) < c->rest_gyro_rad_s * c->rest_gyro_rad_s && f->acc_still) {
+            f->rest_s += dt;
+            if (f->rest_s >= c->rest_time_s) {
+                om_vec3 nbias = axpy(f->bias, f->k_bias, w);
+                om_real mb = c->max_bias_rad_s;
+                f->bias = om_v3(clamp(nbias.x, -mb, mb), clamp(nbias.y, -mb, mb), clamp(nbias.z, -mb, mb));
+                flags |= OM_REQUEST_AT_REST;
+            }
+        } else {
+            f->rest_s = OM_R(0.0);
         }
     }
 

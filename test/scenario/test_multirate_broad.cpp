@@ -10,15 +10,13 @@
 //
 // Measured (float, 2026-12-14), mean 9D total RMSE over the ten trials, deg: full rate / acc
 // and mag every 4th row (71 Hz) / mag every 10th row (28.6 Hz):
-//   mekf 2.00 / 2.05 / 2.06, usque 2.00 / 2.05 / 2.06, request 2.00 / 2.22 / 2.04,
+//   mekf 2.01 / 2.05 / 2.06, usque 2.01 / 2.05 / 2.06, request 2.22 / 2.23 / 2.28 (before its rest
+//   test on the deviation from the gravity low-pass: 2.00 / 2.22 / 2.04),
 //   pf 2.31 / 2.44 / 2.43, cgo 2.43 / 2.52 / 2.53.
 // Before (each reading weighted as one gyro sample): mekf 2.86 / 2.06, usque 2.86 / 2.06,
 // request 11.81 / 6.52, pf 2.75 / 2.43, cgo 4.42 / 4.72. Bound: the decimated mean within
 // 0.3 deg of the full-rate mean of the same run. Under OM_TEST_QUICK (sanitizers) three
-// trials (01, 06, 08), acc and mag every 4th row, CGO and MEKF only: REQUEST's trial 06 moves
-// 1.66 -> 3.63 deg at the quarter rate, as its rest detector tests each accelerometer reading
-// (fewer readings, a rest declared more often: the bias it learns at rest then fits the fast
-// motion less well), so three trials are no mean for it.
+// trials (01, 06, 08), acc and mag every 4th row, CGO and MEKF only.
 #include <cstdio>
 #include <cstdlib>
 #include <string>

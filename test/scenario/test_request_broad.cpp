@@ -2,9 +2,14 @@
 // RMSE and 6D inclination (BROAD metrics), and what the optional rest-based gyro bias buys.
 // Skipped when $OM_SHARED/data/broad is absent.
 //
-// Measured (float, 2026-12-13, unchanged 2026-12-14 by the first field taken at a rest; 9D behind the CLI's default magnetometer-latency stage,
-// om_maglag): 9D mean total 2.00 deg (2.14 without the stage; bias estimate off: 3.94 deg), 6D
-// mean inclination 0.83 deg; per trial in MEASURED. Bounds: mean <= measured + 0.15 deg (tuning
+// Measured (float, 2026-12-14, with the rest test on the reading's deviation from the gravity
+// low-pass; 9D behind the CLI's default magnetometer-latency stage, om_maglag): 9D mean total
+// 2.22 deg (2.37 without the stage; bias estimate off: 3.95 deg), 6D mean inclination 0.83 deg;
+// per trial in MEASURED. Before, with the rest test ||a| - g| < 0.25: 9D 2.00 deg (trial 01 1.30,
+// 06 1.66). That test declared almost no rest at the full rate on trials 01 and 06, whose
+// accelerometer reads ~0.1 m/s^2 above g at rest: their z bias (8.9 mrad/s) was learned to about
+// half, and the heading offset that left happened to cancel the one their fast motion brings
+// (a quarter-rate accelerometer, which passed the test more often, scored 3.62 on 06 then). Bounds: mean <= measured + 0.15 deg (tuning
 // changes that mattered moved the mean by >= 0.1 deg); per trial <= 1.25 x measured + 0.3 deg.
 // Under OM_TEST_QUICK (double, sanitizers) three trials run, per-trial bounds only.
 #include <cstdio>
@@ -21,10 +26,10 @@ struct Measured {
     double total_9d, incl_6d;
 };
 const Measured MEASURED[] = {
-    {"01_", 1.30, 0.51}, {"06_", 1.66, 0.80}, {"08_", 3.35, 1.37}, {"10_", 1.51, 0.41}, {"15_", 2.32, 0.50},
-    {"21_", 2.74, 1.58}, {"24_", 1.29, 0.65}, {"26_", 1.47, 0.59}, {"28_", 2.13, 1.12}, {"32_", 2.21, 0.74},
+    {"01_", 1.59, 0.51}, {"06_", 3.69, 0.79}, {"08_", 3.22, 1.37}, {"10_", 1.46, 0.41}, {"15_", 2.45, 0.50},
+    {"21_", 2.73, 1.58}, {"24_", 1.29, 0.65}, {"26_", 1.46, 0.59}, {"28_", 2.10, 1.13}, {"32_", 2.17, 0.75},
 };
-const double MEAN_TOTAL_9D = 2.00, MEAN_INCL_6D = 0.83, MEAN_TOTAL_NOBIAS = 3.94;
+const double MEAN_TOTAL_9D = 2.22, MEAN_INCL_6D = 0.83, MEAN_TOTAL_NOBIAS = 3.95;
 
 const Measured *measured_for(const std::string &path)
 {

@@ -23,7 +23,8 @@
 //   pf        32.52   15.53    2.33   (14.40 / 2.24 before its heading-only magnetometer
 //                                      likelihood and re-initialisation hold-off)
 //   cgo       13.44    6.98    2.43
-//   request   12.26    6.83    2.00
+//   request   12.26    6.81    2.22   (6.83 / 2.00 before its rest test on the deviation
+//                                      from the gravity low-pass)
 // Most of what is left is trial 32 (a magnet attached 1 cm from the sensor from the start:
 // 13-28 deg for every filter; the field learned is the magnet's), the heading's slow time
 // constant after a tilt error at the start, and for the PF a false bias learned from the
@@ -49,7 +50,7 @@ struct Late {
 };
 const Late LATE[] = {
     {"mekf", 5.27, 10.34, 3.26}, {"usque", 5.80, 8.94, 3.46}, {"pf", 15.53, 32.52, 15.28}, {"cgo", 6.98, 13.44, 7.11},
-    {"request", 6.83, 12.26, 3.91},
+    {"request", 6.81, 12.26, 3.87},
 };
 
 // the log from row n on (times kept: the filters see a running clock, as after a reset)

@@ -424,6 +424,47 @@ static void test_request_time_constants_independent_of_sensor_rate(void)
     OM_CHECK_LE(om_v3_norm(om_v3_sub(om_request_get_bias(&f), bias)), 1e-3);
 }
 
+/* Rest detection against an accelerometer whose scale error puts |a| near g + rest_acc (as
+ * BROAD trial 06: 0.1 m/s^2 above g, noise 0.05 m/s^2 per axis; here 1.02 g, noise 0.06):
+ * the rest test is the reading's deviation from the gravity low-pass, not ||a| - g|, so the
+ * bias is learned the same at 286 Hz and at 71 Hz: measured 6e-7 rad/s off at both. With the
+ * old test (||a| - g| < 0.25) a rest was hardly ever declared: 9.0e-3 rad/s off at 286 Hz
+ * (nothing learned), 8.5e-3 at 71 Hz. */
+static double rest_bias_error(uint32_t dt_us)
+{
+    om_request f;
+    om_request_config c = OM_REQUEST_CONFIG_DEFAULT;
+    const om_quat truth = om_quat_from_euler(OM_R(0.2), OM_R(-0.1), OM_R(0.7));
+    const om_vec3 bias = om_v3(OM_R(-0.0007), OM_R(-0.0012), OM_R(0.0089));
+    uint32_t seed = 7u;
+    int k, i, n = (int)(20000000u / dt_us);
+    OM_CHECK(om_request_init(&f, &c) == OM_OK);
+    for (k = 0; k < n; k++) {
+        om_imu_sample s = sample_at(truth, (uint32_t)k * dt_us, bias);
+        om_real *a = &s.acc_m_s2.x;
+        for (i = 0; i < 3; i++) {
+            /* scale 1.02 and noise: a sum of 4 uniforms, std 0.06 */
+            om_real u = OM_R(0.0);
+            int j;
+            for (j = 0; j < 4; j++) {
+                seed = seed * 1664525u + 1013904223u;
+                u += (om_real)((double)(seed >> 8) / 16777216.0 - 0.5);
+            }
+            a[i] = OM_R(1.02) * a[i] + OM_R(0.104) * u;
+        }
+        (void)om_request_update(&f, &s);
+    }
+    return (double)om_v3_norm(om_v3_sub(om_request_get_bias(&f), bias));
+}
+
+static void test_request_rest_detection_independent_of_acc_rate_and_scale(void)
+{
+    double e286 = rest_bias_error(3500u), e71 = rest_bias_error(14000u);
+    printf("  bias error after 20 s at rest: %.2g rad/s at 286 Hz, %.2g rad/s at 71 Hz (bias 9.0e-03)\n", e286, e71);
+    OM_CHECK_LE(e286, 5e-4);
+    OM_CHECK_LE(e71, 5e-4);
+}
+
 static void test_request_squaring_fallback_matches_newton(void)
 {
     /* Newton capped at one iteration cannot confirm convergence on noisy data, so every solve
@@ -562,6 +603,7 @@ int main(void)
     OM_RUN(test_request_tracks_rotation_through_180deg);
     OM_RUN(test_request_lasting_field_change_relearned_in_motion_not_at_rest);
     OM_RUN(test_request_time_constants_independent_of_sensor_rate);
+    OM_RUN(test_request_rest_detection_independent_of_acc_rate_and_scale);
     OM_RUN(test_request_squaring_fallback_matches_newton);
     OM_RUN(test_request_rejects_nan_and_bad_dt);
     OM_RUN(test_request_gyro_step_equals_exact_rotation);

@@ -57,7 +57,8 @@ typedef struct om_request_config {
     om_real field_tau_s;       /**< time constant learning |B| and dip, s (default 20) */
     int estimate_bias;         /**< 1: learn the gyro bias at rest (default 1) */
     om_real rest_gyro_rad_s;   /**< rest: |gyro - bias| below this (default 0.035, 2 deg/s) */
-    om_real rest_acc_m_s2;     /**< rest: | |a| - g | below this (default 0.25) */
+    om_real rest_acc_m_s2;     /**< rest: |R a - acc_e| below this, the reading's deviation from the
+                                    gravity low-pass, m/s^2 (default 0.5, as om_mekf's |a - lowpass(a)|) */
     om_real rest_time_s;       /**< rest must last this long before bias learning (default 0.5) */
     om_real bias_tau_s;        /**< time constant of the bias average at rest, s (default 2) */
     om_real max_bias_rad_s;    /**< bias estimate clamp, rad/s (default 0.1) */
@@ -78,7 +79,7 @@ typedef struct om_request_config {
 #define OM_REQUEST_CONFIG_DEFAULT                                                          \
     {                                                                                      \
         OM_FRAME_NED, 1, OM_R(1.0), OM_R(1.0), OM_R(0.05), OM_R(5.0), OM_R(3.0), OM_R(1.0), \
-            OM_R(0.15), OM_R(0.14), OM_R(20.0), 1, OM_R(0.035), OM_R(0.25), OM_R(0.5),     \
+            OM_R(0.15), OM_R(0.14), OM_R(20.0), 1, OM_R(0.035), OM_R(0.5), OM_R(0.5),      \
             OM_R(2.0), OM_R(0.1), OM_R(0.25), 8, OM_R(0.02), OM_R(20.0)                    \
     }
 
