@@ -9,6 +9,7 @@
 #include <iostream>
 #include <map>
 #include <memory>
+#include <sys/stat.h>
 
 namespace om {
 
@@ -33,13 +34,19 @@ struct LineReader {
         }
         f = std::fopen(path.c_str(), "rb");
         own = f != nullptr;
+        struct stat st;
+        if (f && fstat(fileno(f), &st) == 0 && S_ISDIR(st.st_mode)) {
+            errno = EISDIR; /* fopen opens a directory for reading; say so, not "empty file" */
+            return false;
+        }
         return f != nullptr;
     }
     ~LineReader()
     {
         if (own) std::fclose(f);
     }
-    // false at EOF; strips \r\n
+    // false at EOF; strips \r\n, and a UTF-8 byte order mark in front of the first line
+    // (spreadsheet exports write one; the header would then not name column 't')
     bool next()
     {
         line.clear();
@@ -52,6 +59,7 @@ struct LineReader {
         }
         if (!any) return false;
         if (!line.empty() && line.back() == '\r') line.pop_back();
+        if (lineno == 0 && line.compare(0, 3, "\xEF\xBB\xBF") == 0) line.erase(0, 3);
         lineno++;
         return true;
     }
@@ -93,6 +101,17 @@ std::string where(const std::string &path, long line)
     return (path == "-" ? std::string("<stdin>") : path) + ":" + std::to_string(line) + ": ";
 }
 
+// A header that is one field holding ';' or a tab: a CSV written with another separator
+// (a spreadsheet's locale), which would otherwise read as "missing column 't'"
+bool other_separator(const std::string &path, const std::vector<std::string> &hdr, std::string &err)
+{
+    if (hdr.size() != 1) return false;
+    char sep = hdr[0].find(';') != std::string::npos ? ';' : hdr[0].find('\t') != std::string::npos ? '\t' : 0;
+    if (!sep) return false;
+    err = where(path, 1) + "the header is separated by " + (sep == ';' ? "';'" : "tabs") + ": fields must be separated by ','";
+    return true;
+}
+
 }  // namespace
 
 bool read_log(const std::string &path, Log &out, std::string &err)
@@ -110,6 +129,7 @@ bool read_log(const std::string &path, Log &out, std::string &err)
     }
     std::vector<std::string> hdr, f;
     split(r.line, hdr);
+    if (other_separator(path, hdr, err)) return false;
     std::map<std::string, int> col;
     for (size_t i = 0; i < hdr.size(); i++) col[hdr[i]] = static_cast<int>(i);
     auto idx = [&](const char *n) { auto it = col.find(n); return it == col.end() ? -1 : it->second; };
@@ -246,6 +266,7 @@ bool read_estimate(const std::string &path, std::vector<double> &t, std::vector<
     }
     std::vector<std::string> hdr, f;
     split(r.line, hdr);
+    if (other_separator(path, hdr, err)) return false;
     std::map<std::string, int> col;
     for (size_t i = 0; i < hdr.size(); i++) col[hdr[i]] = static_cast<int>(i);
     auto has = [&](std::initializer_list<const char *> names) {

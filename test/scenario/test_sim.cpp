@@ -442,6 +442,60 @@ void test_sim_multirate_round_trip()
     OM_CHECK(!om::sim::simulate(c, o, err));
 }
 
+// A log as a spreadsheet or another logger writes it: a UTF-8 byte order mark, CRLF line
+// ends, the columns in another order with one more, blanks around fields, "NaN" for a missing
+// magnetometer reading. read_log takes the values by name; then a bad row names its line.
+void test_sim_log_reads_exported_csv()
+{
+    std::string path = "/tmp/om_test_sim_bom_" + std::to_string(static_cast<long>(std::rand())) + ".csv", err;
+    const char *text = "\xEF\xBB\xBFmz,t,gz,gy,gx,note,az,ay,ax,mx,my\r\n"
+                       "-40.5, 0.000 ,0.3,0.2,0.1,a,9.8,0.5,0.25,20,1\r\n"
+                       "NaN,0.01,0.6,0.5,0.4,b,9.7,0.4,0.35,NaN,NaN\r\n";
+    FILE *f = std::fopen(path.c_str(), "wb");
+    OM_CHECK(f != nullptr);
+    if (!f) return;
+    std::fputs(text, f);
+    std::fclose(f);
+    om::Log l;
+    bool ok = om::read_log(path, l, err);
+    if (!ok) std::printf("  read_log: %s\n", err.c_str());
+    OM_CHECK(ok && l.size() == 2 && l.has_mag_cols);
+    if (ok && l.size() == 2) {
+        const om_imu_sample &a = l.samples[0], &b = l.samples[1];
+        OM_CHECK(a.has == (OM_HAS_GYRO | OM_HAS_ACC | OM_HAS_MAG));
+        OM_CHECK(b.has == (OM_HAS_GYRO | OM_HAS_ACC)); // NaN: no magnetometer reading in that row
+        OM_CHECK_NEAR(a.gyro_rad_s.x, 0.1, 1e-6);
+        OM_CHECK_NEAR(a.gyro_rad_s.z, 0.3, 1e-6);
+        OM_CHECK_NEAR(a.acc_m_s2.x, 0.25, 1e-6);
+        OM_CHECK_NEAR(a.acc_m_s2.z, 9.8, 1e-5);
+        OM_CHECK_NEAR(a.mag_ut.x, 20.0, 1e-5);
+        OM_CHECK_NEAR(a.mag_ut.z, -40.5, 1e-5);
+        OM_CHECK(b.t_us == 10000u);
+    }
+    // a gyro field that is not a number, on the file's third line
+    f = std::fopen(path.c_str(), "ab");
+    OM_CHECK(f != nullptr);
+    if (f) {
+        std::fputs("-40,0.02,x,0,0,c,9.8,0,0,20,1\r\n", f);
+        std::fclose(f);
+    }
+    ok = om::read_log(path, l, err);
+    OM_CHECK(!ok && err.compare(0, path.size() + 3, path + ":4:") == 0);
+    if (ok || err.compare(0, path.size() + 3, path + ":4:") != 0) std::printf("  error was: %s\n", err.c_str());
+    // a spreadsheet in a locale whose list separator is ';': said so, not "missing column 't'"
+    f = std::fopen(path.c_str(), "wb");
+    if (f) {
+        std::fputs("t;gx;gy;gz;ax;ay;az\n0;0;0;0;0;0;9.8\n", f);
+        std::fclose(f);
+    }
+    ok = om::read_log(path, l, err);
+    std::remove(path.c_str());
+    OM_CHECK(!ok && err.find(":1: ") != std::string::npos && err.find("';'") != std::string::npos);
+    // a directory given for the log: it cannot be opened (not "empty file")
+    ok = om::read_log("/tmp", l, err);
+    OM_CHECK(!ok && err.find("cannot open") != std::string::npos);
+}
+
 // The CLI writes what simulate() produces (ENU ref by default), when the binary is known.
 void test_sim_cli_matches_library()
 {
@@ -544,6 +598,7 @@ int main()
     OM_RUN(test_sim_error_model_recovers_ideal_reading);
     OM_RUN(test_sim_log_round_trip);
     OM_RUN(test_sim_multirate_round_trip);
+    OM_RUN(test_sim_log_reads_exported_csv);
     OM_RUN(test_sim_cli_matches_library);
     OM_RUN(test_sim_moving_flag_follows_motion);
     OM_RUN(test_sim_rejects_bad_config);
