@@ -1,4 +1,5 @@
 // cmd_fuse.cpp - `openmotion fuse`: run a filter over a log file.
+#include <algorithm>
 #include <cstring>
 
 #include "cli/cli.hpp"
@@ -13,7 +14,8 @@ const char *HELP =
     "LOG.csv columns (by header name, extra columns ignored): t,gx,gy,gz,ax,ay,az[,mx,my,mz]\n"
     "in s, rad/s, m/s^2, uT. An empty field or `nan` in a sensor column means that sensor has\n"
     "no new reading in that row (multi-rate logs): the filter skips that sensor's update.\n"
-    "Without mx,my,mz the filter runs 6D.\n\n"
+    "Without mx,my,mz the filter runs 6D. A sample the filter refuses (time step 0 or above its\n"
+    "max_dt, bad gyro reading) repeats the last estimate; their count is warned about on stderr.\n\n"
     "options:\n"
     "  --in FILE|-         input log (- = stdin)\n"
     "  --out FILE|-        output (- = stdout, the default)\n"
@@ -81,9 +83,13 @@ int cmd_fuse(int argc, char **argv)
         return 1;
     }
     om::write_header(o, fmt);
-    long rej = 0;
+    long rej = 0, refused = 0;
+    double max_step = 0;
     for (size_t i = 0; i < log.size(); i++) {
-        if (f->update(log.samples[i]) != OM_OK) rej++;
+        om_status st = f->update(log.samples[i]);
+        if (st != OM_OK) rej++;
+        if (st == OM_E_INPUT) refused++;
+        if (i) max_step = std::max(max_step, log.t[i] - log.t[i - 1]);
         om::write_row(o, fmt, log.t[i], f->quat());
     }
     bool ok = std::fflush(o) == 0 && !std::ferror(o);
@@ -92,6 +98,14 @@ int cmd_fuse(int argc, char **argv)
         std::fprintf(stderr, "openmotion fuse: %s: write failed\n", out.c_str());
         return 1;
     }
+    if (refused)
+        /* not an error (the rows are written, each refused one with the last estimate), but
+         * a log whose rate is below 1 / max_dt would otherwise come out silently frozen */
+        std::fprintf(stderr,
+                     "openmotion fuse: warning: %s: the filter refused %ld of %zu samples (a time step of 0 or "
+                     "above its max_dt, or a bad gyro reading; the log's largest step is %.3f s); --verbose "
+                     "prints its counters\n",
+                     in.c_str(), refused, log.size(), max_step);
     if (verbose)
         std::fprintf(stderr, "fuse: %zu samples, %ld with a rejected reading; %s\n", log.size(), rej,
                      f->stats().c_str());

@@ -530,6 +530,38 @@ void test_sim_cli_matches_library()
     OM_CHECK(std::system((std::string(bin) + " sim --seconds -1 --out /dev/null 2>/dev/null").c_str()) != 0);
 }
 
+// `fuse` on a log slower than the filter's max_dt: every step is refused and the output
+// frozen; the rows are written (exit 0) and stderr says how many samples were refused. A log at
+// the filter's rate gives no warning.
+void test_sim_cli_fuse_warns_of_refused_samples()
+{
+    const char *bin = std::getenv("OM_BIN");
+    if (!bin) OM_SKIP("OM_BIN not set");
+    std::string base = "/tmp/om_test_sim_refused_" + std::to_string(static_cast<long>(std::rand())), err;
+    const double rates[2] = {3.0, 100.0}; // 0.33 s steps: above request's max_dt (0.25 s)
+    for (int k = 0; k < 2; k++) {
+        Output o = run(quiet_spec("smooth", 10, rates[k]));
+        std::string log = base + ".csv", out = base + ".out", msg = base + ".err";
+        OM_CHECK(om::sim::write_log_csv(o, OM_FRAME_ENU, log, err));
+        std::string cmd = std::string(bin) + " fuse --filter request --in " + log + " --out " + out + " 2>" + msg;
+        OM_CHECK(std::system(cmd.c_str()) == 0);
+        FILE *f = std::fopen(msg.c_str(), "rb");
+        std::string text;
+        if (f) {
+            char buf[512];
+            size_t n;
+            while ((n = std::fread(buf, 1, sizeof buf, f)) > 0) text.append(buf, n);
+            std::fclose(f);
+        }
+        bool warned = text.find("refused") != std::string::npos;
+        OM_CHECK(warned == (k == 0));
+        if (warned != (k == 0)) std::printf("  %.0f Hz: stderr was '%s'\n", rates[k], text.c_str());
+        std::remove(log.c_str());
+        std::remove(out.c_str());
+        std::remove(msg.c_str());
+    }
+}
+
 // moving = 1 exactly while the body turns or translates: the 1 s initial rest is 0, the
 // smooth trajectory is 1 afterwards, and the mixed trajectory has rest segments in between
 // where the gyro (ideal) reads exactly zero.
@@ -600,6 +632,7 @@ int main()
     OM_RUN(test_sim_multirate_round_trip);
     OM_RUN(test_sim_log_reads_exported_csv);
     OM_RUN(test_sim_cli_matches_library);
+    OM_RUN(test_sim_cli_fuse_warns_of_refused_samples);
     OM_RUN(test_sim_moving_flag_follows_motion);
     OM_RUN(test_sim_rejects_bad_config);
     OM_TEST_END("test_sim");
