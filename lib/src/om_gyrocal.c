@@ -66,7 +66,7 @@ om_status om_gyrocal_solve(const om_gyrocal_turn *turns, size_t n, om_vec3 bias,
     int np[3] = { 0, 0, 0 }, nm[3] = { 0, 0, 0 }, i, j, k;
     om_real D[3][3], Di[3][3], Kinv[3][3], ss = OM_R(0.0);
     size_t t, used = 0;
-    if (!turns || !res || !om_v3_isfinite(bias) || !(angle_rad > OM_R(0.0)) || !om_isfinite(angle_rad))
+    if ((!turns && n) || !res || !om_v3_isfinite(bias) || !(angle_rad > OM_R(0.0)) || !om_isfinite(angle_rad))
         return OM_E_ARG;
     for (i = 0; i < (int)sizeof(*res); i++) ((unsigned char *)res)[i] = 0;
     om_calib_sensor_identity(&res->cal);

@@ -86,6 +86,10 @@ head -n 2000 "$T/gyro.csv" > "$T/short.csv"
 "$BIN" calibrate gyro --in "$T/short.csv" --out "$T/x.json" 2>"$T/e3"
 rc=$?
 check '[ $rc -ne 0 ] && grep -q "too few turns" "$T/e3"' "gyro with missing turns: $(cat "$T/e3")"
+head -n 600 "$T/gyro.csv" > "$T/rest.csv" # the first rest alone: no turn at all
+"$BIN" calibrate gyro --in "$T/rest.csv" --out "$T/x.json" 2>"$T/e3"
+rc=$?
+check '[ $rc -ne 0 ] && grep -q "too few turns" "$T/e3"' "gyro with no turn: $(cat "$T/e3")"
 printf 't,gx,gy,gz,ax,ay,az,mx,my,mz\n0,0,0,0,0,0,9.8,nan,nan,nan\n0.01,0,0,0,0,0,9.8,nan,nan,nan\n' > "$T/nan.csv"
 "$BIN" calibrate mag --in "$T/nan.csv" --out "$T/x.json" 2>"$T/e4"
 rc=$?

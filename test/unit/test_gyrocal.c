@@ -113,6 +113,8 @@ static void test_gyrocal_rejects_bad_arguments_and_skips_nan_turns(void)
     OM_CHECK(r.pairs[0] == 1);
     OM_CHECK(om_gyrocal_solve(t, 6, bias(), OM_R(0.0), &r) == OM_E_ARG);
     OM_CHECK(om_gyrocal_solve(NULL, 6, bias(), OM_R(1.0), &r) == OM_E_ARG);
+    /* no turn at all (an empty list): every direction missing, not an argument error */
+    OM_CHECK(om_gyrocal_solve(NULL, 0, bias(), OM_R(1.0), &r) == OM_E_NODATA && r.missing == 0x3fu);
 }
 
 /* found by fuzz_calib: two +y "turns" of FLT_MAX and -FLT_MAX are finite, so they were used,

@@ -50,7 +50,7 @@ typedef struct om_gyrocal_result {
  * @param turns     detected turns (any order); skipped: non-finite or unlabelled ones, and those
  *                  whose bias-free integral is not within a factor 4 of angle_rad (no gyro's
  *                  gain is that far off: a glitch or a saturated integrator, not a turn)
- * @param n         number of turns
+ * @param n         number of turns (0 with turns NULL: no turn found, OM_E_NODATA)
  * @param bias      mean raw rate over the rests, rad/s (the bias estimate)
  * @param angle_rad nominal turn angle (2 pi for full turns), > 0
  * @param res       result
