@@ -84,12 +84,10 @@ int cmd_fuse(int argc, char **argv)
     }
     om::write_header(o, fmt);
     long rej = 0, refused = 0;
-    double max_step = 0;
     for (size_t i = 0; i < log.size(); i++) {
         om_status st = f->update(log.samples[i]);
         if (st != OM_OK) rej++;
         if (st == OM_E_INPUT) refused++;
-        if (i) max_step = std::max(max_step, log.t[i] - log.t[i - 1]);
         om::write_row(o, fmt, log.t[i], f->quat());
     }
     bool ok = std::fflush(o) == 0 && !std::ferror(o);
@@ -98,14 +96,17 @@ int cmd_fuse(int argc, char **argv)
         std::fprintf(stderr, "openmotion fuse: %s: write failed\n", out.c_str());
         return 1;
     }
-    if (refused)
+    if (refused) {
         /* not an error (the rows are written, each refused one with the last estimate), but
          * a log whose rate is below 1 / max_dt would otherwise come out silently frozen */
+        double max_step = 0;
+        for (size_t i = 1; i < log.size(); i++) max_step = std::max(max_step, log.t[i] - log.t[i - 1]);
         std::fprintf(stderr,
                      "openmotion fuse: warning: %s: the filter refused %ld of %zu samples (a time step of 0 or "
                      "above its max_dt, or a bad gyro reading; the log's largest step is %.3f s); --verbose "
                      "prints its counters\n",
                      in.c_str(), refused, log.size(), max_step);
+    }
     if (verbose)
         std::fprintf(stderr, "fuse: %zu samples, %ld with a rejected reading; %s\n", log.size(), rej,
                      f->stats().c_str());

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "common/log.hpp"
+#include "file_io.hpp"
 extern "C" {
 #include "om_candump.h"
 #include "om_test.h"
@@ -25,19 +26,6 @@ extern "C" {
 namespace {
 
 std::string g_bin, g_dir;
-std::string read_file(const std::string &path)
-{
-    std::ifstream f(path, std::ios::binary);
-    std::stringstream ss;
-    ss << f.rdbuf();
-    return ss.str();
-}
-bool write_file(const std::string &path, const std::string &s)
-{
-    std::ofstream f(path, std::ios::binary);
-    f << s;
-    return static_cast<bool>(f);
-}
 int run(const std::string &cmd) { return std::system(cmd.c_str()); }
 long stat_field(const std::string &err, const char *name)
 {

@@ -24,6 +24,7 @@
 #include <vector>
 
 #include "common/log.hpp"
+#include "file_io.hpp"
 extern "C" {
 #include "om_omb.h"
 #include "om_test.h"
@@ -302,22 +303,6 @@ Stream make_wit(const std::vector<om_imu_sample> &in, om_real mag_scale)
         st.nsamples++;
     }
     return st;
-}
-
-bool write_file(const std::string &path, const std::string &s)
-{
-    std::FILE *f = std::fopen(path.c_str(), "wb");
-    if (!f) return false;
-    bool ok = std::fwrite(s.data(), 1, s.size(), f) == s.size();
-    return std::fclose(f) == 0 && ok;
-}
-
-std::string read_file(const std::string &path)
-{
-    std::ifstream f(path, std::ios::binary);
-    std::stringstream ss;
-    ss << f.rdbuf();
-    return ss.str();
 }
 
 long count_lines(const std::string &path)

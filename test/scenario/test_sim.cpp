@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "common/log.hpp"
+#include "file_io.hpp"
 #include "om_test.h"
 #include "sim/sim.hpp"
 
@@ -448,14 +449,10 @@ void test_sim_multirate_round_trip()
 void test_sim_log_reads_exported_csv()
 {
     std::string path = "/tmp/om_test_sim_bom_" + std::to_string(static_cast<long>(std::rand())) + ".csv", err;
-    const char *text = "\xEF\xBB\xBFmz,t,gz,gy,gx,note,az,ay,ax,mx,my\r\n"
-                       "-40.5, 0.000 ,0.3,0.2,0.1,a,9.8,0.5,0.25,20,1\r\n"
-                       "NaN,0.01,0.6,0.5,0.4,b,9.7,0.4,0.35,NaN,NaN\r\n";
-    FILE *f = std::fopen(path.c_str(), "wb");
-    OM_CHECK(f != nullptr);
-    if (!f) return;
-    std::fputs(text, f);
-    std::fclose(f);
+    const std::string text = "\xEF\xBB\xBFmz,t,gz,gy,gx,note,az,ay,ax,mx,my\r\n"
+                             "-40.5, 0.000 ,0.3,0.2,0.1,a,9.8,0.5,0.25,20,1\r\n"
+                             "NaN,0.01,0.6,0.5,0.4,b,9.7,0.4,0.35,NaN,NaN\r\n";
+    OM_CHECK(write_file(path, text));
     om::Log l;
     bool ok = om::read_log(path, l, err);
     if (!ok) std::printf("  read_log: %s\n", err.c_str());
@@ -472,22 +469,13 @@ void test_sim_log_reads_exported_csv()
         OM_CHECK_NEAR(a.mag_ut.z, -40.5, 1e-5);
         OM_CHECK(b.t_us == 10000u);
     }
-    // a gyro field that is not a number, on the file's third line
-    f = std::fopen(path.c_str(), "ab");
-    OM_CHECK(f != nullptr);
-    if (f) {
-        std::fputs("-40,0.02,x,0,0,c,9.8,0,0,20,1\r\n", f);
-        std::fclose(f);
-    }
+    // a gyro field that is not a number, on the file's fourth line
+    OM_CHECK(write_file(path, text + "-40,0.02,x,0,0,c,9.8,0,0,20,1\r\n"));
     ok = om::read_log(path, l, err);
     OM_CHECK(!ok && err.compare(0, path.size() + 3, path + ":4:") == 0);
     if (ok || err.compare(0, path.size() + 3, path + ":4:") != 0) std::printf("  error was: %s\n", err.c_str());
     // a spreadsheet in a locale whose list separator is ';': said so, not "missing column 't'"
-    f = std::fopen(path.c_str(), "wb");
-    if (f) {
-        std::fputs("t;gx;gy;gz;ax;ay;az\n0;0;0;0;0;0;9.8\n", f);
-        std::fclose(f);
-    }
+    OM_CHECK(write_file(path, "t;gx;gy;gz;ax;ay;az\n0;0;0;0;0;0;9.8\n"));
     ok = om::read_log(path, l, err);
     std::remove(path.c_str());
     OM_CHECK(!ok && err.find(":1: ") != std::string::npos && err.find("';'") != std::string::npos);
@@ -545,14 +533,7 @@ void test_sim_cli_fuse_warns_of_refused_samples()
         OM_CHECK(om::sim::write_log_csv(o, OM_FRAME_ENU, log, err));
         std::string cmd = std::string(bin) + " fuse --filter request --in " + log + " --out " + out + " 2>" + msg;
         OM_CHECK(std::system(cmd.c_str()) == 0);
-        FILE *f = std::fopen(msg.c_str(), "rb");
-        std::string text;
-        if (f) {
-            char buf[512];
-            size_t n;
-            while ((n = std::fread(buf, 1, sizeof buf, f)) > 0) text.append(buf, n);
-            std::fclose(f);
-        }
+        std::string text = read_file(msg);
         bool warned = text.find("refused") != std::string::npos;
         OM_CHECK(warned == (k == 0));
         if (warned != (k == 0)) std::printf("  %.0f Hz: stderr was '%s'\n", rates[k], text.c_str());
