@@ -18,6 +18,7 @@ std::vector<om::ParamDef> params(om_request_config &c)
         om::param_real("mag_gate_rel", &c.mag_gate_rel, "field used while ||m|/B-1| <= gate"),
         om::param_real("mag_dip_gate_rad", &c.mag_dip_gate_rad, "... and |sin dip - learned| <= gate"),
         om::param_real("field_tau_s", &c.field_tau_s, "time constant learning |B| and dip, s"),
+        om::param_real("heading_min", &c.heading_min_ut, "smallest usable horizontal field, uT"),
         om::param_real("field_relearn", &c.field_relearn_s,
                        "a steady disturbance this long (rest not counted) is the new field, s (0 = never)"),
         om::param_bool("estimate_bias", &c.estimate_bias, "learn the gyro bias at rest (0/1)"),

@@ -126,7 +126,7 @@ static const uint8_t cfg_ranges[][2] = {
     CFG_R(mag_gate_rel, 1),      CFG_R(mag_dip_gate_rad, 1), CFG_R(field_tau_s, 1),
     CFG_R(rest_gyro_rad_s, 1),   CFG_R(rest_acc_m_s2, 1),    CFG_R(rest_time_s, 0),
     CFG_R(bias_tau_s, 1),        CFG_R(max_bias_rad_s, 0),   CFG_R(max_dt_s, 1 | 4),
-    CFG_R(solve_fraction, 0 | 2), CFG_R(field_relearn_s, 0),
+    CFG_R(solve_fraction, 0 | 2), CFG_R(field_relearn_s, 0),  CFG_R(heading_min_ut, 0),
 };
 
 static int config_ok(const om_request_config *c)
@@ -485,8 +485,12 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
         om_vec3 hm = level(s->mag_ut, down_b, &t);
         om_real sd = t / mn; /* sin(dip) measured */
         om_real hs = OM_R(1.0) - sd * sd;
-        if (!(hs > OM_R(0.01))) {
-            /* field (almost) vertical: no heading information */
+        if (!(hs > OM_R(1e-6)) || mn * mn * hs < c->heading_min_ut * c->heading_min_ut) {
+            /* field (almost) vertical: no heading information. The test is on the horizontal
+             * field |m| sqrt(hs) in uT, as om_attobs_mag_heading's (the MEKF's): a relative
+             * one (until the eighteenth landing hs > 0.01, |dip| < 84.3 deg) refused every
+             * reading near the magnetic poles (dip 85 deg: 4.4 uT horizontal of 50), and
+             * the heading was then never observed (simulated: 95-130 deg RMSE) */
             drop(&flags, OM_REQUEST_REJECT_MAG, &f->stats.mag_rejected);
         } else if (f->have_field && (om_fabs(mn - f->field_ut) > c->mag_gate_rel * f->field_ut ||
                                      om_fabs(sd - f->dip_sin) > c->mag_dip_gate_rad)) {

@@ -465,6 +465,49 @@ static void test_request_rest_detection_independent_of_acc_rate_and_scale(void)
     OM_CHECK_LE(e71, 5e-4);
 }
 
+/* Near a magnetic pole: a field of 50 uT at 86 deg dip has 3.5 uT horizontal, still a
+ * heading (the MEKF uses it down to heading_min_ut, 2 uT). Until the eighteenth landing
+ * REQUEST refused every reading with sin^2(dip) > 0.99 (|dip| > 84.3 deg) and then never
+ * observed the heading: this run ended 55 deg off (the heading of the sensor x axis, its
+ * start without a usable field). Noise-free readings, turning about the sensor z axis; the
+ * error left (2.0 deg at the end, from the motion, not the field) is the same as with a
+ * 60 deg field. With heading_min above the horizontal field every reading is refused,
+ * flagged REJECT_MAG. */
+static double polar_heading_error(double dip_deg, om_real heading_min_ut, int *refused)
+{
+    om_request f;
+    om_request_config c = OM_REQUEST_CONFIG_DEFAULT;
+    om_quat truth = om_quat_from_euler(OM_R(0.1), OM_R(-0.05), OM_R(1.0));
+    const double dip = dip_deg * 3.14159265358979 / 180.0;
+    const om_vec3 field = om_v3((om_real)(50.0 * cos(dip)), OM_R(0.0), (om_real)(50.0 * sin(dip)));
+    int i;
+    c.heading_min_ut = heading_min_ut;
+    OM_CHECK(om_request_init(&f, &c) == OM_OK);
+    *refused = 0;
+    for (i = 0; i < 3000; i++) { /* 30 s at 100 Hz */
+        om_vec3 w = om_v3(OM_R(0.0), OM_R(0.0), (om_real)(0.3 * sin(0.2 * i * 0.01)));
+        om_imu_sample s = sample_at(truth, (uint32_t)i * 10000u, w);
+        s.mag_ut = om_quat_rotate_inv(truth, field);
+        (void)om_request_update(&f, &s);
+        *refused += (om_request_get_flags(&f) & OM_REQUEST_REJECT_MAG) != 0u;
+        truth = om_quat_integrate(truth, w, OM_R(0.01));
+    }
+    return ang(om_request_get_quat(&f), truth) * (double)OM_RAD2DEG;
+}
+
+static void test_request_uses_a_steep_field_near_the_magnetic_pole(void)
+{
+    int refused, refused60;
+    double e60 = polar_heading_error(60.0, OM_R(2.0), &refused60);
+    double e86 = polar_heading_error(86.0, OM_R(2.0), &refused);
+    OM_CHECK(refused60 == 0 && refused == 0);
+    OM_CHECK_LE(e60, 3.0);
+    OM_CHECK_LE(fabs(e86 - e60), 0.1);
+    e86 = polar_heading_error(86.0, OM_R(4.0), &refused);
+    OM_CHECK(refused == 3000);
+    OM_CHECK(e86 > 10.0);
+}
+
 static void test_request_squaring_fallback_matches_newton(void)
 {
     /* Newton capped at one iteration cannot confirm convergence on noisy data, so every solve
@@ -586,6 +629,9 @@ static void test_request_config_validation(void)
     c = (om_request_config)OM_REQUEST_CONFIG_DEFAULT;
     c.newton_max_iter = 0;
     OM_CHECK(om_request_init(&f, &c) == OM_E_ARG);
+    c = (om_request_config)OM_REQUEST_CONFIG_DEFAULT;
+    c.heading_min_ut = OM_R(-1.0);
+    OM_CHECK(om_request_init(&f, &c) == OM_E_ARG);
     OM_CHECK(om_request_init(NULL, &c) == OM_E_ARG);
 }
 
@@ -604,6 +650,7 @@ int main(void)
     OM_RUN(test_request_lasting_field_change_relearned_in_motion_not_at_rest);
     OM_RUN(test_request_time_constants_independent_of_sensor_rate);
     OM_RUN(test_request_rest_detection_independent_of_acc_rate_and_scale);
+    OM_RUN(test_request_uses_a_steep_field_near_the_magnetic_pole);
     OM_RUN(test_request_squaring_fallback_matches_newton);
     OM_RUN(test_request_rejects_nan_and_bad_dt);
     OM_RUN(test_request_gyro_step_equals_exact_rotation);

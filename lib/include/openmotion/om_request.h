@@ -74,13 +74,17 @@ typedef struct om_request_config {
                                     s; a detected rest starts the count again (at rest every
                                     disturbance is steady) (0 = never; default 20; as
                                     om_attobs_field_learn, which pauses the count instead) */
+    om_real heading_min_ut;    /**< smallest usable horizontal field |m_h|, uT: a reading closer to
+                                    vertical has no heading information and is refused (as
+                                    om_attobs_config::heading_min_ut) (>= 0; default 2: |dip| up
+                                    to 87.7 deg in a 50 uT field) */
 } om_request_config;
 
 #define OM_REQUEST_CONFIG_DEFAULT                                                          \
     {                                                                                      \
         OM_FRAME_NED, 1, OM_R(1.0), OM_R(1.0), OM_R(0.05), OM_R(5.0), OM_R(3.0), OM_R(1.0), \
             OM_R(0.15), OM_R(0.14), OM_R(20.0), 1, OM_R(0.035), OM_R(0.5), OM_R(0.5),      \
-            OM_R(2.0), OM_R(0.1), OM_R(0.25), 8, OM_R(0.02), OM_R(20.0)                    \
+            OM_R(2.0), OM_R(0.1), OM_R(0.25), 8, OM_R(0.02), OM_R(20.0), OM_R(2.0)         \
     }
 
 /** Counters since init (monotonic, saturating). */
