@@ -83,6 +83,7 @@
 #define M_MAGREF   0x10u /* mag_ref_h/v valid */
 #define M_MAGCONV  0x20u /* heading converging: boosted heading gain */
 #define M_RESTED   0x40u /* the bias has been measured at rest at least once */
+#define M_NOHEAD   0x08u /* started without a usable field: the next usable reading sets the heading */
 
 /* converging ends when the accelerometer direction agrees within this chord (~3 deg) */
 #define CONV_DONE_CHORD OM_R(0.05)
@@ -234,23 +235,26 @@ static om_status try_init(om_cgo *f, const om_imu_sample *s)
     const om_cgo_config *c = f->cfg;
     om_quat q;
     om_status st;
+    uint8_t nohead = 0u;
     if (!(s->has & OM_HAS_ACC) || !reading_ok(om_v3_dot(s->acc_m_s2, s->acc_m_s2))) {
         return OM_E_NODATA;
     }
-    if (c->use_mag) {
-        if (!(s->has & OM_HAS_MAG) || !reading_ok(om_v3_dot(s->mag_ut, s->mag_ut))) {
-            return OM_E_NODATA;
-        }
+    if (c->use_mag && (s->has & OM_HAS_MAG) && reading_ok(om_v3_dot(s->mag_ut, s->mag_ut))) {
         st = om_quat_from_acc_mag(s->acc_m_s2, &s->mag_ut, &q);
     } else {
+        /* tilt from gravity, the heading that of the sensor x axis: 6D, or 9D without a
+           usable field yet (a magnetometer that starts late, or one withheld until an
+           on-board calibration commits, which takes seconds of motion): the tilt is known
+           now, and the first usable reading sets the heading (M_NOHEAD, step()) */
         st = om_quat_from_acc_mag(s->acc_m_s2, NULL, &q);
+        nohead = c->use_mag ? M_NOHEAD : 0u;
     }
     if (st != OM_OK && st != OM_PARTIAL) {
         return OM_E_NODATA;
     }
     f->q = q;
     f->t_prev_us = s->t_us;
-    f->mode = (uint8_t)(f->mode | M_INIT | M_TIME | M_CONV | M_MAGCONV);
+    f->mode = (uint8_t)(f->mode | M_INIT | M_TIME | M_CONV | M_MAGCONV | nohead);
     f->flags = OM_CGO_INITIALISED | OM_CGO_CONVERGING;
     return OM_OK;
 }
@@ -502,6 +506,24 @@ static OM_NOINLINE om_status step(om_cgo *restrict f, const om_imu_sample *restr
         int ok = h2 > OM_R(1e-6) * (h2 + md * md);
         /* 1/|ref_h| depends on nothing of this sample: it is ready long before m_e */
         om_real mh = OM_R(0.0), irh = (mode & M_MAGREF) ? OM_R(1.0) / f->mag_ref_h : OM_R(0.0);
+        if (ok && (mode & M_NOHEAD)) {
+            /* the heading of a start without a field (try_init), from this reading: TRIAD
+               with the vertical of qp kept (gravity trusted; om_quat_from_acc_mag, which
+               try_init links anyway), exactly, however far off. The earth-frame low-pass and
+               this sample's tilt correction, referred to the old heading, start again; no
+               correction from this reading */
+            om_quat t;
+            if (om_quat_from_acc_mag(om_v3(-r31, -r32, -r33), &s->mag_ut, &t) == OM_OK) {
+                qw = t.w;
+                qx = t.x;
+                qy = t.y;
+                qz = t.z;
+                f->acc_n = f->acc_e = hx = hy = OM_R(0.0);
+                mode = (uint8_t)(mode & ~M_NOHEAD);
+            }
+            ok = 0;
+            has &= ~(uint32_t)OM_HAS_MAG; /* not counted as a reading not used */
+        }
         if (ok) {
             mh = om_sqrt(h2);
             if (!(mode & M_CONV)) {
@@ -557,7 +579,7 @@ static OM_NOINLINE om_status step(om_cgo *restrict f, const om_imu_sample *restr
                 f->mag_ref_h += al * (mh - f->mag_ref_h);
                 f->mag_ref_v += al * (md - f->mag_ref_v);
             }
-        } else {
+        } else if (has & OM_HAS_MAG) {
             ret = not_used(f, mx * mx + my * my + mz * mz, &f->stats.mag_rejected, OM_CGO_MAG_BAD,
                            OM_CGO_MAG_GATED);
         }

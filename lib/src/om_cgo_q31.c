@@ -17,6 +17,7 @@
 #define M_MAGREF   0x10u
 #define M_MAGCONV  0x20u
 #define M_RESTED   0x40u
+#define M_NOHEAD   0x08u /* started without a usable field (as om_cgo.c) */
 
 #define ONE OM_Q30_ONE
 /* accelerometer and magnetometer inputs are clamped to +-8192 units (Q16) so that the
@@ -137,10 +138,14 @@ static om_status try_init(om_cgo_q31 *f, const om_imu_sample_q31 *s)
     int64_t tr, v[4];
     om_quat_q30 q;
     int i, have_east = 0;
+    uint8_t nohead = 0u;
     if (!(s->has & OM_HAS_ACC) || !normalize3(s->acc_q16, d)) return OM_E_NODATA;
-    if (c->use_mag && (!(s->has & OM_HAS_MAG) || !nonzero3(s->mag_q16))) return OM_E_NODATA;
     for (i = 0; i < 3; i++) d[i] = -d[i]; /* down = -a/|a| (|d_i| <= 2^30: no overflow) */
-    if (c->use_mag) {
+    if (c->use_mag && (!(s->has & OM_HAS_MAG) || !nonzero3(s->mag_q16))) {
+        /* 9D without a usable field yet (as om_cgo.c): tilt now, the heading from the first
+           usable reading (M_NOHEAD) */
+        nohead = M_NOHEAD;
+    } else if (c->use_mag) {
         for (i = 0; i < 3; i++) m[i] = clampi(s->mag_q16[i], -MAG_CLAMP, MAG_CLAMP);
         cross_q30(d, m, e, 30);              /* Q16 */
         /* usable when |down x m| > ~1e-3 |m| (2^-10: 0.98e-3) */
@@ -178,7 +183,7 @@ static om_status try_init(om_cgo_q31 *f, const om_imu_sample_q31 *s)
     }
     f->q.w = q.w; f->q.x = q.x; f->q.y = q.y; f->q.z = q.z; /* field copies: no memcpy on RV32 */
     f->t_prev_us = s->t_us;
-    f->mode = (uint8_t)(f->mode | M_INIT | M_TIME | M_CONV | M_MAGCONV);
+    f->mode = (uint8_t)(f->mode | M_INIT | M_TIME | M_CONV | M_MAGCONV | nohead);
     f->flags = OM_CGO_Q31_INITIALISED | OM_CGO_Q31_CONVERGING;
     return OM_OK;
 }
@@ -337,7 +342,29 @@ om_status om_cgo_q31_update(om_cgo_q31 *f, const om_imu_sample_q31 *s)
             uint64_t n2 = sq(m[0]) + sq(m[1]) + sq(m[2]);
             int ok = sq(mn) + sq(me) > (n2 >> 20);   /* vertical field: no heading */
             h[0] = mn; h[1] = me; h[2] = 0;
-            if (ok && normalize3(h, hu)) {
+            if (ok && (mode & M_NOHEAD) && normalize3(h, hu)) {
+                /* the heading of a start without a field, from this reading (as om_cgo.c,
+                   whose TRIAD with the vertical of qp kept is this turn): qp <- (cos t/2, 0,
+                   0, sin t/2) (x) qp, cos t = hu[0], sin t = -hu[1]; the half-angle
+                   quaternion (1 + cos t, 0, 0, sin t) halved (1 + cos t reaches 2^31 in Q30)
+                   and normalised, a half turn (0, 0, 0, 1). The earth-frame low-pass and this
+                   sample's earth-frame correction, referred to the old heading, start again;
+                   no correction from this reading */
+                om_quat_q30 t;
+                t.w = (int32_t)(((int64_t)ONE + hu[0]) / 2);
+                t.x = 0;
+                t.y = 0;
+                t.z = -hu[1] / 2;
+                if (t.w < 1024 && absi(t.z) < 1024) {
+                    t.w = 0;
+                    t.z = ONE;
+                }
+                om_quat_q30_normalize(&t);
+                om_quat_q30_mul(&t, &qp, &qp);
+                f->acc_n = f->acc_e = ecx = ecy = 0;
+                mode = (uint8_t)(mode & ~M_NOHEAD);
+                ok = -1;
+            } else if (ok && normalize3(h, hu)) {
                 mh = dot_r(hu, h);                     /* |m_h|, Q16 */
                 sn = -hu[1];                           /* sin(heading error) = -m_e/|m_h| */
                 if (!(mode & M_CONV) && (mode & M_MAGREF) && f->mag_ref_h >= 256) {
@@ -365,10 +392,10 @@ om_status om_cgo_q31_update(om_cgo_q31 *f, const om_imu_sample_q31 *s)
                         ok = (dh * dh + dv * dv) * 65536 <= g2 * (rh * rh + rv * rv);
                     }
                 }
-            } else {
+            } else if (ok > 0) {
                 ok = 0;
             }
-            if (ok) {
+            if (ok > 0) {
                 int32_t k;
                 if (mn < 0) sn = me > 0 ? -ONE : ONE;
                 k = mulsh(mulsh(kp_m, c->k_mag_q24, 24), sn, 30);  /* Q24 */
@@ -388,7 +415,7 @@ om_status om_cgo_q31_update(om_cgo_q31 *f, const om_imu_sample_q31 *s)
                     f->mag_ref_h = om_q31_add_sat(f->mag_ref_h, mulsh(al, om_q31_sub_sat(mh, f->mag_ref_h), 30));
                     f->mag_ref_v = om_q31_add_sat(f->mag_ref_v, mulsh(al, om_q31_sub_sat(md, f->mag_ref_v), 30));
                 }
-            } else {
+            } else if (ok == 0) {
                 f->flags |= OM_CGO_Q31_MAG_GATED;
                 count(&f->stats.mag_rejected);
                 ret = OM_PARTIAL;

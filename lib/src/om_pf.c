@@ -354,6 +354,7 @@ om_status om_pf_set_modes(om_pf *f, const om_quat *modes, size_t k)
     f->initialised = 1u;
     f->have_t = 0u;
     f->have_lp = 0u;
+    f->head_ok = 1u; /* the caller's heading (or headings) */
     return OM_OK;
 }
 
@@ -500,15 +501,18 @@ static NOINLINE om_status first_sample(om_pf *f, const om_imu_sample *s, int has
         f->flags = has_acc ? OM_PF_ACC_INVALID : 0u;
         return OM_E_NODATA;
     }
-    if ((cfg->use_mag && !has_mag) ||
-        om_quat_from_acc_mag(s->acc_m_s2, cfg->use_mag ? &s->mag_ut : NULL, &q0) != OM_OK) {
-        f->flags = cfg->use_mag && has_mag ? OM_PF_MAG_INVALID : 0u;
+    /* 9D without a magnetometer reading (one that starts late, or is withheld until an
+       on-board calibration commits): tilt from gravity now, the heading from the first
+       reading (take_heading) */
+    if (om_quat_from_acc_mag(s->acc_m_s2, has_mag ? &s->mag_ut : NULL, &q0) != OM_OK) {
+        f->flags = has_mag ? OM_PF_MAG_INVALID : 0u;
         return OM_E_NODATA;
     }
     f->q = om_quat_canonical(q0);
     draw_cloud(f, cfg->sigma_att0_rad, om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0)));
-    if (cfg->use_mag) {
+    if (has_mag) {
         learn_first_field(f, s->mag_ut);
+        f->head_ok = 1u;
     }
     if ((s->has & OM_HAS_GYRO) != 0u) {
         f->last_gyro = s->gyro_rad_s;
@@ -787,6 +791,24 @@ static void keep_lp(om_pf *f, om_quat q_old)
     f->acc_lp = rotate(f->q, rotate(om_quat_conj(q_old), f->acc_lp));
 }
 
+/* The first usable field after a start without one: the heading from it, with the vertical
+   of the estimate kept (TRIAD, gravity trusted). The particles are errors about f->q, so the
+   turn of f->q carries the whole cloud (its tilt spread kept); the earth-frame low-pass
+   turns with the estimate, the field is learned from this reading. A field (almost)
+   parallel to the vertical gives no heading: the next reading is tried. */
+static NOINLINE void take_heading(om_pf *f, om_vec3 mag)
+{
+    om_quat r, q_old = f->q;
+    if (!om_attobs_valid(mag) || om_quat_from_acc_mag(om_attobs_up(f->q), &mag, &r) != OM_OK) {
+        return;
+    }
+    f->q = om_quat_canonical(r);
+    keep_lp(f, q_old);
+    om_attobs_field_reset(&f->field);
+    learn_first_field(f, mag);
+    f->head_ok = 1u;
+}
+
 /* Every weight underflowed (no particle explains the reading) or something went non-finite:
    redraw around the last good estimate, propagated; this update's readings are dropped. */
 static NOINLINE void recover(om_pf *f, const om_imu_sample *s)
@@ -940,6 +962,9 @@ om_status om_pf_update(om_pf *f, const om_imu_sample *s)
         f->have_gyro = 1u;
     }
 
+    if (has_mag && !f->head_ok) {
+        take_heading(f, s->mag_ut);
+    }
     predict(f, f->last_gyro, dt, dw2);
     w->dt = dt;
     om_memset(w, 0, offsetof(om_pf_scratch, sg)); /* K, kappas, use flags */

@@ -226,6 +226,7 @@ om_status om_request_set_quat(om_request *f, om_quat q)
     }
     f->q = om_quat_to_ned(unit_q(q), f->cfg.frame);
     seed_b(f);
+    f->head_seen = 1u; /* the caller's heading */
     return OM_OK;
 }
 
@@ -315,7 +316,7 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
     om_mat3 rq;
     om_quat dq;
     uint32_t dus = 0u, flags = 0u;
-    int acc_valid = 0, acc_ok = 0, mag_ok = 0, heading_added = 0, init;
+    int acc_valid = 0, acc_ok = 0, mag_ok = 0, heading_added = 0, init, reseed;
     const uint32_t partial = OM_REQUEST_REJECT_ACC | OM_REQUEST_GATE_ACC | OM_REQUEST_REJECT_MAG | OM_REQUEST_GATE_MAG;
 
     if (f == NULL || s == NULL) {
@@ -463,13 +464,15 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
      * K stays well conditioned. All tilt observations pair with earth down and all heading
      * ones with north, so the new profile matrix dB has two non-zero columns: cn (north) and
      * cd (down), each the weighted sum of its sensor vectors. */
-    /* convergence phase: full heading trust at first, ramping down to weight_mag */
-    if (f->run_s < c->init_s) {
+    /* convergence phase: full heading trust at first, ramping down to weight_mag, from the
+     * first heading observed (head_seen: at init, or the first usable field after a start
+     * without one) */
+    if (f->run_s < c->init_s && f->head_seen) {
         f->run_s += dt;
         w_mag += (OM_R(1.0) - c->weight_mag) * clamp(OM_R(1.0) - f->run_s / c->init_s, OM_R(0.0), OM_R(1.0));
     }
-    if (init) {
-        w_mag = OM_R(1.0);
+    if (init || (!f->head_seen && mag_ok)) {
+        w_mag = OM_R(1.0); /* a first heading: the whole observation (reseed, below) */
     }
     /* tilt: the measured vertical (down_b) with weight w_acc, the held one with 1 - w_acc, so
      * that the tilt time constant is memory_s / w_acc; total weight 1 a step. Multi-rate
@@ -535,8 +538,15 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
      * fields hold it fully (a reading at its weight w_mag rm, multi-rate as the tilt) */
     hw = OM_R(1.0) - w_mag;
     if (!heading_added) {
-        hw += w_mag * rm;
+        /* no heading observed yet (9D started without a usable field: a magnetometer that
+         * starts late, or one withheld until an on-board calibration commits): held fully,
+         * as 6D, the heading that of the start (the levelled sensor x axis) */
+        hw += f->head_seen ? w_mag * rm : w_mag;
     }
+    /* the first heading after a start without one: the memory is replaced by this sample's
+     * observations, as at init, but with the tilt of the gravity low-pass (reseed) */
+    reseed = init || (heading_added && !f->head_seen);
+    f->head_seen |= (uint8_t)(heading_added | !c->use_mag);
     if (hw > OM_R(0.0)) {
         om_vec3 hn = level(row(&rq, 0), down_b, &t);
         om_real h2 = OM_R(1.0) - t * t;
@@ -554,7 +564,7 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
      * B <- ka R(dq)^T B + kb dB, i.e. K <- (rho m Phi K Phi^T + (dt/tau) dK) / (rho m + dm dt/tau)
      * (with q_new = q_old (x) dq every earlier observation seen in the new sensor frame is
      * R(dq)^T b; K is linear in B, so this is the paper's K <- Phi K Phi^T, Phi = [dq]_R) */
-    if (init) {
+    if (reseed) {
         mnew = OM_R(1.0);
         ka = OM_R(0.0);
         kb = OM_R(1.0) / dm;
@@ -576,14 +586,19 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
 
     /* ---- QUEST solve, once enough new observation weight has entered (solve_fraction; in
      * between, the estimate is the last solution propagated with the gyro) */
-    if (init || f->since >= c->solve_fraction) {
+    if (reseed || f->since >= c->solve_fraction) {
         if (solve(f, &flags) != 0) {
             if (init) {
                 return OM_E_NODATA;
             }
-        } else if (init) {
-            /* the memory starts as the attitude alone (three axes, weight 1), as set_quat does */
+        } else if (reseed) {
+            /* the memory starts as the attitude alone (three axes, weight 1), as set_quat
+             * does; a reseed keeps the gravity low-pass */
+            om_vec3 ae = f->acc_e;
             seed_b(f);
+            if (!init) {
+                f->acc_e = ae;
+            }
         }
     }
     f->flags = flags;

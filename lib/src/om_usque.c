@@ -362,19 +362,19 @@ static NOINLINE om_status start(om_usque *f, const om_imu_sample *s, int have_ac
 {
     om_quat q0;
     om_attobs_vec mv;
-    int um = f->cfg.use_mag;
     if (!f->inited) {
-        if (!have_acc || (um && !have_mag)) return OM_E_NODATA;
-        if (om_quat_from_acc_mag(s->acc_m_s2, um ? &s->mag_ut : (const om_vec3 *)0, &q0) < 0) return OM_E_NODATA;
+        /* 9D without a magnetometer reading (one that starts late, or is withheld until an
+         * on-board calibration commits): tilt from gravity now, the heading that of the
+         * sensor x axis until the first field re-aligns it (head_ok = 0, mag_stage) */
+        if (!have_acc) return OM_E_NODATA;
+        if (om_quat_from_acc_mag(s->acc_m_s2, have_mag ? &s->mag_ut : (const om_vec3 *)0, &q0) < 0) return OM_E_NODATA;
         f->q = om_quat_normalize(q0);
         set_p0(f, N);
-#ifndef __OPTIMIZE_SIZE__ /* already zero: not initialised means reset (memset) since */
-        f->bias[0] = f->bias[1] = f->bias[2] = OM_R(0.0);
-#endif
+        /* the bias: zero after init or reset, or the one learned before a restart (above) */
         f->acc_lp = s->acc_m_s2;
         f->lp_age_s = OM_R(0.0);
         f->have_lp = 1;
-        f->head_ok = 1u; /* om_quat_from_acc_mag's heading */
+        f->head_ok = (uint8_t)(2 - have_mag); /* om_quat_from_acc_mag's heading, or none yet (2) */
         f->inited = 1;
         flag(f, OM_USQUE_INIT);
     } /* else: the first sample after set_quat only starts the clock */
@@ -887,6 +887,10 @@ om_status om_usque_update(om_usque *f, const om_imu_sample *s)
             ret = OM_PARTIAL;
         }
     }
+    /* started without a field (start()): the first reading restarts the filter from it and
+     * this sample's gravity, the bias learned meanwhile kept (TRIAD: the heading exactly,
+     * however far off) */
+    if (f->head_ok == 2u && have_mag && have_acc) f->inited = 0;
     if (!f->inited || !f->have_t) return start(f, s, have_acc, have_mag, ret);
     dt = (om_real)(uint32_t)(s->t_us - f->t_prev) * OM_R(1e-6);
     if (!(dt > OM_R(0.0)) || dt > c->max_dt_s) {
@@ -927,8 +931,9 @@ om_status om_usque_update(om_usque *f, const om_imu_sample *s)
     f->last_gyro = gyro;
     f->fail_prev = 0;
     if (f->stats.updates != 0xFFFFFFFFu) f->stats.updates++;
-    if (have_acc) om_attobs_count(&f->stats.obs, 0, (uint32_t)afl);
-    if (have_mag) om_attobs_count(&f->stats.obs, 1, (uint32_t)mfl);
+    /* (afl, mfl are 0 without a reading: counting them is then a no-op) */
+    om_attobs_count(&f->stats.obs, 0, (uint32_t)afl);
+    om_attobs_count(&f->stats.obs, 1, (uint32_t)mfl);
     recover(f);
     return ret;
 numeric:

@@ -159,7 +159,7 @@ static void test_usque_config_validation(void)
     OM_CHECK(om_usque_init(&f, &c) == OM_OK);
 }
 
-static void test_usque_waits_for_acc_before_init(void)
+static void test_usque_waits_for_acc_and_takes_a_late_field(void)
 {
     om_usque f = make(1);
     gen g;
@@ -169,8 +169,15 @@ static void test_usque_waits_for_acc_before_init(void)
     s.has = OM_HAS_GYRO | OM_HAS_MAG;
     OM_CHECK(om_usque_update(&f, &s) == OM_E_NODATA);
     s = gen_next(&g);
-    s.has = OM_HAS_GYRO | OM_HAS_ACC; /* 9D also waits for the magnetometer */
-    OM_CHECK(om_usque_update(&f, &s) == OM_E_NODATA);
+    /* 9D without the magnetometer yet (late, or withheld until a calibration commits):
+     * started on gravity alone; the first field restarts it with the heading */
+    s.has = OM_HAS_GYRO | OM_HAS_ACC;
+    OM_CHECK(om_usque_update(&f, &s) == OM_OK);
+    OM_CHECK((om_usque_get_flags(&f) & OM_USQUE_INIT) != 0u);
+    s = gen_next(&g);
+    s.has = OM_HAS_GYRO | OM_HAS_ACC;
+    OM_CHECK(om_usque_update(&f, &s) == OM_OK);
+    OM_CHECK((om_usque_get_flags(&f) & OM_USQUE_INIT) == 0u);
     s = gen_next(&g);
     OM_CHECK(om_usque_update(&f, &s) == OM_OK);
     OM_CHECK((om_usque_get_flags(&f) & OM_USQUE_INIT) != 0u);
@@ -739,7 +746,7 @@ static void test_usque_doubt_leaves_a_clean_field_alone(void)
 int main(void)
 {
     OM_RUN(test_usque_config_validation);
-    OM_RUN(test_usque_waits_for_acc_before_init);
+    OM_RUN(test_usque_waits_for_acc_and_takes_a_late_field);
     OM_RUN(test_usque_rejects_nan_gyro);
     OM_RUN(test_usque_bad_vectors_equal_skipped_readings);
     OM_RUN(test_usque_survives_garbage_every_step);

@@ -227,6 +227,7 @@ typedef struct om_pf {
     om_real mag_nis_reject_s; /* duration of the current run of heading innovation rejections */
     om_real mag_gap_s;      /* time between the last two magnetometer readings */
     uint8_t have_lp;
+    uint8_t head_ok;        /* the heading is from a field reading or the caller (0: started without one) */
     uint32_t t_prev;
     uint32_t flags;
     uint8_t initialised, have_t, have_gyro;

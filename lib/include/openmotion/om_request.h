@@ -123,6 +123,7 @@ typedef struct om_request {
     uint8_t have_t;
     uint8_t have_field;
     uint8_t acc_still;    /* the last valid accelerometer reading passed the rest test (multi-rate) */
+    uint8_t head_seen;    /* a heading has been observed (or set) since init */
     int axis;             /* earth-frame 180 deg turn QUEST solves in (-1: none) */
     uint32_t flags;
     om_request_stats stats;

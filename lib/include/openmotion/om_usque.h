@@ -149,7 +149,7 @@ typedef struct om_usque {
     om_real lp_age_s;                            /* seconds the accelerometer low-pass has averaged */
     om_real acc_gap_s;                           /* time since the last usable accelerometer reading (multi-rate) */
     uint32_t flags;
-    uint8_t have_t, inited, fail_prev, have_lp, head_ok; /* head_ok 0: heading re-alignment pending */
+    uint8_t have_t, inited, fail_prev, have_lp, head_ok; /* head_ok 0: heading re-alignment pending, 2: no heading yet */
     om_usque_stats stats;
     om_real xp[OM_USQUE_N];                      /* error-state mean: predicted, then updated */
     om_real P[OM_USQUE_N][OM_USQUE_N];
