@@ -245,7 +245,7 @@ static om_status try_init(om_cgo *f, const om_imu_sample *s)
         /* tilt from gravity, the heading that of the sensor x axis: 6D, or 9D without a
            usable field yet (a magnetometer that starts late, or one withheld until an
            on-board calibration commits, which takes seconds of motion): the tilt is known
-           now, and the first usable reading sets the heading (M_NOHEAD, step()) */
+           now, and the first usable reading sets the heading (M_NOHEAD, take_heading()) */
         st = om_quat_from_acc_mag(s->acc_m_s2, NULL, &q);
         nohead = c->use_mag ? M_NOHEAD : 0u;
     }
@@ -494,7 +494,7 @@ static OM_NOINLINE om_status step(om_cgo *restrict f, const om_imu_sample *restr
     }
 
     /* 4. magnetometer: heading only */
-    if ((has & OM_HAS_MAG) && c->use_mag) {
+    if ((has & OM_HAS_MAG) && c->use_mag && !(mode & M_NOHEAD)) { /* M_NOHEAD: take_heading() */
         om_real mx = s->mag_ut.x, my = s->mag_ut.y, mz = s->mag_ut.z;
         om_real mn = (r11 * mx + r12 * my) + r13 * mz;
         om_real me = (r21 * mx + r22 * my) + r23 * mz;
@@ -506,24 +506,6 @@ static OM_NOINLINE om_status step(om_cgo *restrict f, const om_imu_sample *restr
         int ok = h2 > OM_R(1e-6) * (h2 + md * md);
         /* 1/|ref_h| depends on nothing of this sample: it is ready long before m_e */
         om_real mh = OM_R(0.0), irh = (mode & M_MAGREF) ? OM_R(1.0) / f->mag_ref_h : OM_R(0.0);
-        if (ok && (mode & M_NOHEAD)) {
-            /* the heading of a start without a field (try_init), from this reading: TRIAD
-               with the vertical of qp kept (gravity trusted; om_quat_from_acc_mag, which
-               try_init links anyway), exactly, however far off. The earth-frame low-pass and
-               this sample's tilt correction, referred to the old heading, start again; no
-               correction from this reading */
-            om_quat t;
-            if (om_quat_from_acc_mag(om_v3(-r31, -r32, -r33), &s->mag_ut, &t) == OM_OK) {
-                qw = t.w;
-                qx = t.x;
-                qy = t.y;
-                qz = t.z;
-                f->acc_n = f->acc_e = hx = hy = OM_R(0.0);
-                mode = (uint8_t)(mode & ~M_NOHEAD);
-            }
-            ok = 0;
-            has &= ~(uint32_t)OM_HAS_MAG; /* not counted as a reading not used */
-        }
         if (ok) {
             mh = om_sqrt(h2);
             if (!(mode & M_CONV)) {
@@ -579,7 +561,7 @@ static OM_NOINLINE om_status step(om_cgo *restrict f, const om_imu_sample *restr
                 f->mag_ref_h += al * (mh - f->mag_ref_h);
                 f->mag_ref_v += al * (md - f->mag_ref_v);
             }
-        } else if (has & OM_HAS_MAG) {
+        } else {
             ret = not_used(f, mx * mx + my * my + mz * mz, &f->stats.mag_rejected, OM_CGO_MAG_BAD,
                            OM_CGO_MAG_GATED);
         }
@@ -686,6 +668,38 @@ static OM_NOINLINE om_status step(om_cgo *restrict f, const om_imu_sample *restr
     return ret;
 }
 
+/* The heading of a start without a field (try_init, M_NOHEAD), from the first usable
+   reading, after step() has run on the sample without it: TRIAD with the vertical of the
+   estimate kept (gravity trusted; om_quat_from_acc_mag, which try_init links anyway),
+   exactly, however far off. The earth-frame low-pass, referred to the old heading, starts
+   again. Not inlined, and called from om_cgo_update(), not from step(): its call tree then
+   does not stack on step()'s frame (worst-case stack, as start()). A field along the
+   vertical gives no heading: the next reading is tried. */
+static OM_NOINLINE void take_heading(om_cgo *f, const om_imu_sample *s)
+{
+    om_quat q = f->q, t;
+    /* up in the sensor frame: minus the third row of R(q) */
+    om_vec3 up = om_v3(OM_R(2.0) * (q.w * q.y - q.x * q.z), OM_R(-2.0) * (q.y * q.z + q.w * q.x),
+                       OM_R(2.0) * (q.x * q.x + q.y * q.y) - OM_R(1.0));
+    if ((s->has & OM_HAS_MAG) && reading_ok(om_v3_dot(s->mag_ut, s->mag_ut)) &&
+        om_quat_from_acc_mag(up, &s->mag_ut, &t) == OM_OK) {
+        f->q = t;
+        f->acc_n = f->acc_e = OM_R(0.0);
+        f->mode = (uint8_t)(f->mode & ~M_NOHEAD);
+    }
+}
+
+/* step(), then take_heading() unless the sample was refused; a function of its own so that
+   om_cgo_update() ends in tail calls and keeps no frame on the common path */
+static OM_NOINLINE om_status step_take_heading(om_cgo *f, const om_imu_sample *s)
+{
+    om_status st = step(f, s);
+    if (st != OM_E_INPUT) {
+        take_heading(f, s);
+    }
+    return st;
+}
+
 om_status om_cgo_update(om_cgo *f, const om_imu_sample *s)
 {
     if (f == NULL || s == NULL || f->cfg == NULL) {
@@ -698,6 +712,9 @@ om_status om_cgo_update(om_cgo *f, const om_imu_sample *s)
     }
     if ((f->mode & (M_INIT | M_TIME)) != (M_INIT | M_TIME)) {
         return start(f, s);
+    }
+    if (f->mode & M_NOHEAD) {
+        return step_take_heading(f, s);
     }
     return step(f, s);
 }
