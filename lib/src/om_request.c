@@ -212,7 +212,6 @@ static void seed_b(om_request *f)
     f->m = OM_R(1.0);
     f->lam_ub = OM_R(1.0);
     f->since = OM_R(0.0);
-    f->acc_e = om_v3(OM_R(0.0), OM_R(0.0), -OM_GRAVITY_M_S2);
     f->run_s = OM_R(0.0);
     f->initialised = 1u;
 }
@@ -226,6 +225,8 @@ om_status om_request_set_quat(om_request *f, om_quat q)
     }
     f->q = om_quat_to_ned(unit_q(q), f->cfg.frame);
     seed_b(f);
+    /* the gravity low-pass was referred to the old attitude (at init it is still reset's) */
+    f->acc_e = om_v3(OM_R(0.0), OM_R(0.0), -OM_GRAVITY_M_S2);
     f->head_seen = 1u; /* the caller's heading */
     return OM_OK;
 }
@@ -593,12 +594,8 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
             }
         } else if (reseed) {
             /* the memory starts as the attitude alone (three axes, weight 1), as set_quat
-             * does; a reseed keeps the gravity low-pass */
-            om_vec3 ae = f->acc_e;
+             * does; the gravity low-pass is kept (reset's at init) */
             seed_b(f);
-            if (!init) {
-                f->acc_e = ae;
-            }
         }
     }
     f->flags = flags;

@@ -365,7 +365,8 @@ static NOINLINE om_status start(om_usque *f, const om_imu_sample *s, int have_ac
     if (!f->inited) {
         /* 9D without a magnetometer reading (one that starts late, or is withheld until an
          * on-board calibration commits): tilt from gravity now, the heading that of the
-         * sensor x axis until the first field re-aligns it (head_ok = 0, mag_stage) */
+         * sensor x axis, head_ok = 2, until the first field restarts the filter from it
+         * (om_usque_update) */
         if (!have_acc) return OM_E_NODATA;
         if (om_quat_from_acc_mag(s->acc_m_s2, have_mag ? &s->mag_ut : (const om_vec3 *)0, &q0) < 0) return OM_E_NODATA;
         f->q = om_quat_normalize(q0);
