@@ -125,6 +125,14 @@ om_status om_csv_parse_line(const char *line, size_t len, om_port_sample *s)
     size_t fs[10], fe[10], nf = 0, i, a, b, k;
     size_t body = len;
     if (!line || !s) return OM_E_ARG;
+    /* a UTF-8 byte order mark (a spreadsheet's export starts with one) belongs to the text,
+       not to the line: skipped before the header test and the checksum, as `fuse` does */
+    if (len >= 3 && (unsigned char)line[0] == 0xEFu && (unsigned char)line[1] == 0xBBu &&
+        (unsigned char)line[2] == 0xBFu) {
+        line += 3;
+        len -= 3;
+        body = len;
+    }
     while (body > 0 && (line[body - 1] == '\r' || is_space(line[body - 1]))) body--;
     for (a = 0; a < body && is_space(line[a]); a++) {
     }

@@ -174,6 +174,25 @@ static void test_csv_line_at_the_length_limit(void)
     OM_CHECK(r.ns == 1 && r.st.bad_length == 1);
 }
 
+/* a spreadsheet's export starts with a UTF-8 byte order mark: the header behind it is still a
+   header (not a malformed line), and a data line behind one still decodes, checksum included */
+static void test_csv_byte_order_mark(void)
+{
+    static const char text[] = "\xEF\xBB\xBFt,gx,gy,gz,ax,ay,az\n1,0,0,0,0,0,9.8\n";
+    static const char data[] = "\xEF\xBB\xBF" "2,0,0,0,0,0,9.8*";
+    char line[64];
+    unsigned x = 0;
+    size_t i;
+    om_port_sample s;
+    result r;
+    decode(text, sizeof text - 1, 1, &r);
+    OM_CHECK(r.ns == 1 && r.st.unknown == 1 && r.st.bad_payload == 0 && r.st.bytes_skipped == 0);
+    OM_CHECK(r.ns == 1 && r.s[0].t_us == 1000000u);
+    for (i = 3; i + 1 < sizeof data - 1; i++) x ^= (unsigned char)data[i];
+    (void)snprintf(line, sizeof line, "%s%02X", data, x);
+    OM_CHECK(om_csv_parse_line(line, strlen(line), &s) == OM_OK && s.t_us == 2000000u);
+}
+
 int main(void)
 {
     OM_RUN(test_csv_time_is_exact_microseconds);
@@ -181,5 +200,6 @@ int main(void)
     OM_RUN(test_csv_checksum_optional_and_checked);
     OM_RUN(test_csv_split_invariance_and_counters);
     OM_RUN(test_csv_line_at_the_length_limit);
+    OM_RUN(test_csv_byte_order_mark);
     OM_TEST_END("test_port_csv");
 }
