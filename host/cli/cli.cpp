@@ -78,6 +78,7 @@ const char *const FILTER_CLI_HELP =
     "  --format quat|matrix|euler   output columns: t,qw,qx,qy,qz | t,r11..r33 |\n"
     "                      t,roll_deg,pitch_deg,yaw_deg (ZYX)   (default quat)\n"
     "  --param NAME=VALUE  set a filter parameter (repeatable); `openmotion filters` lists them\n"
+    "                      (a unit suffix may be given or left off: max_dt = max_dt_s)\n"
     "  --q0 W,X,Y,Z        initial attitude (in --frame) instead of the first acc/mag sample\n"
     "  --mag-lag auto|off|S  magnetometer latency behind the gyro, compensated in each reading\n"
     "                      before the filter: estimated on line from the two streams (auto,\n"

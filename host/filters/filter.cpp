@@ -67,12 +67,38 @@ ParamDef param_real(const char *name, om_real *p, const char *help) { return Par
 ParamDef param_int(const char *name, int *p, const char *help) { return ParamDef{name, ParamDef::Int, p, help}; }
 ParamDef param_bool(const char *name, int *p, const char *help) { return ParamDef{name, ParamDef::Bool, p, help}; }
 
+// a parameter name without its unit suffix: the filters were written at different times, and
+// some spell the unit in the name (request's max_dt_s, acc_gate_m_s2) where others do not (cgo's
+// max_dt, acc_gate); either spelling is accepted for every filter (see apply_params)
+std::string param_stem(const std::string &n)
+{
+    static const char *const units[] = {"_rad_s2", "_rad_s", "_m_s2", "_rad", "_rel", "_ut", "_s"};
+    for (const char *u : units) {
+        size_t k = std::char_traits<char>::length(u);
+        if (n.size() > k && n.compare(n.size() - k, k, u) == 0) return n.substr(0, n.size() - k);
+    }
+    return n;
+}
+
 bool apply_params(const FilterOptions &opts, const std::vector<ParamDef> &defs, std::string &err)
 {
     for (const auto &kv : opts.params) {
         const ParamDef *d = nullptr;
         for (const auto &x : defs)
             if (kv.first == x.name) d = &x;
+        if (!d) {
+            // the other spelling, with or without the unit suffix, when it names exactly one
+            int n = 0;
+            for (const auto &x : defs)
+                if (param_stem(kv.first) == param_stem(x.name)) {
+                    d = &x;
+                    n++;
+                }
+            if (n > 1) {
+                err = "parameter '" + kv.first + "' is ambiguous without its unit; spell it in full";
+                return false;
+            }
+        }
         if (!d) {
             err = "unknown parameter '" + kv.first + "'; this filter has: ";
             for (size_t i = 0; i < defs.size(); i++) err += (i ? ", " : "") + std::string(defs[i].name);

@@ -81,6 +81,9 @@ ParamDef param_real(const char *name, om_real *p, const char *help);
 ParamDef param_int(const char *name, int *p, const char *help);
 ParamDef param_bool(const char *name, int *p, const char *help);
 // Applies opts.params to the defs; unknown names or unparsable values fail with a message.
+// A name matches exactly, or else with its unit suffix (_s, _m_s2, _rad_s, _rad, _rel, _ut,
+// _rad_s2) added or left off on either side: max_dt and max_dt_s name the same parameter.
+std::string param_stem(const std::string &name);
 bool apply_params(const FilterOptions &opts, const std::vector<ParamDef> &defs, std::string &err);
 std::string describe_params(const std::vector<ParamDef> &defs);
 
