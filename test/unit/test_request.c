@@ -465,6 +465,86 @@ static void test_request_rest_detection_independent_of_acc_rate_and_scale(void)
     OM_CHECK_LE(e71, 5e-4);
 }
 
+/* Rest, then a turn about the vertical (the sensor z axis is down), with true bias b and
+ * uniform-sum noise of std noise_g (gyro) and noise_a (accelerometer) per axis; 100 Hz.
+ * slope > 0: the rate ramps up at slope rad/s^2; slope < 0: a 90 deg turn over -slope seconds
+ * with a raised-cosine rate (it starts and ends at zero rate and zero acceleration). Returns
+ * |learned bias - b| 1 s after the rest (the turn's end). */
+static double rest_then_turn(double rest_s, double slope, om_vec3 b, double noise_g, double noise_a)
+{
+    om_request f;
+    om_request_config c = OM_REQUEST_CONFIG_DEFAULT;
+    const double turn_s = slope < 0.0 ? -slope : 0.0;
+    double yaw = 0.0;
+    uint32_t seed = 3u;
+    int k, i, j;
+    OM_CHECK(om_request_init(&f, &c) == OM_OK);
+    for (k = 0; k * 0.01 <= rest_s + turn_s + 1.0; k++) {
+        double t = k * 0.01 - rest_s, w = 0.0;
+        om_imu_sample s;
+        om_real *g, *a;
+        if (t > 0.0) {
+            w = slope > 0.0 ? slope * t : t < turn_s ? 1.5707963 / turn_s * (1.0 - cos(6.2831853 * t / turn_s)) : 0.0;
+        }
+        yaw += w * 0.01;
+        s = sample_at(om_quat_from_euler(OM_R(0.0), OM_R(0.0), (om_real)yaw), (uint32_t)k * 10000u,
+                      om_v3(b.x, b.y, b.z + (om_real)w));
+        g = &s.gyro_rad_s.x;
+        a = &s.acc_m_s2.x;
+        for (i = 0; i < 3; i++) {
+            om_real u = OM_R(0.0), v = OM_R(0.0);
+            for (j = 0; j < 4; j++) { /* a sum of 4 uniforms, std 1/sqrt(3) */
+                seed = seed * 1664525u + 1013904223u;
+                u += (om_real)((double)(seed >> 8) / 16777216.0 - 0.5);
+                seed = seed * 1664525u + 1013904223u;
+                v += (om_real)((double)(seed >> 8) / 16777216.0 - 0.5);
+            }
+            g[i] += (om_real)(noise_g * 1.7320508) * u;
+            a[i] += (om_real)(noise_a * 1.7320508) * v;
+        }
+        (void)om_request_update(&f, &s);
+    }
+    return (double)om_v3_norm(om_v3_sub(om_request_get_bias(&f), b));
+}
+
+/* A gyro with more bias than the old rest threshold (0.035 rad/s), through the noise of the
+ * simulator's `strong` preset (0.01 rad/s and 0.2 m/s^2 per axis per reading at 100 Hz): the
+ * rest tests are on 0.1 s means and rest_gyro_rad_s (0.06) admits an unlearned bias, so a
+ * 2.5 s rest learns it: measured 1.4e-3 rad/s off. Until the nineteenth landing no reading
+ * passed the tests and nothing was learned (5.1e-2 off), and REQUEST's 20 s heading memory
+ * turned the bias into a heading lag: 7.5-17 deg on that preset, now 1.8-4.2 deg. */
+static void test_request_learns_a_large_bias_through_noise(void)
+{
+    double e = rest_then_turn(2.5, 100.0, om_v3(OM_R(0.02), OM_R(-0.04), OM_R(0.025)), 0.01, 0.2);
+    printf("  bias 0.051 rad/s, learned at a 2.5 s noisy rest to %.2g rad/s\n", e);
+    OM_CHECK_LE(e, 3e-3);
+}
+
+/* The start of a motion is not learned as bias. Two mechanisms: the readings are learned in
+ * 0.1 s blocks, one block late, so whatever crept in below the thresholds in the rest's last
+ * 0.1-0.2 s is dropped with it; and the gyro's 0.1 s mean may not move by more than 0.02 rad/s
+ * from where the rest began, which ends a "rest" whose rate creeps up through the threshold.
+ * After rests of 1.55 s and 3.05 s:
+ * - a turn whose rate ramps up at 0.3-20 rad/s^2 leaves the bias exactly as the rest learned
+ *   it (measured 0; until the nineteenth landing 9.7e-4 rad/s at 0.3 rad/s^2, 3e-4 at 1);
+ * - a 90 deg raised-cosine turn, which starts and stops at zero acceleration, over 4 s: 6e-4
+ *   rad/s after the short rest (1.6e-3 before), 6 s: 7.5e-4 (3.2e-3), 10 s: 2.1e-3 (7.4e-3).
+ *   The slower the turn, the longer its start looks like a rest: over 20 s, 5.5e-3 (6.9e-3). */
+static void test_request_does_not_learn_the_start_of_a_motion(void)
+{
+    const double slopes[] = {0.3, 1.0, 2.0, 5.0, 20.0};
+    const om_vec3 zero = om_v3(OM_R(0.0), OM_R(0.0), OM_R(0.0));
+    size_t i;
+    for (i = 0; i < sizeof slopes / sizeof slopes[0]; i++) {
+        OM_CHECK_LE(rest_then_turn(1.55, slopes[i], zero, 0.0, 0.0), 5e-5);
+        OM_CHECK_LE(rest_then_turn(3.05, slopes[i], zero, 0.0, 0.0), 5e-5);
+    }
+    OM_CHECK_LE(rest_then_turn(1.55, -4.0, zero, 0.0, 0.0), 1.2e-3);
+    OM_CHECK_LE(rest_then_turn(1.55, -6.0, zero, 0.0, 0.0), 1.5e-3);
+    OM_CHECK_LE(rest_then_turn(3.05, -6.0, zero, 0.0, 0.0), 1.5e-3);
+    OM_CHECK_LE(rest_then_turn(1.55, -10.0, zero, 0.0, 0.0), 3.5e-3);
+}
+
 /* Near a magnetic pole: a field of 50 uT at 86 deg dip has 3.5 uT horizontal, still a
  * heading (the MEKF uses it down to heading_min_ut, 2 uT). Until the eighteenth landing
  * REQUEST refused every reading with sin^2(dip) > 0.99 (|dip| > 84.3 deg) and then never
@@ -650,6 +730,8 @@ int main(void)
     OM_RUN(test_request_lasting_field_change_relearned_in_motion_not_at_rest);
     OM_RUN(test_request_time_constants_independent_of_sensor_rate);
     OM_RUN(test_request_rest_detection_independent_of_acc_rate_and_scale);
+    OM_RUN(test_request_learns_a_large_bias_through_noise);
+    OM_RUN(test_request_does_not_learn_the_start_of_a_motion);
     OM_RUN(test_request_uses_a_steep_field_near_the_magnetic_pole);
     OM_RUN(test_request_squaring_fallback_matches_newton);
     OM_RUN(test_request_rejects_nan_and_bad_dt);

@@ -56,11 +56,16 @@ typedef struct om_request_config {
     om_real mag_dip_gate_rad;  /**< ... and |dip - learned dip| <= gate, rad (default 0.14, 8 deg) */
     om_real field_tau_s;       /**< time constant learning |B| and dip, s (default 20) */
     int estimate_bias;         /**< 1: learn the gyro bias at rest (default 1) */
-    om_real rest_gyro_rad_s;   /**< rest: |gyro - bias| below this (default 0.035, 2 deg/s) */
-    om_real rest_acc_m_s2;     /**< rest: |R a - acc_e| below this, the reading's deviation from the
-                                    gravity low-pass, m/s^2 (default 0.5, as om_mekf's |a - lowpass(a)|) */
+    om_real rest_gyro_rad_s;   /**< rest: |gyro - bias| below this on its 0.1 s mean, and below twice
+                                    this on each reading, rad/s; wide enough for a bias not yet
+                                    learned (default 0.06, 3.4 deg/s) */
+    om_real rest_acc_m_s2;     /**< rest: |R a - acc_e|, the reading's deviation from the gravity
+                                    low-pass, below this on its 0.1 s mean and below twice this on
+                                    each reading, m/s^2 (default 0.5, as om_mekf's |a - lowpass(a)|) */
     om_real rest_time_s;       /**< rest must last this long before bias learning (default 0.5) */
-    om_real bias_tau_s;        /**< time constant of the bias average at rest, s (default 2) */
+    om_real bias_tau_s;        /**< the bias is the mean of the rest readings until this much rest
+                                    has been learned, then their exponential average with this time
+                                    constant, s (default 2) */
     om_real max_bias_rad_s;    /**< bias estimate clamp, rad/s (default 0.1) */
     om_real max_dt_s;          /**< larger time steps are refused, s (default 0.25) */
     int newton_max_iter;       /**< QUEST Newton-Raphson iteration cap (default 8) */
@@ -83,7 +88,7 @@ typedef struct om_request_config {
 #define OM_REQUEST_CONFIG_DEFAULT                                                          \
     {                                                                                      \
         OM_FRAME_NED, 1, OM_R(1.0), OM_R(1.0), OM_R(0.05), OM_R(5.0), OM_R(3.0), OM_R(1.0), \
-            OM_R(0.15), OM_R(0.14), OM_R(20.0), 1, OM_R(0.035), OM_R(0.5), OM_R(0.5),      \
+            OM_R(0.15), OM_R(0.14), OM_R(20.0), 1, OM_R(0.06), OM_R(0.5), OM_R(0.5),       \
             OM_R(2.0), OM_R(0.1), OM_R(0.25), 8, OM_R(0.02), OM_R(20.0), OM_R(2.0)         \
     }
 
@@ -107,11 +112,16 @@ typedef struct om_request {
     om_quat q;            /* sensor-to-NED estimate */
     om_real lam_ub;       /* upper bound of K's largest eigenvalue (Newton start) */
     om_real since;        /* observation weight (fraction of the memory) added since the last solve */
-    om_real k_rho, k_new, k_bias; /* coefficients of the sample period dus */
+    om_real k_rho, k_new, k_rest; /* coefficients of the sample period dus */
     uint32_t dus;         /* sample period the coefficients are for, us */
     om_vec3 bias;         /* gyro bias estimate, rad/s */
     om_vec3 acc_e;        /* earth-frame low-passed specific force, NED, m/s^2 */
     om_real rest_s;       /* time at rest so far */
+    om_real w_m[3], da_m[3]; /* rest test: short means of the gyro and of R a - acc_e */
+    om_real w_ref[3];     /* w_m when the rest began */
+    om_real blk_sum[3], prev_sum[3]; /* rest readings (sum of gyro dt): the block being filled, the one before */
+    om_real blk_t, prev_t; /* their durations, s (0: none) */
+    om_real learned_s;    /* rest time learned into the bias (saturates at bias_tau_s) */
     om_real run_s;        /* time since init (saturates at init_s) */
     om_real field_ut;     /* learned field magnitude */
     om_real dip_sin;      /* learned sin(dip) */
