@@ -678,7 +678,9 @@ static OM_NOINLINE om_status step(om_cgo *restrict f, const om_imu_sample *restr
 static OM_NOINLINE void take_heading(om_cgo *f, const om_imu_sample *s)
 {
     om_quat q = f->q, t;
-    /* up in the sensor frame: minus the third row of R(q) */
+    /* up in the sensor frame: minus the third row of R(q) (om_attobs_up(); written out here,
+       because calling it links om_attobs into the CGO: +6 B of flash on Cortex-M4F, +80 B on
+       RV32IMAC) */
     om_vec3 up = om_v3(OM_R(2.0) * (q.w * q.y - q.x * q.z), OM_R(-2.0) * (q.y * q.z + q.w * q.x),
                        OM_R(2.0) * (q.x * q.x + q.y * q.y) - OM_R(1.0));
     if ((s->has & OM_HAS_MAG) && reading_ok(om_v3_dot(s->mag_ut, s->mag_ut)) &&

@@ -341,6 +341,7 @@ om_status om_cgo_q31_update(om_cgo_q31 *f, const om_imu_sample_q31 *s)
             int32_t h[3], hu[3];
             uint64_t n2 = sq(m[0]) + sq(m[1]) + sq(m[2]);
             int ok = sq(mn) + sq(me) > (n2 >> 20);   /* vertical field: no heading */
+            int took = 0;                             /* the heading was taken from it */
             h[0] = mn; h[1] = me; h[2] = 0;
             if (ok && (mode & M_NOHEAD) && normalize3(h, hu)) {
                 /* the heading of a start without a field, from this reading (as om_cgo.c,
@@ -363,7 +364,7 @@ om_status om_cgo_q31_update(om_cgo_q31 *f, const om_imu_sample_q31 *s)
                 om_quat_q30_mul(&t, &qp, &qp);
                 f->acc_n = f->acc_e = ecx = ecy = 0;
                 mode = (uint8_t)(mode & ~M_NOHEAD);
-                ok = -1;
+                took = 1;
             } else if (ok && normalize3(h, hu)) {
                 mh = dot_r(hu, h);                     /* |m_h|, Q16 */
                 sn = -hu[1];                           /* sin(heading error) = -m_e/|m_h| */
@@ -392,10 +393,10 @@ om_status om_cgo_q31_update(om_cgo_q31 *f, const om_imu_sample_q31 *s)
                         ok = (dh * dh + dv * dv) * 65536 <= g2 * (rh * rh + rv * rv);
                     }
                 }
-            } else if (ok > 0) {
+            } else {
                 ok = 0;
             }
-            if (ok > 0) {
+            if (ok && !took) {
                 int32_t k;
                 if (mn < 0) sn = me > 0 ? -ONE : ONE;
                 k = mulsh(mulsh(kp_m, c->k_mag_q24, 24), sn, 30);  /* Q24 */
@@ -415,7 +416,7 @@ om_status om_cgo_q31_update(om_cgo_q31 *f, const om_imu_sample_q31 *s)
                     f->mag_ref_h = om_q31_add_sat(f->mag_ref_h, mulsh(al, om_q31_sub_sat(mh, f->mag_ref_h), 30));
                     f->mag_ref_v = om_q31_add_sat(f->mag_ref_v, mulsh(al, om_q31_sub_sat(md, f->mag_ref_v), 30));
                 }
-            } else if (ok == 0) {
+            } else if (!ok) {
                 f->flags |= OM_CGO_Q31_MAG_GATED;
                 count(&f->stats.mag_rejected);
                 ret = OM_PARTIAL;
