@@ -24,6 +24,10 @@
  *              through the threshold (more than 0.04 rad/s^2 over rest_time_s) is told from a
  *              rest by it, which the size of the rate alone cannot do while the bias is unknown;
  *              the mean of the strong preset's noise moves by ~0.005 rad/s;
+ * REST_REF_S   "where the rest began" is the short mean REST_REF_S into it (2 time constants),
+ *              for the gyro's drift test and the accelerometer's steadiness test alike: a mean
+ *              that starts at one noisy reading (at init) or at the tail of a motion moves by
+ *              more than REST_DRIFT as it settles (strong noise: 0.017 rad/s per reading);
  * REST_BLOCK_S the rest's readings are averaged in blocks this long, and a block is learned
  *              only when the rest has lasted one more block: the last 0.1-0.2 s of every rest,
  *              where a motion begins below the thresholds and the means lag, is never learned */
@@ -31,6 +35,7 @@
 #define REST_SPIKE OM_R(2.0)
 #define REST_BLOCK_S OM_R(0.1)
 #define REST_DRIFT OM_R(0.02)
+#define REST_REF_S OM_R(0.2)
 
 /* ---- helpers ---------------------------------------------------------------------------- */
 
@@ -327,9 +332,15 @@ static void drop(uint32_t *flags, uint32_t flag, uint32_t *counter)
     count(counter);
 }
 
-/* the accelerometer's part of the rest test: da = R a - acc_e, the reading's deviation from
- * the gravity low-pass, over ia seconds since the last reading; its REST_LP_S mean below
- * rest_acc_m_s2 and the reading itself below REST_SPIKE times that */
+/* the accelerometer's part of the rest test, a steadiness test: da = R a - acc_e, the
+ * reading's deviation from the gravity low-pass, over ia seconds since the last reading; its
+ * REST_LP_S mean may move by at most rest_acc_m_s2 from that mean REST_REF_S into the rest, and
+ * each reading by at most REST_SPIKE times that. Not the size of the mean itself (until the
+ * twentieth landing): with a bias not yet learned the tilt is off and moving after a motion
+ * (the low-pass and the tilt correction it feeds form a slow, lightly damped loop), and da
+ * stayed above the threshold for seconds, so a 2-3 s rest after a motion was none. Measured
+ * against R a alone, or the reading in the sensor frame, instead of da: worse on the simulator
+ * (strong preset 2.65 -> 2.71 and 2.80 deg mean), the same on BROAD. */
 static OM_NOINLINE void acc_rest_test(om_request *f, om_vec3 da, om_real ia)
 {
     const om_real d[3] = {da.x, da.y, da.z}, r2 = f->cfg.rest_acc_m_s2 * f->cfg.rest_acc_m_s2;
@@ -337,8 +348,11 @@ static OM_NOINLINE void acc_rest_test(om_request *f, om_vec3 da, om_real ia)
     int i;
     for (i = 0; i < 3; i++) {
         f->da_m[i] += k * (d[i] - f->da_m[i]);
-        m2 += f->da_m[i] * f->da_m[i];
-        d2 += d[i] * d[i];
+        if (f->rest_s < REST_REF_S) {
+            f->da_ref[i] = f->da_m[i];
+        }
+        m2 += (f->da_m[i] - f->da_ref[i]) * (f->da_m[i] - f->da_ref[i]);
+        d2 += (d[i] - f->da_ref[i]) * (d[i] - f->da_ref[i]);
     }
     f->acc_still = m2 < r2 && d2 < (REST_SPIKE * REST_SPIKE) * r2;
 }
@@ -350,7 +364,7 @@ static OM_NOINLINE int rest_step(om_request *f, const om_vec3 *g, om_real dt)
     const om_request_config *c = &f->cfg;
     const om_real gy[3] = {g->x, g->y, g->z}, bi[3] = {f->bias.x, f->bias.y, f->bias.z};
     om_real m2 = OM_R(0.0), d2 = OM_R(0.0), w2 = OM_R(0.0), g2 = c->rest_gyro_rad_s * c->rest_gyro_rad_s;
-    int i, begins = f->rest_s == OM_R(0.0);
+    int i, begins = f->rest_s < REST_REF_S;
     for (i = 0; i < 3; i++) {
         om_real m = f->w_m[i] += f->k_rest * (gy[i] - f->w_m[i]);
         if (begins) {
@@ -538,6 +552,8 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
      * - The deviation from the mean, not ||a| - g| (the test until the sixteenth landing): an
      *   accelerometer whose scale puts |a| near g + rest_acc_m_s2 (BROAD trial 06) failed a
      *   reading often enough that the chance of rest_time_s without one fell with the rate.
+     *   And the deviation's steadiness, not its size (until the twentieth landing): after a
+     *   motion it takes seconds to settle (see acc_rest_test).
      * - Both tests on their REST_LP_S means, each reading within REST_SPIKE times the
      *   threshold: the `strong` simulator preset's noise (0.017 rad/s and 0.35 m/s^2 per
      *   reading) broke every rest on single readings.

@@ -465,43 +465,79 @@ static void test_request_rest_detection_independent_of_acc_rate_and_scale(void)
     OM_CHECK_LE(e71, 5e-4);
 }
 
+/* uniform-sum noise of std noise_g (gyro) and noise_a (accelerometer) per axis, from *seed */
+static void add_noise(om_imu_sample *s, uint32_t *seed, double noise_g, double noise_a)
+{
+    om_real *g = &s->gyro_rad_s.x, *a = &s->acc_m_s2.x;
+    int i, j;
+    for (i = 0; i < 3; i++) {
+        om_real u = OM_R(0.0), v = OM_R(0.0);
+        for (j = 0; j < 4; j++) { /* a sum of 4 uniforms, std 1/sqrt(3) */
+            *seed = *seed * 1664525u + 1013904223u;
+            u += (om_real)((double)(*seed >> 8) / 16777216.0 - 0.5);
+            *seed = *seed * 1664525u + 1013904223u;
+            v += (om_real)((double)(*seed >> 8) / 16777216.0 - 0.5);
+        }
+        g[i] += (om_real)(noise_g * 1.7320508) * u;
+        a[i] += (om_real)(noise_a * 1.7320508) * v;
+    }
+}
+
 /* Rest, then a turn about the vertical (the sensor z axis is down), with true bias b and
  * uniform-sum noise of std noise_g (gyro) and noise_a (accelerometer) per axis; 100 Hz.
  * slope > 0: the rate ramps up at slope rad/s^2; slope < 0: a 90 deg turn over -slope seconds
  * with a raised-cosine rate (it starts and ends at zero rate and zero acceleration). Returns
  * |learned bias - b| 1 s after the rest (the turn's end). */
-static double rest_then_turn(double rest_s, double slope, om_vec3 b, double noise_g, double noise_a)
+static double rest_then_turn_seeded(double rest_s, double slope, om_vec3 b, double noise_g, double noise_a, uint32_t seed)
 {
     om_request f;
     om_request_config c = OM_REQUEST_CONFIG_DEFAULT;
     const double turn_s = slope < 0.0 ? -slope : 0.0;
     double yaw = 0.0;
-    uint32_t seed = 3u;
-    int k, i, j;
+    int k;
     OM_CHECK(om_request_init(&f, &c) == OM_OK);
     for (k = 0; k * 0.01 <= rest_s + turn_s + 1.0; k++) {
         double t = k * 0.01 - rest_s, w = 0.0;
         om_imu_sample s;
-        om_real *g, *a;
         if (t > 0.0) {
             w = slope > 0.0 ? slope * t : t < turn_s ? 1.5707963 / turn_s * (1.0 - cos(6.2831853 * t / turn_s)) : 0.0;
         }
         yaw += w * 0.01;
         s = sample_at(om_quat_from_euler(OM_R(0.0), OM_R(0.0), (om_real)yaw), (uint32_t)k * 10000u,
                       om_v3(b.x, b.y, b.z + (om_real)w));
-        g = &s.gyro_rad_s.x;
-        a = &s.acc_m_s2.x;
-        for (i = 0; i < 3; i++) {
-            om_real u = OM_R(0.0), v = OM_R(0.0);
-            for (j = 0; j < 4; j++) { /* a sum of 4 uniforms, std 1/sqrt(3) */
-                seed = seed * 1664525u + 1013904223u;
-                u += (om_real)((double)(seed >> 8) / 16777216.0 - 0.5);
-                seed = seed * 1664525u + 1013904223u;
-                v += (om_real)((double)(seed >> 8) / 16777216.0 - 0.5);
-            }
-            g[i] += (om_real)(noise_g * 1.7320508) * u;
-            a[i] += (om_real)(noise_a * 1.7320508) * v;
+        add_noise(&s, &seed, noise_g, noise_a);
+        (void)om_request_update(&f, &s);
+    }
+    return (double)om_v3_norm(om_v3_sub(om_request_get_bias(&f), b));
+}
+
+static double rest_then_turn(double rest_s, double slope, om_vec3 b, double noise_g, double noise_a)
+{
+    return rest_then_turn_seeded(rest_s, slope, b, noise_g, noise_a, 3u);
+}
+
+/* Rolls, then a rest: starting in motion, the device rolls turns full turns about its x axis
+ * in roll_s seconds (raised-cosine rate), read by a gyro whose x scale is off by scale, then
+ * rests rest_s seconds; true bias b, noise as rest_then_turn's. Returns |learned bias - b| at
+ * the end of the rest. */
+static double roll_then_rest(double turns, double roll_s, double scale, double rest_s, om_vec3 b, double noise_g, double noise_a)
+{
+    om_request f;
+    om_request_config c = OM_REQUEST_CONFIG_DEFAULT;
+    double roll = 0.0;
+    uint32_t seed = 7u;
+    int k;
+    OM_CHECK(om_request_init(&f, &c) == OM_OK);
+    for (k = 0; k * 0.01 < roll_s + rest_s; k++) {
+        double t = k * 0.01, w = 0.0;
+        om_imu_sample s;
+        if (t >= 0.0 && t < roll_s) {
+            w = turns * 6.2831853 / roll_s * (1.0 - cos(6.2831853 * t / roll_s));
         }
+        roll += w * 0.01;
+        s = sample_at(om_quat_from_euler((om_real)roll, OM_R(0.0), OM_R(0.0)), (uint32_t)k * 10000u,
+                      om_v3(b.x + (om_real)((1.0 + scale) * w), b.y, b.z));
+        add_noise(&s, &seed, noise_g, noise_a);
         (void)om_request_update(&f, &s);
     }
     return (double)om_v3_norm(om_v3_sub(om_request_get_bias(&f), b));
@@ -510,7 +546,7 @@ static double rest_then_turn(double rest_s, double slope, om_vec3 b, double nois
 /* A gyro with more bias than the old rest threshold (0.035 rad/s), through the noise of the
  * simulator's `strong` preset (0.01 rad/s and 0.2 m/s^2 per axis per reading at 100 Hz): the
  * rest tests are on 0.1 s means and rest_gyro_rad_s (0.06) admits an unlearned bias, so a
- * 2.5 s rest learns it: measured 1.4e-3 rad/s off. Until the nineteenth landing no reading
+ * 2.5 s rest learns it: measured 1.3e-3 rad/s off. Until the nineteenth landing no reading
  * passed the tests and nothing was learned (5.1e-2 off), and REQUEST's 20 s heading memory
  * turned the bias into a heading lag: 7.5-17 deg on that preset, now 1.8-4.2 deg. */
 static void test_request_learns_a_large_bias_through_noise(void)
@@ -518,6 +554,40 @@ static void test_request_learns_a_large_bias_through_noise(void)
     double e = rest_then_turn(2.5, 100.0, om_v3(OM_R(0.02), OM_R(-0.04), OM_R(0.025)), 0.01, 0.2);
     printf("  bias 0.051 rad/s, learned at a 2.5 s noisy rest to %.2g rad/s\n", e);
     OM_CHECK_LE(e, 3e-3);
+}
+
+/* The rest test's accelerometer part compares the reading's 0.1 s mean in the earth frame
+ * with that mean 0.2 s into the rest (steadiness), not with the 3 s gravity low-pass. With a
+ * bias not yet learned the estimate's tilt is off and moving after a motion (the low-pass and
+ * the tilt correction it feeds form a slow, lightly damped loop), the low-pass seconds away
+ * from settling: until the twentieth landing the 2.5 s rest after three rolls in 5 s (a gyro
+ * with 1% scale error, `strong` noise, bias 0.051 rad/s) was no rest and nothing was learned
+ * (5.1e-2 rad/s off); now 1.3e-3. The simulator's strong/mixed seed 3: REQUEST 12.1 -> 3.1 deg. */
+static void test_request_learns_the_bias_at_a_rest_after_rolls(void)
+{
+    const om_vec3 b = om_v3(OM_R(0.02), OM_R(-0.04), OM_R(0.025));
+    double e = roll_then_rest(3.0, 5.0, 0.01, 2.5, b, 0.01, 0.2);
+    printf("  after three rolls, a 2.5 s noisy rest learns the bias to %.2g rad/s\n", e);
+    OM_CHECK_LE(e, 3e-3);
+}
+
+/* The drift test's reference is the gyro's 0.1 s mean 0.2 s into the rest (REST_REF_S), not
+ * its first value: at a start the mean begins at the first reading, off by that reading's
+ * noise (0.017 rad/s in norm through `strong` noise), and moved from it by more than the
+ * 0.02 rad/s the test allows as it settled, ending the rest. A 1 s rest at the start (the
+ * simulator's) learns a 0.042 rad/s bias in each of 8 noise draws, the worst to 5.7e-3
+ * rad/s; until the twentieth landing the worst learned nothing (4.2e-2 off). */
+static void test_request_learns_the_bias_at_a_short_start_rest(void)
+{
+    const om_vec3 b = om_v3(OM_R(-0.04), OM_R(0.005), OM_R(0.01));
+    double worst = 0.0;
+    uint32_t seed;
+    for (seed = 1u; seed <= 8u; seed++) {
+        double e = rest_then_turn_seeded(1.0, 100.0, b, 0.01, 0.2, seed);
+        worst = e > worst ? e : worst;
+    }
+    printf("  bias 0.042 rad/s, 1 s noisy start rest, 8 draws: worst %.2g rad/s off\n", worst);
+    OM_CHECK_LE(worst, 1e-2);
 }
 
 /* The start of a motion is not learned as bias. Two mechanisms: the readings are learned in
@@ -731,6 +801,8 @@ int main(void)
     OM_RUN(test_request_time_constants_independent_of_sensor_rate);
     OM_RUN(test_request_rest_detection_independent_of_acc_rate_and_scale);
     OM_RUN(test_request_learns_a_large_bias_through_noise);
+    OM_RUN(test_request_learns_the_bias_at_a_rest_after_rolls);
+    OM_RUN(test_request_learns_the_bias_at_a_short_start_rest);
     OM_RUN(test_request_does_not_learn_the_start_of_a_motion);
     OM_RUN(test_request_uses_a_steep_field_near_the_magnetic_pole);
     OM_RUN(test_request_squaring_fallback_matches_newton);

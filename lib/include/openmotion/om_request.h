@@ -59,9 +59,10 @@ typedef struct om_request_config {
     om_real rest_gyro_rad_s;   /**< rest: |gyro - bias| below this on its 0.1 s mean, and below twice
                                     this on each reading, rad/s; wide enough for a bias not yet
                                     learned (default 0.06, 3.4 deg/s) */
-    om_real rest_acc_m_s2;     /**< rest: |R a - acc_e|, the reading's deviation from the gravity
-                                    low-pass, below this on its 0.1 s mean and below twice this on
-                                    each reading, m/s^2 (default 0.5, as om_mekf's |a - lowpass(a)|) */
+    om_real rest_acc_m_s2;     /**< rest: R a - acc_e, the reading's deviation from the gravity
+                                    low-pass, steady: its 0.1 s mean moves by less than this from
+                                    that mean 0.2 s into the rest, each reading by less than twice
+                                    this, m/s^2 (default 0.5) */
     om_real rest_time_s;       /**< rest must last this long before bias learning (default 0.5) */
     om_real bias_tau_s;        /**< the bias is the mean of the rest readings until this much rest
                                     has been learned, then their exponential average with this time
@@ -118,7 +119,7 @@ typedef struct om_request {
     om_vec3 acc_e;        /* earth-frame low-passed specific force, NED, m/s^2 */
     om_real rest_s;       /* time at rest so far */
     om_real w_m[3], da_m[3]; /* rest test: short means of the gyro and of R a - acc_e */
-    om_real w_ref[3];     /* w_m when the rest began */
+    om_real w_ref[3], da_ref[3]; /* w_m and da_m 0.2 s into the rest */
     om_real blk_sum[3], prev_sum[3]; /* rest readings (sum of gyro dt): the block being filled, the one before */
     om_real blk_t, prev_t; /* their durations, s (0: none) */
     om_real learned_s;    /* rest time learned into the bias (saturates at bias_tau_s) */
