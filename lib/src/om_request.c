@@ -13,30 +13,6 @@
 
 #include <stddef.h>
 
-/* rest detection and bias learning (see "bias learning at rest" in om_request_update):
- * REST_LP_S    time constant of the short means the rest test compares, s: the gyro rate and
- *              the accelerometer's deviation from its low-pass, averaged over ~0.1 s, so that
- *              white noise of a few hundredths of a rad/s or tenths of a m/s^2 per reading (a
- *              noisy MEMS part at 100 Hz) does not break a rest; each single reading must still
- *              be within REST_SPIKE times the threshold, so a motion's onset is seen at once;
- * REST_DRIFT   at rest the gyro reads a constant (its bias): its short mean may move by at most
- *              this much (rad/s) from where the rest began. A slow turn whose rate creeps up
- *              through the threshold (more than 0.04 rad/s^2 over rest_time_s) is told from a
- *              rest by it, which the size of the rate alone cannot do while the bias is unknown;
- *              the mean of the strong preset's noise moves by ~0.005 rad/s;
- * REST_REF_S   "where the rest began" is the short mean REST_REF_S into it (2 time constants),
- *              for the gyro's drift test and the accelerometer's steadiness test alike: a mean
- *              that starts at one noisy reading (at init) or at the tail of a motion moves by
- *              more than REST_DRIFT as it settles (strong noise: 0.017 rad/s per reading);
- * REST_BLOCK_S the rest's readings are averaged in blocks this long, and a block is learned
- *              only when the rest has lasted one more block: the last 0.1-0.2 s of every rest,
- *              where a motion begins below the thresholds and the means lag, is never learned */
-#define REST_LP_S OM_R(0.1)
-#define REST_SPIKE OM_R(2.0)
-#define REST_BLOCK_S OM_R(0.1)
-#define REST_DRIFT OM_R(0.02)
-#define REST_REF_S OM_R(0.2)
-
 /* ---- helpers ---------------------------------------------------------------------------- */
 
 /* Size: HOT_INLINE helpers are one out-of-line copy at -Os (OM_SIZE_NOINLINE) and always
@@ -264,7 +240,7 @@ static void period_coefficients(om_request *f, uint32_t dus, om_real dt)
      * the memory is tau seconds whatever the sample rate */
     f->k_rho = c->memory_s / (c->memory_s + dt);
     f->k_new = dt / c->memory_s;
-    f->k_rest = dt / (REST_LP_S + dt);
+    f->k_rest = dt / (OM_STILL_LP_S + dt);
 }
 
 /* Solve K(B) (QUEST) and take the result as the estimate. Newton starts at the tracked
@@ -332,86 +308,22 @@ static void drop(uint32_t *flags, uint32_t flag, uint32_t *counter)
     count(counter);
 }
 
-/* the accelerometer's part of the rest test, a steadiness test: da = R a - acc_e, the
- * reading's deviation from the gravity low-pass, over ia seconds since the last reading; its
- * REST_LP_S mean may move by at most rest_acc_m_s2 from that mean REST_REF_S into the rest, and
- * each reading by at most REST_SPIKE times that. Not the size of the mean itself (until the
- * twentieth landing): with a bias not yet learned the tilt is off and moving after a motion
- * (the low-pass and the tilt correction it feeds form a slow, lightly damped loop), and da
- * stayed above the threshold for seconds, so a 2-3 s rest after a motion was none. Measured
- * against R a alone, or the reading in the sensor frame, instead of da: worse on the simulator
- * (strong preset 2.65 -> 2.71 and 2.80 deg mean), the same on BROAD. */
-static OM_NOINLINE void acc_rest_test(om_request *f, om_vec3 da, om_real ia)
-{
-    const om_real d[3] = {da.x, da.y, da.z}, r2 = f->cfg.rest_acc_m_s2 * f->cfg.rest_acc_m_s2;
-    om_real k = ia / (REST_LP_S + ia), m2 = OM_R(0.0), d2 = OM_R(0.0);
-    int i;
-    for (i = 0; i < 3; i++) {
-        f->da_m[i] += k * (d[i] - f->da_m[i]);
-        if (f->rest_s < REST_REF_S) {
-            f->da_ref[i] = f->da_m[i];
-        }
-        m2 += (f->da_m[i] - f->da_ref[i]) * (f->da_m[i] - f->da_ref[i]);
-        d2 += (d[i] - f->da_ref[i]) * (d[i] - f->da_ref[i]);
-    }
-    f->acc_still = m2 < r2 && d2 < (REST_SPIKE * REST_SPIKE) * r2;
-}
-
-/* the gyro's part of the rest test and the bias learning at rest (see "bias learning at rest"
- * in om_request_update), for the gyro reading g over dt; 1 while learning */
+/* the rest test (om_still) and the bias learning at rest (see "bias learning at rest" in
+ * om_request_update), for the gyro reading g over dt; 1 while at rest */
 static OM_NOINLINE int rest_step(om_request *f, const om_vec3 *g, om_real dt)
 {
     const om_request_config *c = &f->cfg;
-    const om_real gy[3] = {g->x, g->y, g->z}, bi[3] = {f->bias.x, f->bias.y, f->bias.z};
-    om_real m2 = OM_R(0.0), d2 = OM_R(0.0), w2 = OM_R(0.0), g2 = c->rest_gyro_rad_s * c->rest_gyro_rad_s;
-    int i, begins = f->rest_s < REST_REF_S;
-    for (i = 0; i < 3; i++) {
-        om_real m = f->w_m[i] += f->k_rest * (gy[i] - f->w_m[i]);
-        if (begins) {
-            f->w_ref[i] = m;
-        }
-        m2 += (m - bi[i]) * (m - bi[i]);
-        d2 += (m - f->w_ref[i]) * (m - f->w_ref[i]);
-        w2 += (gy[i] - bi[i]) * (gy[i] - bi[i]);
-    }
-    if (!(m2 < g2 && w2 < (REST_SPIKE * REST_SPIKE) * g2 && f->acc_still && d2 < REST_DRIFT * REST_DRIFT)) {
-        /* no rest: the readings of the last one not learned yet are its end, dropped */
-        f->rest_s = f->blk_t = f->prev_t = OM_R(0.0);
-        return 0;
-    }
-    f->rest_s += dt;
-    if (f->rest_s < c->rest_time_s) {
-        return 0;
-    }
-    /* into the block being filled (a new block starts from zero) */
-    for (i = 0; i < 3; i++) {
-        f->blk_sum[i] = (f->blk_t > OM_R(0.0) ? f->blk_sum[i] : OM_R(0.0)) + dt * gy[i];
-    }
-    f->blk_t += dt;
-    if (f->blk_t >= REST_BLOCK_S) {
-        /* the block is full: the one before it is learned, b += (pt / T)(sum / pt - b) with T
-         * the rest time learned so far (the mean of all), or bias_tau_s + pt once that is
-         * reached (the exponential average) */
-        om_real pt = f->prev_t, k, b[3], mb = c->max_bias_rad_s;
-        if (pt > OM_R(0.0)) {
-            if (f->learned_s < c->bias_tau_s) {
-                f->learned_s += pt;
-                k = OM_R(1.0) / f->learned_s;
-            } else {
-                k = OM_R(1.0) / (c->bias_tau_s + pt);
-            }
-            for (i = 0; i < 3; i++) {
-                b[i] = clamp(bi[i] + k * (f->prev_sum[i] - pt * bi[i]), -mb, mb);
-            }
-            f->bias = om_v3(b[0], b[1], b[2]);
-        }
+    om_real sum[3], pt = OM_R(0.0);
+    int i, r = om_still_gyro(&f->still, g, &f->bias, dt, f->k_rest, c->rest_gyro_rad_s, c->rest_time_s, sum, &pt);
+    if (r == 2) {
+        const om_real bi[3] = {f->bias.x, f->bias.y, f->bias.z};
+        om_real k = om_still_gain(&f->still, pt, c->bias_tau_s), b[3], mb = c->max_bias_rad_s;
         for (i = 0; i < 3; i++) {
-            f->prev_sum[i] = f->blk_sum[i];
+            b[i] = clamp(bi[i] + k * (sum[i] - pt * bi[i]), -mb, mb);
         }
-        f->prev_t = f->blk_t;
-        f->blk_t = OM_R(0.0);
+        f->bias = om_v3(b[0], b[1], b[2]);
     }
-    return 1;
+    return r != 0;
 }
 
 om_status om_request_update(om_request *f, const om_imu_sample *s)
@@ -493,10 +405,7 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
         f->q = om_quat_identity();
         f->acc_gap_s = f->mag_gap_s = OM_R(0.0);
         if ((s->has & OM_HAS_GYRO) != 0u) {
-            /* the rest test's mean starts at the first reading, not at 0 */
-            f->w_m[0] = s->gyro_rad_s.x;
-            f->w_m[1] = s->gyro_rad_s.y;
-            f->w_m[2] = s->gyro_rad_s.z;
+            om_still_start(&f->still, &s->gyro_rad_s); /* the mean from the first reading */
         }
     }
     /* (an invalid reading is as if there were none; 6D: every step "reads" the heading and
@@ -527,7 +436,7 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
             /* over the time since the last reading (ra steps); 1 without the low-pass (tau = 0) */
             om_real ia = ra * dt, kl = c->acc_lp_tau_s > OM_R(0.0) ? ia / (c->acc_lp_tau_s + ia) : OM_R(1.0);
             om_vec3 da = om_v3_sub(mat_v(&rq, v), f->acc_e);
-            acc_rest_test(f, da, ia); /* the rest test's part (below) */
+            om_still_acc(&f->still, da, ia, c->rest_acc_m_s2); /* the rest test's part (below) */
             f->acc_e = axpy(f->acc_e, kl, da);
             ne = norm_above(f->acc_e, OM_R(0.0));
             if (om_fabs(ne - OM_GRAVITY_M_S2) > c->acc_gate_m_s2) {
@@ -547,28 +456,33 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
     }
 
     /* optional bias learning at rest: REQUEST has no bias state, so average the gyro while
-     * the device is demonstrably still: a small rate, and an accelerometer close to the
-     * gravity low-pass, |R a - acc_e| (acc_still, above; as the MEKF's |a - lowpass(a)|).
-     * - The deviation from the mean, not ||a| - g| (the test until the sixteenth landing): an
-     *   accelerometer whose scale puts |a| near g + rest_acc_m_s2 (BROAD trial 06) failed a
+     * the device is demonstrably still (om_still.h: small and steady rate, steady deviation
+     * R a - acc_e of the accelerometer from the gravity low-pass, on 0.1 s means, in blocks
+     * one block late). What each part fixed, measured here:
+     * - The deviation from the low-pass, not ||a| - g| (the test until the sixteenth landing):
+     *   an accelerometer whose scale puts |a| near g + rest_acc_m_s2 (BROAD trial 06) failed a
      *   reading often enough that the chance of rest_time_s without one fell with the rate.
-     *   And the deviation's steadiness, not its size (until the twentieth landing): after a
-     *   motion it takes seconds to settle (see acc_rest_test).
-     * - Both tests on their REST_LP_S means, each reading within REST_SPIKE times the
-     *   threshold: the `strong` simulator preset's noise (0.017 rad/s and 0.35 m/s^2 per
-     *   reading) broke every rest on single readings.
+     *   The deviation's steadiness, not its size (until the twentieth landing): with a bias not
+     *   yet learned the tilt is off and moving after a motion (the low-pass and the tilt
+     *   correction it feeds form a slow, lightly damped loop), and the deviation stayed above
+     *   the threshold for seconds: simulated strong/mixed seed 3 12.1 deg, now 3.1. Against
+     *   R a alone, or the reading in the sensor frame: worse (strong preset 2.71, 2.80 deg
+     *   mean instead of 2.65), the same on BROAD.
+     * - Short means, each reading within twice the threshold: the `strong` simulator preset's
+     *   noise (0.017 rad/s and 0.35 m/s^2 per reading) broke every rest on single readings.
      * - The rate is the gyro less the bias learned so far, and no bias is learned before a
-     *   rest, so rest_gyro_rad_s must admit an unlearned bias: 0.06 rad/s (3.4 deg/s; a
-     *   consumer gyro's zero-rate offset is specified at 1-3 deg/s). At 0.035 a gyro with more
-     *   than ~2 deg/s of bias was never at rest, its bias never learned, and REQUEST's 20 s
-     *   heading memory turned every 0.01 rad/s of it into ~10 deg of heading lag.
-     * - The bias is the mean of every rest reading learned until bias_tau_s of rest has been
-     *   seen, an exponential average with that time constant after: the first rest sets it
-     *   at once (a fixed time constant learned half of a 2 s rest's bias).
-     * - The gyro's short mean must stay within REST_DRIFT of where the rest began: a slow
-     *   turn through zero rate is not a rest (see REST_DRIFT).
-     * - Readings are learned in REST_BLOCK_S blocks, one block late, so the end of each rest,
-     *   where a motion begins, is never learned (see REST_BLOCK_S).
+     *   rest, so rest_gyro_rad_s must admit an unlearned bias: 0.06 rad/s (3.4 deg/s). At
+     *   0.035 a gyro with more than ~2 deg/s of bias was never at rest, its bias never
+     *   learned, and REQUEST's 20 s heading memory turned every 0.01 rad/s of it into ~10 deg
+     *   of heading lag.
+     * - The mean of every block learned until bias_tau_s of rest, an exponential average
+     *   after (om_still_gain): a fixed time constant learned half of a 2 s rest's bias.
+     * - The drift test: a slow turn through zero rate is not a rest (test_request's polar
+     *   run ended 73 deg off without it). The means' reference 0.2 s into the rest: at a
+     *   start the gyro mean settling from its first reading failed the drift test (a 1 s
+     *   start rest learned nothing in the worst of 8 noise draws).
+     * - The block delay: the start of each motion was learned as bias (simulated `table1`
+     *   slow trajectory 0.18 -> 2.84 deg without it).
      * A sample without an accelerometer reading takes the last one's verdict. */
     if ((s->has & OM_HAS_GYRO) != 0u && c->estimate_bias && rest_step(f, &s->gyro_rad_s, dt)) {
         flags |= OM_REQUEST_AT_REST;
@@ -637,7 +551,7 @@ om_status om_request_update(om_request *f, const om_imu_sample *s)
                  * with the accelerometer's own vertical then, also after a start in motion,
                  * whose first vertical is off by the linear acceleration and would give a
                  * field that gates out every later reading (ungated until then) */
-                if (f->rest_s >= c->rest_time_s || !c->estimate_bias) {
+                if (f->still.rest_s >= c->rest_time_s || !c->estimate_bias) {
                     f->field_ut = mn;
                     f->dip_sin = sd;
                     f->have_field = 1u;

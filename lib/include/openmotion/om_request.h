@@ -21,6 +21,7 @@
 #define OM_REQUEST_H
 
 #include "om_quest.h"
+#include "om_still.h"
 #include "om_types.h"
 
 #ifdef __cplusplus
@@ -117,12 +118,7 @@ typedef struct om_request {
     uint32_t dus;         /* sample period the coefficients are for, us */
     om_vec3 bias;         /* gyro bias estimate, rad/s */
     om_vec3 acc_e;        /* earth-frame low-passed specific force, NED, m/s^2 */
-    om_real rest_s;       /* time at rest so far */
-    om_real w_m[3], da_m[3]; /* rest test: short means of the gyro and of R a - acc_e */
-    om_real w_ref[3], da_ref[3]; /* w_m and da_m 0.2 s into the rest */
-    om_real blk_sum[3], prev_sum[3]; /* rest readings (sum of gyro dt): the block being filled, the one before */
-    om_real blk_t, prev_t; /* their durations, s (0: none) */
-    om_real learned_s;    /* rest time learned into the bias (saturates at bias_tau_s) */
+    om_still still;       /* rest test and bias learning (on R a - acc_e) */
     om_real run_s;        /* time since init (saturates at init_s) */
     om_real field_ut;     /* learned field magnitude */
     om_real dip_sin;      /* learned sin(dip) */
@@ -133,7 +129,6 @@ typedef struct om_request {
     uint8_t initialised;
     uint8_t have_t;
     uint8_t have_field;
-    uint8_t acc_still;    /* the last valid accelerometer reading passed the rest test (multi-rate) */
     uint8_t head_seen;    /* a heading has been observed (or set) since init */
     int axis;             /* earth-frame 180 deg turn QUEST solves in (-1: none) */
     uint32_t flags;
