@@ -2,6 +2,7 @@
  * References: Cheng & Crassidis 2010 (CC), Chang 2014 (arXiv:1411.6127), Gordon et al. 1993,
  * Arulampalam et al. 2002 (A), Liu & West 2001 (LW), Crassidis & Markley 2003 (GRP). */
 #include "openmotion/om_pf.h"
+#include "openmotion/om_still.h"
 #include "openmotion/om_math.h"
 
 #include <stddef.h>
@@ -527,7 +528,7 @@ static NOINLINE om_status first_sample(om_pf *f, const om_imu_sample *s, int has
     f->have_lp = 1u;
     f->lp_age_s = OM_R(0.0);
     f->acc_rest_lp = s->acc_m_s2;
-    f->rest_s = OM_R(0.0);
+    om_still_start(&f->still, &f->last_gyro);
     f->flags = OM_PF_INITIALISED;
     return OM_OK;
 }
@@ -652,7 +653,7 @@ static NOINLINE uint32_t observe_mag(om_pf *f, const om_imu_sample *s, om_vec3 u
     if ((mfl & OM_ATTOBS_INVALID) == 0u) {
         /* at rest any disturbance is steady: its time does not count towards re-learning */
         om_attobs_field_learn(&f->field, &cfg->obs, mfl, mv.norm, dip,
-                              mfl != 0u && f->rest_s >= cfg->rest_time_s ? OM_R(0.0) : f->mag_dt_s,
+                              mfl != 0u && f->still.rest_s >= cfg->rest_time_s ? OM_R(0.0) : f->mag_dt_s,
                               cfg->mag_relearn_s);
         f->mag_dt_s = OM_R(0.0);
     }
@@ -742,11 +743,11 @@ static NOINLINE void weigh(om_pf *f, om_vec3 gyro)
             }
         }
         if (krest > OM_R(0.0)) {
-            /* zero-rate likelihood: omega = b + N(0, rest_sigma^2) */
+            /* zero-rate likelihood of the learned rest block: mean = b + N(0, rest_sigma^2 / t) */
             om_real e2 = OM_R(0.0);
             UNROLL(3)
             for (j = 0; j < 3u; j++) {
-                e2 += (g[j] - b[j]) * (g[j] - b[j]);
+                e2 += (f->zr[j] - b[j]) * (f->zr[j] - b[j]);
             }
             lw -= krest * e2;
         }
@@ -897,21 +898,62 @@ static NOINLINE void commit(om_pf *f)
     }
 }
 
-/* Rest detection: small bias-corrected rate and steady accelerometer for rest_time_s. */
+/* At rest the gyro reads the bias. Rest test and learning blocks: om_still (0.1 s means of
+   the gyro and of a - acc_rest_lp, the reading's deviation from a 0.5 s sensor-frame low-pass;
+   blocks of 0.1 s learned one block late). A learned block of t seconds with gyro mean z:
+   - moves the cloud: every particle's bias by the same step, the running mean's (the mean of
+     all rest blocks until PF_REST_TAU_S of rest, an exponential average after; spread and
+     attitude-bias correlation kept). A cloud drawn with sigma_bias0 cannot reach a bias 3-4
+     spreads off by weights alone (no particle is there), nor by its small random walk: on the
+     simulator's `strong` preset (bias ~0.03 rad/s per axis) the cloud settled 0.01-0.02 rad/s
+     off and the attitude drifted 15 deg;
+   - is the zero-rate measurement every later reading of the rest weighs the particles by,
+     z = b + N(0, rest_sigma^2 / dt) for each particle's own b (the Kalman filters' zero-rate
+     update, as a likelihood). Against z, not the reading itself (until the twentieth
+     landing): z leaves out the last 0.1-0.2 s of the rest, where a motion begins below the
+     thresholds; with thresholds wide enough for an unlearned bias the readings of a motion's
+     onset took every weight down at once and re-initialised the cloud (BROAD 25 deg). Per
+     reading, not once per block with the block's information: that concentrated the weights
+     in one step and cost the cloud its diversity (BROAD, magnetometer every 10th row, 2.55 ->
+     2.78 deg over seeds 1-3; per reading 2.57). */
+#define PF_REST_TAU_S OM_R(2.0)
 static NOINLINE_O2 void detect_rest(om_pf *f, const om_imu_sample *s, om_vec3 gyro, int acc_valid)
 {
     const om_pf_config *cfg = &f->cfg;
-    om_real dt = f->scr.dt;
-    int still = om_v3_norm(om_v3_sub(gyro, f->bias)) < cfg->rest_gyro_rad_s;
+    om_pf_scratch *w = &f->scr;
+    om_real dt = w->dt, sum[3], t = OM_R(0.0);
+    int r;
     if (acc_valid) {
-        om_real al = dt / (OM_R(0.5) + dt);
-        f->acc_rest_lp = om_v3_add(f->acc_rest_lp, om_v3_scale(om_v3_sub(s->acc_m_s2, f->acc_rest_lp), al));
-        still = still && om_v3_norm(om_v3_sub(s->acc_m_s2, f->acc_rest_lp)) < cfg->rest_acc_m_s2;
+        om_vec3 da = om_v3_sub(s->acc_m_s2, f->acc_rest_lp);
+        f->acc_rest_lp = om_v3_add(f->acc_rest_lp, om_v3_scale(da, dt / (OM_R(0.5) + dt)));
+        om_still_acc(&f->still, da, dt, cfg->rest_acc_m_s2);
     }
-    f->rest_s = still ? f->rest_s + dt : OM_R(0.0);
-    if (f->rest_s >= cfg->rest_time_s) {
-        f->scr.krest = OM_R(0.5) / (cfg->rest_sigma_rad_s * cfg->rest_sigma_rad_s);
-        f->flags |= OM_PF_REST;
+    r = om_still_gyro(&f->still, &gyro, &f->bias, dt, dt / (OM_STILL_LP_S + dt), cfg->rest_gyro_rad_s,
+                      cfg->rest_time_s, sum, &t);
+    if (r == 0) {
+        f->zr_ok = 0u;
+        return;
+    }
+    f->flags |= OM_PF_REST;
+    if (r == 2) {
+        om_real k = om_still_gain(&f->still, t, PF_REST_TAU_S), d[3];
+        const om_real bi[3] = {f->bias.x, f->bias.y, f->bias.z};
+        uint32_t i, j;
+        for (j = 0; j < 3u; j++) {
+            d[j] = k * (sum[j] - t * bi[j]);
+            f->zr[j] = sum[j] / t;
+        }
+        f->zr_ok = 1u;
+        for (i = 0; i < f->n; i++) {
+            om_real *b = f->part[i].x + 3;
+            b[0] += d[0];
+            b[1] += d[1];
+            b[2] += d[2];
+        }
+        f->bias = om_v3(bi[0] + d[0], bi[1] + d[1], bi[2] + d[2]);
+    }
+    if (f->zr_ok) {
+        w->krest = OM_R(0.5) * dt / (cfg->rest_sigma_rad_s_rthz * cfg->rest_sigma_rad_s_rthz);
     }
 }
 

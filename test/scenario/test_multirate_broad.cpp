@@ -50,16 +50,24 @@ void test_multirate_broad_accuracy_close_to_full_rate()
     }
     for (const auto &name : filters) {
         double full = 0, a4 = 0, m10 = 0;
+        // the particle filter is a randomised method: its score is a random variable whose
+        // mean over the ten trials moves by +-0.2 deg with the seed (mag every 10th row,
+        // seeds 1-5: 2.43-2.81 before the twentieth landing), so it is compared as the mean of
+        // three seeds; the others are deterministic
+        const int seeds = name == "pf" ? 3 : 1;
         for (const auto &path : files) {
             om::Log log;
             std::string err;
             OM_CHECK(om::read_log(path, log, err));
-            om::FilterOptions o;
-            full += om::run_and_score(name, log, o, err).total_deg;
-            a4 += om::run_and_score(name, decimated(log, 4, 4), o, err).total_deg;
-            if (!quick) m10 += om::run_and_score(name, decimated(log, 1, 10), o, err).total_deg;
+            for (int seed = 1; seed <= seeds; seed++) {
+                om::FilterOptions o;
+                if (seeds > 1) o.params.push_back({"seed", std::to_string(seed)});
+                full += om::run_and_score(name, log, o, err).total_deg;
+                a4 += om::run_and_score(name, decimated(log, 4, 4), o, err).total_deg;
+                if (!quick) m10 += om::run_and_score(name, decimated(log, 1, 10), o, err).total_deg;
+            }
         }
-        double n = static_cast<double>(files.size());
+        double n = static_cast<double>(files.size() * static_cast<size_t>(seeds));
         std::printf("  %-8s mean 9D total: full rate %.2f, acc+mag every 4th row %.2f, mag every 10th %.2f\n",
                     name.c_str(), full / n, a4 / n, quick ? 0.0 : m10 / n);
         OM_CHECK_LE(a4 / n, full / n + 0.3);

@@ -727,6 +727,34 @@ static void test_pf_heading_likelihood_leaves_tilt_spread(void)
     OM_CHECK_LE(h1, 0.5 * h0);
 }
 
+/* A gyro bias beyond the cloud's initial spread (0.055 rad/s, sigma_bias0 = 0.01 per axis),
+ * through the noise of the simulator's `strong` preset (0.01 rad/s and 0.2 m/s^2 per axis per
+ * reading at 100 Hz, here at 285 Hz), at a 2 s rest: the rest test (om_still, on 0.1 s means,
+ * wide enough for an unlearned bias) finds the rest and its learned blocks move the cloud's bias
+ * (1.5e-3 rad/s off, measured). Until the twentieth landing no single reading passed the old test
+ * (|omega - b| < 0.035 rad/s each) and the weights alone could not reach a bias 3-4 spreads
+ * off: 4.7e-2 rad/s off after 2 s. */
+static void test_pf_learns_a_large_bias_at_a_noisy_rest(void)
+{
+    om_pf f;
+    om_pf_config c = cfg_default();
+    sim_t s;
+    const om_vec3 b = om_v3(OM_R(0.03), OM_R(-0.03), OM_R(0.035));
+    double e;
+    long k;
+    OM_CHECK(om_pf_init(&f, &c, g_buf, NP) == OM_OK);
+    sim_init(&s, 11u, om_quat_from_euler(OM_R(0.2), OM_R(-0.1), OM_R(0.7)), b, 1);
+    for (k = 0; k < 571; k++) { /* 2 s */
+        om_imu_sample x = sim_next(&s);
+        x.gyro_rad_s = om_v3_add(x.gyro_rad_s, noise3(&s.rng, OM_R(0.0098))); /* 0.01 with sim's 0.002 */
+        x.acc_m_s2 = om_v3_add(x.acc_m_s2, noise3(&s.rng, OM_R(0.194)));
+        step(&f, &x);
+    }
+    e = (double)om_v3_norm(om_v3_sub(om_pf_get_bias(&f), b));
+    printf("  bias 0.055 rad/s at a 2 s noisy rest: learned to %.2g rad/s\n", e);
+    OM_CHECK_LE(e, 3e-3);
+}
+
 /* After a lock-out the cloud is redrawn wide around the re-levelled estimate and re-acquires
  * the attitude; the weights that move it would also select the bias that explains the
  * acquisition's error. Static device, true bias 0, the start 90 deg off (set_quat), default
@@ -824,6 +852,7 @@ int main(void)
     OM_RUN(test_pf_tilt_response_independent_of_acc_rate);
     OM_RUN(test_pf_same_seed_same_output);
     OM_RUN(test_pf_heading_likelihood_leaves_tilt_spread);
+    OM_RUN(test_pf_learns_a_large_bias_at_a_noisy_rest);
     OM_RUN(test_pf_reinit_holds_bias_while_reacquiring);
     OM_RUN(test_pf_lasting_field_change_relearned_in_motion_not_at_rest);
     OM_TEST_END("test_pf");

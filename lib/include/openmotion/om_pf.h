@@ -40,9 +40,11 @@
  * particle filter can do and a Kalman filter cannot. Weights are kept as logarithms, normalised
  * with a running log-sum; N_eff = (sum w)^2 / sum w^2.
  *
- * At rest (|omega - b| and |a - lowpass(a)| small for rest_time_s) each gyro reading is also a
- * measurement of the bias, omega = b + N(0, rest_sigma^2), weighting every particle by its own b
- * (the zero-rate update of the Kalman filters, as a likelihood).
+ * At rest (om_still.h: |omega - b| small and omega and a - lowpass(a) steady, on 0.1 s means, for
+ * rest_time_s) the gyro measures the bias: each 0.1 s block of readings (learned one block late)
+ * moves the cloud's bias by the running mean's step, and every later reading of the rest weighs
+ * each particle by its own b against that block's mean z, z = b + N(0, rest_sigma^2 / dt) (the
+ * zero-rate update of the Kalman filters, as a likelihood).
  *
  * Bias hold-off: for acc_lp_tau_s after a re-initialisation the attitude is being re-acquired,
  * and the weights that move the cloud would also select the bias that explains the acquisition's
@@ -86,6 +88,7 @@
 #ifndef OM_PF_H
 #define OM_PF_H
 
+#include "om_still.h"
 #include "om_types.h"
 #include "om_attobs.h"
 #include "om_rng.h"
@@ -147,10 +150,17 @@ typedef struct om_pf_config {
                                       wrong attitude is not kept; om_attobs_field_learn) */
     om_real acc_lp_tau_s;        /**< earth-frame low-pass of the specific force, s (0 = raw readings; default 2);
                                       a running mean until it is this old after initialisation */
-    om_real rest_gyro_rad_s;     /**< rest: |omega - b| below this, rad/s (0 = no rest detection; default 0.035) */
-    om_real rest_acc_m_s2;       /**< rest: |a - lowpass(a)| below this, m/s^2 (default 0.5) */
-    om_real rest_time_s;         /**< rest: both hold this long, s (default 1.5) */
-    om_real rest_sigma_rad_s;    /**< zero-rate likelihood at rest: gyro = b + N(0, sigma^2), rad/s (default 0.005) */
+    om_real rest_gyro_rad_s;     /**< rest: |omega - b| below this on its 0.1 s mean and below twice this on
+                                      each reading, rad/s; wide enough for a bias not yet learned (0 = no
+                                      rest detection; default 0.06, 3.4 deg/s) */
+    om_real rest_acc_m_s2;       /**< rest: a - lowpass(a) steady: its 0.1 s mean moves by less than this
+                                      from that mean 0.2 s into the rest, each reading by less than twice
+                                      this, m/s^2 (default 0.5; om_still.h) */
+    om_real rest_time_s;         /**< rest: all of it this long, s (default 0.5) */
+    om_real rest_sigma_rad_s_rthz; /**< zero-rate likelihood at rest, per reading against the rest's last
+                                      learned block mean z: z = b + N(0, sigma^2 / dt), a noise density,
+                                      rad/s/sqrt(Hz) (default 3e-4: the 0.005 rad/s per reading of the
+                                      earlier per-reading likelihood at BROAD's 285 Hz) */
     om_real roughen_tilt_h;      /**< Liu-West bandwidth in the tilt plane (attitude error and bias components
                                       perpendicular to the body-frame vertical), [0, 1); roughen_h is then
                                       the bandwidth about the vertical (default 0.54: Silverman's rule
@@ -169,7 +179,7 @@ typedef struct om_pf_config {
     {                                                                                              \
         OM_FRAME_NED, 1, 1u, OM_R(0.5), OM_R(0.003), OM_R(1e-4), OM_R(0.0), OM_R(0.05), OM_R(0.01), \
             OM_R(0.3), OM_R(0.5), OM_R(0.2), OM_R(-60.0), OM_R(13.816), OM_R(10.828), OM_R(2.0),     \
-            OM_R(0.0), OM_R(5.0), OM_R(2.0), OM_R(0.035), OM_R(0.5), OM_R(1.5), OM_R(0.005),         \
+            OM_R(0.0), OM_R(5.0), OM_R(2.0), OM_R(0.06), OM_R(0.5), OM_R(0.5), OM_R(3e-4),            \
             OM_R(0.54),                                                                            \
         {                                                                                          \
             OM_GRAVITY_M_S2, OM_R(1.5), OM_R(1.0), OM_R(2.0), OM_R(5.0), OM_R(0.10), OM_R(0.15),     \
@@ -222,11 +232,12 @@ typedef struct om_pf {
     om_real lp_age_s;       /* seconds acc_lp has averaged (0: one reading), up to acc_lp_tau_s */
     om_real hold_s;         /* bias hold-off left after a re-initialisation, s */
     om_vec3 acc_rest_lp;    /* body-frame low-pass of the accelerometer for rest detection */
-    om_real rest_s;         /* duration of the current rest */
+    om_still still;         /* rest test and learning blocks (on a - acc_rest_lp) */
+    om_real zr[3];          /* the current rest's last learned block: its gyro mean (zr_ok) */
     om_real brw_s;          /* time since the last bias random-walk draw */
     om_real mag_nis_reject_s; /* duration of the current run of heading innovation rejections */
     om_real mag_gap_s;      /* time between the last two magnetometer readings */
-    uint8_t have_lp;
+    uint8_t have_lp, zr_ok;
     uint8_t head_ok;        /* the heading is from a field reading or the caller (0: started without one) */
     uint32_t t_prev;
     uint32_t flags;
