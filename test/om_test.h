@@ -11,6 +11,18 @@
 
 static int om_t_pass, om_t_fail, om_t_skip, om_t_cur_fail, om_t_cur_skip;
 
+/* a standard normal deviate from the 64-bit LCG state *s (Box-Muller on two draws; Knuth's
+ * MMIX constants): the tests' own noise, the same sequence on every platform */
+static inline double om_test_gauss(unsigned long long *s)
+{
+    double u1, u2;
+    *s = *s * 6364136223846793005ull + 1442695040888963407ull;
+    u1 = ((double)(*s >> 11) + 0.5) / 9007199254740992.0;
+    *s = *s * 6364136223846793005ull + 1442695040888963407ull;
+    u2 = ((double)(*s >> 11) + 0.5) / 9007199254740992.0;
+    return sqrt(-2 * log(u1)) * cos(6.283185307179586 * u2);
+}
+
 #define OM_CHECK(cond)                                                             \
     do {                                                                           \
         if (!(cond)) {                                                             \

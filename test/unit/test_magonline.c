@@ -7,15 +7,7 @@
 #include "om_test.h"
 
 static unsigned long long s_lcg = 3;
-static double nrand(void)
-{
-    double u1, u2;
-    s_lcg = s_lcg * 6364136223846793005ull + 1442695040888963407ull;
-    u1 = ((double)(s_lcg >> 11) + 0.5) / 9007199254740992.0;
-    s_lcg = s_lcg * 6364136223846793005ull + 1442695040888963407ull;
-    u2 = ((double)(s_lcg >> 11) + 0.5) / 9007199254740992.0;
-    return sqrt(-2 * log(u1)) * cos(6.283185307179586 * u2);
-}
+static double nrand(void) { return om_test_gauss(&s_lcg); }
 
 /* true symmetric soft iron (inverse applied to the field) and hard iron 80 uT > 50 uT field */
 static const double KI[3][3] = { { 0.92, 0.04, -0.02 }, { 0.04, 1.08, 0.03 }, { -0.02, 0.03, 0.97 } };

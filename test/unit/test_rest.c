@@ -4,15 +4,7 @@
 #include "om_test.h"
 
 static unsigned long long s_lcg = 1;
-static double nrand(void)
-{
-    double u1, u2;
-    s_lcg = s_lcg * 6364136223846793005ull + 1442695040888963407ull;
-    u1 = ((double)(s_lcg >> 11) + 0.5) / 9007199254740992.0;
-    s_lcg = s_lcg * 6364136223846793005ull + 1442695040888963407ull;
-    u2 = ((double)(s_lcg >> 11) + 0.5) / 9007199254740992.0;
-    return sqrt(-2 * log(u1)) * cos(6.283185307179586 * u2);
-}
+static double nrand(void) { return om_test_gauss(&s_lcg); }
 
 static const double BIAS[3] = { 0.012, -0.02, 0.007 };
 #define SG 0.003  /* gyro noise per sample, rad/s (consumer MEMS at 100 Hz) */

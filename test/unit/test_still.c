@@ -12,15 +12,7 @@
 #define TAU OM_R(2.0)
 
 static unsigned long long s_lcg = 7;
-static double nrand(void)
-{
-    double u1, u2;
-    s_lcg = s_lcg * 6364136223846793005ull + 1442695040888963407ull;
-    u1 = ((double)(s_lcg >> 11) + 0.5) / 9007199254740992.0;
-    s_lcg = s_lcg * 6364136223846793005ull + 1442695040888963407ull;
-    u2 = ((double)(s_lcg >> 11) + 0.5) / 9007199254740992.0;
-    return sqrt(-2 * log(u1)) * cos(6.283185307179586 * u2);
-}
+static double nrand(void) { return om_test_gauss(&s_lcg); }
 
 /* a filter's use: test, and learn a handed block into *b (running mean, then EMA) */
 typedef struct {
