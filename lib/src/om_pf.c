@@ -743,7 +743,8 @@ static NOINLINE void weigh(om_pf *f, om_vec3 gyro)
             }
         }
         if (krest > OM_R(0.0)) {
-            /* zero-rate likelihood of the learned rest block: mean = b + N(0, rest_sigma^2 / t) */
+            /* zero-rate likelihood against the rest's last learned block mean z (detect_rest):
+               z = b + N(0, rest_sigma^2 / dt) for this reading */
             om_real e2 = OM_R(0.0);
             UNROLL(3)
             for (j = 0; j < 3u; j++) {
