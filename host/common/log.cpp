@@ -309,6 +309,12 @@ bool read_estimate(const std::string &path, std::vector<double> &t, std::vector<
                 err = where(path, r.lineno) + "bad value '" + f[static_cast<size_t>(ix[j])] + "'";
                 return false;
             }
+            // finite as a double but not as the library's om_real (4e40 in a float build): the
+            // quaternion would be infinite
+            if (!std::isfinite(static_cast<om_real>(v[j]))) {
+                err = where(path, r.lineno) + "value '" + f[static_cast<size_t>(ix[j])] + "' out of range";
+                return false;
+            }
         }
         om_quat e;
         if (kind == 0) {
@@ -323,6 +329,11 @@ bool read_estimate(const std::string &path, std::vector<double> &t, std::vector<
             const double d2r = M_PI / 180.0;
             e = om_quat_from_euler(static_cast<om_real>(v[0] * d2r), static_cast<om_real>(v[1] * d2r),
                                    static_cast<om_real>(v[2] * d2r));
+        }
+        if (!(std::isfinite(e.w) && std::isfinite(e.x) && std::isfinite(e.y) && std::isfinite(e.z))) {
+            // (a matrix whose products overflow)
+            err = where(path, r.lineno) + "the attitude is not finite";
+            return false;
         }
         t.push_back(tv);
         q.push_back(e);
